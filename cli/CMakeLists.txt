@@ -1,0 +1,5 @@
+# cli/: the `medmesh` command. Each cmd_*.cpp registers one subcommand (see commands.hpp).
+file(GLOB MEDMESH_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(medmesh ${MEDMESH_CLI_SOURCES})
+target_link_libraries(medmesh PRIVATE medmesh::core CLI11::CLI11 nlohmann_json::nlohmann_json)
+install(TARGETS medmesh RUNTIME DESTINATION bin)

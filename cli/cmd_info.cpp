@@ -1,0 +1,11 @@
+// `medmesh info`: version and build facts, handy for bug reports.
+#include <iostream>
+
+#include "commands.hpp"
+
+namespace {
+const medmesh::cli::CommandRegistration registration{
+    "info", "Print version and build information", [](CLI::App&) {
+      return [] { std::cout << "medmesh " << MEDMESH_VERSION << "\n"; };
+    }};
+}  // namespace

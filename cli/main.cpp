@@ -1,0 +1,53 @@
+// medmesh: command-line front end over core/. Exit code 0 on success, 1 with one clear line on
+// stderr on any error, 2 for bad usage.
+#include <algorithm>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "medmesh/error.hpp"
+
+namespace medmesh::cli {
+
+std::vector<CommandSpec>& command_registry() {
+  static std::vector<CommandSpec> registry;
+  return registry;
+}
+
+void print_progress(std::string_view stage, double fraction) {
+  std::cerr << "\r[" << stage << "] " << static_cast<int>(fraction * 100.0 + 0.5) << "%   "
+            << (fraction >= 1.0 ? "\n" : "") << std::flush;
+}
+
+}  // namespace medmesh::cli
+
+int main(int argc, char** argv) {
+  using namespace medmesh::cli;
+  CLI::App app{"medmesh: staircase-aware optimization of medical Marching Cubes meshes"};
+  app.set_version_flag("--version", std::string(MEDMESH_VERSION));
+  app.require_subcommand(1);
+  auto& registry = command_registry();
+  std::sort(registry.begin(), registry.end(),
+            [](const CommandSpec& a, const CommandSpec& b) { return a.name < b.name; });
+  std::vector<std::pair<CLI::App*, std::function<void()>>> actions;
+  for (auto& spec : registry) {
+    CLI::App* sub = app.add_subcommand(spec.name, spec.description);
+    actions.emplace_back(sub, spec.setup(*sub));
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    for (auto& [sub, action] : actions)
+      if (sub->parsed()) action();
+  } catch (const medmesh::Error& e) {
+    std::cerr << "medmesh: error: " << to_string(e.kind()) << ": " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "medmesh: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

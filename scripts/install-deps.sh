@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Installs every Debian package that medmesh's build, tests, benchmarks and tools need.
+# Used by the README quick start, .ci/run and docker/Dockerfile. Run as root on Debian 12.
+set -euo pipefail
+export DEBIAN_FRONTEND=noninteractive
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config git ca-certificates
+  libeigen3-dev libopenmesh-dev libdraco-dev draco
+  libnifti2-dev libteem-dev zlib1g-dev
+  libcgal-dev libnanoflann-dev libtbb-dev
+  libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev liblbfgspp-dev
+  libcpp-httplib-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  clang libclang-rt-14-dev
+)
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  SUDO=""
+  [[ $(id -u) -ne 0 ]] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+echo "install-deps: all ${#PACKAGES[@]} packages present"

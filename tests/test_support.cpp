@@ -1,0 +1,75 @@
+#include "test_support.hpp"
+
+#include <cstdlib>
+#include <map>
+#include <random>
+
+namespace medmesh::test {
+
+Mesh icosphere(double radius, int subdivisions, const Vec3& centre) {
+  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+  std::vector<Vec3> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
+                         {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+  for (auto& p : v) p.normalize();
+  for (int s = 0; s < subdivisions; ++s) {
+    std::map<std::pair<int, int>, int> midpoint;
+    auto mid = [&](int a, int b) {
+      auto key = std::minmax(a, b);
+      auto it = midpoint.find(key);
+      if (it != midpoint.end()) return it->second;
+      v.push_back((v[a] + v[b]).normalized());
+      return midpoint[key] = static_cast<int>(v.size() - 1);
+    };
+    std::vector<std::array<int, 3>> next;
+    for (auto [a, b, c] : f) {
+      const int ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+      next.push_back({a, ab, ca});
+      next.push_back({b, bc, ab});
+      next.push_back({c, ca, bc});
+      next.push_back({ab, bc, ca});
+    }
+    f = std::move(next);
+  }
+  Mesh m;
+  m.vertices.resize(static_cast<Eigen::Index>(v.size()), 3);
+  for (std::size_t i = 0; i < v.size(); ++i) m.vertices.row(i) = centre + radius * v[i];
+  m.faces.resize(static_cast<Eigen::Index>(f.size()), 3);
+  for (std::size_t i = 0; i < f.size(); ++i) m.faces.row(i) << f[i][0], f[i][1], f[i][2];
+  return m;
+}
+
+void add_normal_noise(Mesh& mesh, double sigma, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, sigma);
+  const Positions n = vertex_normals(mesh);
+  for (Eigen::Index i = 0; i < mesh.vertices.rows(); ++i) mesh.vertices.row(i) += noise(rng) * n.row(i);
+}
+
+std::optional<std::filesystem::path> shared_data_dir() {
+  if (const char* env = std::getenv("MEDMESH_SHARED_DATA")) return std::filesystem::path(env);
+  std::filesystem::path p = MEDMESH_SHARED_DATA_DIR;
+  if (std::filesystem::is_directory(p / "real")) return p;
+  return std::nullopt;
+}
+
+std::filesystem::path temp_dir() {
+  static const std::filesystem::path root = [] {
+    std::string tmpl = (std::filesystem::temp_directory_path() / "medmesh-test-XXXXXX").string();
+    std::filesystem::path p = mkdtemp(tmpl.data());
+    static struct Cleanup {
+      std::filesystem::path p;
+      ~Cleanup() { std::error_code ec; std::filesystem::remove_all(p, ec); }
+    } cleanup{p};
+    return p;
+  }();
+  static int counter = 0;
+  auto dir = root / std::to_string(counter++);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+}  // namespace medmesh::test

@@ -1,0 +1,22 @@
+#pragma once
+// Shared helpers for the test suite: analytic meshes with known answers and data locations.
+#include <filesystem>
+#include <optional>
+
+#include "medmesh/mesh.hpp"
+
+namespace medmesh::test {
+
+// Icosphere of the given radius and subdivision level, centred at `centre`, outward CCW.
+Mesh icosphere(double radius, int subdivisions, const Vec3& centre = Vec3::Zero());
+
+// Adds Gaussian noise of sigma (mm) along each vertex normal; seeded, reproducible.
+void add_normal_noise(Mesh& mesh, double sigma, unsigned seed);
+
+// ../shared/data when present; tests that need it call GTEST_SKIP with a message otherwise.
+std::optional<std::filesystem::path> shared_data_dir();
+
+// A fresh temporary directory, removed at process exit.
+std::filesystem::path temp_dir();
+
+}  // namespace medmesh::test
