@@ -1,11 +1,33 @@
-# core/: the medmesh library. No HTTP here; server/ and cli/ are thin layers over it.
-file(GLOB_RECURSE MEDMESH_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/medmesh/*.cpp)
-add_library(medmesh_core STATIC ${MEDMESH_CORE_SOURCES})
+# core/: the medmesh library, one static library per module so that each builds and tests alone.
+# No HTTP here; server/ and cli/ are thin layers over medmesh::core.
+set(MEDMESH_CORE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+
+# medmesh_module(NAME DIR deps...): every .cpp below medmesh/DIR (non-recursive).
+function(medmesh_module name dir)
+  file(GLOB sources CONFIGURE_DEPENDS ${MEDMESH_CORE_DIR}/medmesh/${dir}/*.cpp)
+  if(NOT sources)  # a module still being written: headers only
+    add_library(medmesh_${name} INTERFACE)
+    target_include_directories(medmesh_${name} INTERFACE ${MEDMESH_CORE_DIR})
+    string(REGEX REPLACE "PUBLIC|PRIVATE" "INTERFACE" deps "${ARGN}")
+    target_link_libraries(medmesh_${name} ${deps})
+    return()
+  endif()
+  add_library(medmesh_${name} STATIC ${sources})
+  target_include_directories(medmesh_${name} PUBLIC ${MEDMESH_CORE_DIR})
+  target_link_libraries(medmesh_${name} ${ARGN})
+  set_target_properties(medmesh_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endfunction()
+
+medmesh_module(base "." PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(medmesh_base PUBLIC MEDMESH_VERSION="${PROJECT_VERSION}")
+medmesh_module(topology topology PUBLIC medmesh_base)
+medmesh_module(io io PUBLIC medmesh_topology PRIVATE OpenMeshCore draco::draco)
+medmesh_module(volume volume PUBLIC medmesh_base PRIVATE medmesh_nifti medmesh_teem ZLIB::ZLIB)
+medmesh_module(filters filters PUBLIC medmesh_topology)
+medmesh_module(metrics metrics PUBLIC medmesh_topology PRIVATE CGAL::CGAL nanoflann::nanoflann)
+medmesh_module(synth synth PUBLIC medmesh_volume medmesh_io medmesh_filters)
+
+add_library(medmesh_core INTERFACE)
 add_library(medmesh::core ALIAS medmesh_core)
-target_include_directories(medmesh_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(medmesh_core PUBLIC MEDMESH_VERSION="${PROJECT_VERSION}"
-  CGAL_DISABLE_GMP=1)
-target_link_libraries(medmesh_core
-  PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
-  PRIVATE OpenMeshCore draco::draco CGAL::CGAL nanoflann::nanoflann
-          medmesh_nifti medmesh_teem ZLIB::ZLIB Threads::Threads)
+target_link_libraries(medmesh_core INTERFACE medmesh_base medmesh_topology medmesh_io
+  medmesh_volume medmesh_filters medmesh_metrics medmesh_synth)

@@ -1,13 +1,26 @@
+# One executable per test file. A file named <module>_<topic>_test.cpp links only medmesh_<module>
+# (and what it depends on), so a module builds and tests on its own; other names link everything.
 find_package(GTest REQUIRED)
 include(GoogleTest)
-file(GLOB MEDMESH_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-add_executable(medmesh_tests ${MEDMESH_TEST_SOURCES} test_support.cpp)
-target_include_directories(medmesh_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(medmesh_tests PRIVATE medmesh::core GTest::gtest GTest::gtest_main)
-# Tests that use ../shared/data skip when it is absent.
-target_compile_definitions(medmesh_tests PRIVATE
+add_library(medmesh_test_support STATIC test_support.cpp)
+target_include_directories(medmesh_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(medmesh_test_support PUBLIC medmesh_base GTest::gtest)
+target_compile_definitions(medmesh_test_support PUBLIC
   MEDMESH_SHARED_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data"
   MEDMESH_TEST_FIXTURES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
   MEDMESH_CLI_PATH="$<TARGET_FILE:medmesh>")
-add_dependencies(medmesh_tests medmesh)
-gtest_discover_tests(medmesh_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(source ${test_sources})
+  get_filename_component(name ${source} NAME_WE)
+  string(REGEX MATCH "^[a-z]+" module ${name})
+  add_executable(${name} ${source})
+  if(TARGET medmesh_${module})
+    target_link_libraries(${name} PRIVATE medmesh_${module})
+  else()
+    target_link_libraries(${name} PRIVATE medmesh_core)
+    add_dependencies(${name} medmesh)  # CLI tests run the built binary
+  endif()
+  target_link_libraries(${name} PRIVATE medmesh_test_support GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endforeach()

@@ -1,0 +1,26 @@
+#pragma once
+// Marching Cubes (Lorensen & Cline 1987) on a voxel grid, in world coordinates through the
+// volume's full affine. Closed, 2-manifold, outward-oriented and deterministic output.
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "medmesh/mesh.hpp"
+#include "medmesh/volume/mask_volume.hpp"
+
+namespace medmesh {
+
+struct MarchingCubesParams {
+  std::optional<std::int32_t> label;  // extract voxels == label; nullopt: all non-zero voxels
+  double level = 0.5;                 // iso level on the binary indicator
+  std::optional<Vec3> slice_direction;  // overrides the volume's own slice axis on the mesh
+};
+
+// Binary mask surface. Throws Error(Unusable) for an empty mask or an absent label.
+Mesh marching_cubes(const MaskVolume& volume, const MarchingCubesParams& params = {});
+
+// Iso-surface of a scalar field sampled on the grid of `geometry` (dims/affine/frame used;
+// labels ignored) where `inside` means field > level; used for signed-distance fields.
+Mesh marching_cubes_field(const std::vector<float>& field, const MaskVolume& geometry, double level);
+
+}  // namespace medmesh
