@@ -13,7 +13,7 @@
 
 namespace medmesh {
 
-enum class VoxelType { UInt8, Int16, UInt16, Int32, Float32, Float64 };
+enum class VoxelType { UInt8, Int16, UInt16, Int32, Float32, Float64, Int8 };
 const char* to_string(VoxelType type) noexcept;
 
 struct MaskVolume {

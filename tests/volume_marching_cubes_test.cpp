@@ -1,0 +1,241 @@
+// Marching Cubes: closed, 2-manifold, outward, deterministic surfaces in world coordinates, with
+// volumes, areas and centroids checked against analytic spheres and ellipsoids.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <set>
+
+#include "medmesh/error.hpp"
+#include "medmesh/volume/marching_cubes.hpp"
+
+namespace {
+using medmesh::MaskVolume;
+using medmesh::Mesh;
+using medmesh::Vec3;
+
+struct TopologyReport {
+  bool closed_oriented = true;   // every directed edge once, its reverse once
+  bool manifold_vertices = true; // faces around every vertex form one cycle
+  bool duplicate_vertices = false;
+  bool degenerate_faces = false;
+  std::int64_t euler = 0;
+};
+
+TopologyReport check_topology(const Mesh& m) {
+  TopologyReport r;
+  std::map<std::pair<int, int>, int> directed;
+  for (Eigen::Index f = 0; f < m.faces.rows(); ++f)
+    for (int e = 0; e < 3; ++e) ++directed[{m.faces(f, e), m.faces(f, (e + 1) % 3)}];
+  for (const auto& [edge, count] : directed) {
+    const auto rev = directed.find({edge.second, edge.first});
+    if (count != 1 || rev == directed.end() || rev->second != 1) r.closed_oriented = false;
+  }
+  // Around a vertex v, face (v, a, b) links a -> b; a disc means one single cycle.
+  std::vector<std::map<int, int>> link(m.num_vertices());
+  for (Eigen::Index f = 0; f < m.faces.rows(); ++f)
+    for (int e = 0; e < 3; ++e) link[m.faces(f, e)][m.faces(f, (e + 1) % 3)] = m.faces(f, (e + 2) % 3);
+  for (const auto& l : link) {
+    if (l.empty()) { r.manifold_vertices = false; continue; }
+    std::size_t steps = 0;
+    int a = l.begin()->first;
+    do {
+      const auto it = l.find(a);
+      if (it == l.end()) { steps = 0; break; }
+      a = it->second;
+      ++steps;
+    } while (a != l.begin()->first && steps <= l.size());
+    if (steps != l.size()) r.manifold_vertices = false;
+  }
+  std::set<std::array<double, 3>> positions;
+  for (Eigen::Index v = 0; v < m.vertices.rows(); ++v)
+    if (!positions.insert({m.vertices(v, 0), m.vertices(v, 1), m.vertices(v, 2)}).second) r.duplicate_vertices = true;
+  const Eigen::VectorXd areas = medmesh::face_areas(m);
+  if (areas.size() > 0 && areas.minCoeff() <= 1e-12) r.degenerate_faces = true;
+  r.euler = static_cast<std::int64_t>(m.num_vertices()) - static_cast<std::int64_t>(directed.size() / 2) +
+            static_cast<std::int64_t>(m.num_faces());
+  return r;
+}
+
+void expect_closed_sphere_topology(const Mesh& m) {
+  const TopologyReport r = check_topology(m);
+  EXPECT_TRUE(r.closed_oriented);
+  EXPECT_TRUE(r.manifold_vertices);
+  EXPECT_FALSE(r.duplicate_vertices);
+  EXPECT_FALSE(r.degenerate_faces);
+  EXPECT_EQ(r.euler, 2);
+}
+
+Vec3 area_centroid(const Mesh& m) {
+  // Volume centroid of the enclosed solid (signed tetrahedra from the origin).
+  Vec3 c = Vec3::Zero();
+  double vol = 0;
+  for (Eigen::Index f = 0; f < m.faces.rows(); ++f) {
+    const Vec3 a = m.vertices.row(m.faces(f, 0)), b = m.vertices.row(m.faces(f, 1)), d = m.vertices.row(m.faces(f, 2));
+    const double v = a.dot(b.cross(d)) / 6.0;
+    vol += v;
+    c += v * (a + b + d) / 4.0;
+  }
+  return c / vol;
+}
+
+// Voxel (i,j,k) is inside when its world centre lies inside the ellipsoid with semi-axes `axes`.
+MaskVolume ellipsoid_mask(std::array<std::int64_t, 3> dims, const Eigen::Matrix4d& affine, const Vec3& centre,
+                          const Vec3& axes, std::int32_t label = 1) {
+  MaskVolume v;
+  v.dims = dims;
+  v.voxel_to_world = affine;
+  v.frame = medmesh::WorldFrame::RAS;
+  v.labels.assign(v.num_voxels(), 0);
+  for (std::int64_t k = 0; k < dims[2]; ++k)
+    for (std::int64_t j = 0; j < dims[1]; ++j)
+      for (std::int64_t i = 0; i < dims[0]; ++i) {
+        const Eigen::Vector4d w = affine * Eigen::Vector4d(double(i), double(j), double(k), 1);
+        if (((w.head<3>() - centre).array() / axes.array()).matrix().squaredNorm() < 1.0) v.labels[v.index(i, j, k)] = label;
+      }
+  return v;
+}
+
+medmesh::MarchingCubesParams params_for(std::optional<std::int32_t> label, std::optional<Vec3> slice) {
+  medmesh::MarchingCubesParams p;
+  p.label = label;
+  p.slice_direction = slice;
+  return p;
+}
+
+Eigen::Matrix4d affine_from(const Eigen::Matrix3d& linear, const Vec3& origin) {
+  Eigen::Matrix4d a = Eigen::Matrix4d::Identity();
+  a.topLeftCorner<3, 3>() = linear;
+  a.block<3, 1>(0, 3) = origin;
+  return a;
+}
+
+TEST(MarchingCubes, SingleVoxelIsAClosedOctahedronAroundItsCentre) {
+  MaskVolume v;
+  v.dims = {1, 1, 1};
+  v.labels = {1};
+  const Mesh m = medmesh::marching_cubes(v);
+  EXPECT_EQ(m.num_vertices(), 6u);
+  EXPECT_EQ(m.num_faces(), 8u);
+  expect_closed_sphere_topology(m);
+  EXPECT_NEAR(medmesh::signed_volume(m), 1.0 / 6.0, 1e-12);  // octahedron with vertices at ±0.5
+}
+
+TEST(MarchingCubes, EveryCaseOfATwoByTwoBlockIsClosedAndOriented) {
+  // All 256 configurations of a 2x2x2 mask: covers every cube case, including ambiguous faces.
+  for (int cs = 1; cs < 256; ++cs) {
+    MaskVolume v;
+    v.dims = {2, 2, 2};
+    v.labels.resize(8);
+    for (int c = 0; c < 8; ++c) v.labels[static_cast<std::size_t>(c)] = (cs >> c) & 1;
+    const Mesh m = medmesh::marching_cubes(v);
+    const TopologyReport r = check_topology(m);
+    EXPECT_TRUE(r.closed_oriented) << "case " << cs;
+    EXPECT_TRUE(r.manifold_vertices) << "case " << cs;
+    EXPECT_FALSE(r.duplicate_vertices) << "case " << cs;
+    EXPECT_FALSE(r.degenerate_faces) << "case " << cs;
+    EXPECT_GT(medmesh::signed_volume(m), 0) << "case " << cs;
+  }
+}
+
+TEST(MarchingCubes, SphereOnAnisotropicGridHasAnalyticVolumeAndCentroid) {
+  const Vec3 centre(3.0, -2.0, 10.0);
+  const double r = 12.0;
+  const Eigen::Matrix4d a = affine_from(Eigen::Vector3d(0.4, 0.5, 0.8).asDiagonal(), Vec3(-12, -16, -8));
+  const Mesh m = medmesh::marching_cubes(ellipsoid_mask({80, 72, 45}, a, centre, Vec3::Constant(r)));
+  expect_closed_sphere_topology(m);
+  const double analytic = 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  EXPECT_NEAR(medmesh::signed_volume(m) / analytic, 1.0, 0.01);
+  EXPECT_LT((area_centroid(m) - centre).norm(), 0.05);
+  // A binary-mask surface is stair-stepped: more area than the sphere (about 9 % for MC).
+  EXPECT_GT(medmesh::surface_area(m), 4 * std::numbers::pi * r * r * 1.02);
+  EXPECT_EQ(m.frame, medmesh::WorldFrame::RAS);
+  ASSERT_TRUE(m.slice_direction);
+  EXPECT_NEAR((*m.slice_direction - Vec3::UnitZ()).norm(), 0, 1e-12);
+}
+
+TEST(MarchingCubes, EllipsoidOnFlippedAndObliqueGridsStaysOutward) {
+  const Vec3 centre(-5.0, 7.0, 1.0), axes(14.0, 9.0, 11.0);
+  const double analytic = 4.0 / 3.0 * std::numbers::pi * axes.prod();
+  const Eigen::Matrix3d rot = (Eigen::AngleAxisd(0.5, Vec3(1, 2, 3).normalized())).toRotationMatrix();
+  struct Case { const char* name; Eigen::Matrix3d linear; };
+  const Case cases[] = {
+      {"flipped", Eigen::Vector3d(-0.5, 0.45, 0.6).asDiagonal()},   // determinant < 0
+      {"oblique", rot * Eigen::Vector3d(0.5, 0.5, 0.7).asDiagonal()},
+      {"oblique flipped", rot * Eigen::Vector3d(0.5, -0.5, 0.7).asDiagonal()},
+  };
+  for (const Case& c : cases) {
+    // Origin chosen so that the ellipsoid centre sits in the middle of a 72^3 grid.
+    const Vec3 origin = centre - c.linear * Vec3::Constant(35.5);
+    const Mesh m = medmesh::marching_cubes(ellipsoid_mask({72, 72, 72}, affine_from(c.linear, origin), centre, axes));
+    SCOPED_TRACE(c.name);
+    expect_closed_sphere_topology(m);
+    EXPECT_NEAR(medmesh::signed_volume(m) / analytic, 1.0, 0.01);
+    EXPECT_LT((area_centroid(m) - centre).norm(), 0.05);
+  }
+}
+
+TEST(MarchingCubes, SignedDistanceFieldGivesAnalyticArea) {
+  const Vec3 centre(0.5, 0.2, -0.3);
+  const double r = 10.0;
+  MaskVolume g;
+  g.dims = {48, 48, 48};
+  g.voxel_to_world = affine_from(Eigen::Matrix3d::Identity() * 0.5, Vec3::Constant(-12.0));
+  std::vector<float> field(g.num_voxels());
+  for (std::int64_t k = 0; k < 48; ++k)
+    for (std::int64_t j = 0; j < 48; ++j)
+      for (std::int64_t i = 0; i < 48; ++i) {
+        const Eigen::Vector4d w = g.voxel_to_world * Eigen::Vector4d(double(i), double(j), double(k), 1);
+        field[g.index(i, j, k)] = static_cast<float>(r - (w.head<3>() - centre).norm());
+      }
+  const Mesh m = medmesh::marching_cubes_field(field, g, 0.0);
+  expect_closed_sphere_topology(m);
+  EXPECT_NEAR(medmesh::surface_area(m) / (4 * std::numbers::pi * r * r), 1.0, 0.01);
+  EXPECT_NEAR(medmesh::signed_volume(m) / (4.0 / 3.0 * std::numbers::pi * r * r * r), 1.0, 0.01);
+}
+
+TEST(MarchingCubes, LabelSelectionAndBorderClosure) {
+  // Label 2 fills a box touching the grid border: the padding must close it.
+  MaskVolume v;
+  v.dims = {6, 5, 4};
+  v.voxel_to_world = affine_from(Eigen::Vector3d(1.0, 2.0, 3.0).asDiagonal(), Vec3::Zero());
+  v.labels.assign(v.num_voxels(), 2);
+  v.labels[v.index(5, 4, 3)] = 1;
+  const Mesh m = medmesh::marching_cubes(v, params_for(1, std::nullopt));
+  expect_closed_sphere_topology(m);
+  EXPECT_NEAR(medmesh::signed_volume(m), 6.0 / 6.0, 1e-9);  // octahedron of one 1x2x3 voxel
+  const Mesh all = medmesh::marching_cubes(v);
+  expect_closed_sphere_topology(all);
+  ASSERT_TRUE(all.slice_direction);
+  EXPECT_NEAR((*all.slice_direction - Vec3::UnitZ()).norm(), 0, 1e-12);
+  const Mesh given = medmesh::marching_cubes(v, params_for(std::nullopt, Vec3(2, 0, 0)));
+  EXPECT_NEAR((*given.slice_direction - Vec3::UnitX()).norm(), 0, 1e-12);
+}
+
+TEST(MarchingCubes, EmptyMaskAndAbsentLabelAreUnusable) {
+  MaskVolume v;
+  v.dims = {4, 4, 4};
+  v.labels.assign(64, 0);
+  const auto kind_of = [](auto&& f) {
+    try { f(); } catch (const medmesh::Error& e) { return e.kind(); }
+    return medmesh::ErrorKind::Internal;
+  };
+  EXPECT_EQ(kind_of([&] { medmesh::marching_cubes(v); }), medmesh::ErrorKind::Unusable);
+  v.labels[5] = 3;
+  EXPECT_EQ(kind_of([&] { medmesh::marching_cubes(v, params_for(4, std::nullopt)); }), medmesh::ErrorKind::Unusable);
+  EXPECT_EQ(kind_of([&] { medmesh::marching_cubes_field(std::vector<float>(64, -1.f), v, 0.0); }),
+            medmesh::ErrorKind::Unusable);
+  v.labels.pop_back();
+  EXPECT_EQ(kind_of([&] { medmesh::marching_cubes(v); }), medmesh::ErrorKind::InvalidArgument);
+}
+
+TEST(MarchingCubes, OutputIsDeterministic) {
+  const Eigen::Matrix4d a = affine_from(Eigen::Vector3d(0.7, 0.7, 2.0).asDiagonal(), Vec3::Zero());
+  const MaskVolume v = ellipsoid_mask({64, 64, 40}, a, Vec3(22, 20, 40), Vec3(15, 12, 30));
+  const Mesh m1 = medmesh::marching_cubes(v), m2 = medmesh::marching_cubes(v);
+  EXPECT_EQ(m1.vertices, m2.vertices);
+  EXPECT_EQ(m1.faces, m2.faces);
+}
+
+}  // namespace
