@@ -29,7 +29,8 @@ struct CleaningReport {
 
 CleaningReport clean_mesh(Mesh& mesh, const CleaningParams& params = {});
 
-// Reports without changing the mesh.
+// Reports what clean_mesh (default params) would do and the topology of its result, without
+// changing the mesh (raw STL soups would otherwise show every edge as boundary).
 CleaningReport inspect_mesh(const Mesh& mesh);
 
 }  // namespace medmesh
