@@ -1,0 +1,33 @@
+#pragma once
+// Laplacian weights over the 1-ring: uniform, or cotangent ω_uv = cot α_uv + cot β_uv (seed eq. 5)
+// with each cot clamped to [0, c_max] (c_max = 10) and a uniform fallback when Σω ≤ 1e-8 (notes §3).
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "medmesh/mesh.hpp"
+
+namespace medmesh::filters {
+
+enum class LaplacianWeighting { Uniform, Cotangent };
+
+struct CotangentParams {
+  // cot 10 ≈ a 5.7° angle: slivers of MC meshes cannot dominate a ring.
+  double c_max = 10.0;
+  // Rows whose clamped cotangents sum to at most this fall back to uniform weights.
+  double min_weight_sum = 1e-8;
+};
+
+// Row-normalised weights w_uv (Σ_u w_uv = 1 for every vertex with neighbours), one per entry of
+// topo.vertex_vertices.indices. Degenerate triangles (repeated or coincident corners) add nothing.
+// Returns the number of vertices that fell back to uniform weights.
+std::size_t laplacian_weights(const Positions& vertices, const Triangles& faces,
+                              const MeshTopology& topo, LaplacianWeighting weighting,
+                              const CotangentParams& cot, std::vector<double>& weights);
+
+// out_v = Σ_u w_uv x_u; a vertex without neighbours keeps x_v. `out` must not alias `x`.
+void neighbour_average(const Positions& x, const MeshTopology& topo,
+                       std::span<const double> weights, Positions& out);
+
+}  // namespace medmesh::filters

@@ -1,0 +1,36 @@
+#pragma once
+// Sun, Rosin, Martin, Langbein 2007 (seed eq. 9–10): n_i ← normalize(Σ_{j∈N_V(i)∪{i}} w_ij n_j),
+// w_ij = (n_i·n_j − T)² where n_i·n_j > T; defaults T = 0.5, 20 normal its, 50 vertex its (Sun's code).
+#include <string_view>
+
+#include "medmesh/filters/vertex_update.hpp"
+#include "medmesh/mesh.hpp"
+#include "medmesh/progress.hpp"
+
+namespace medmesh::filters {
+
+struct UnilateralNormalParams {
+  double threshold = 0.5;  // T; the seed's staircase detection uses 0.6 with 6 iterations
+  int iterations = 20;
+};
+
+// Jacobi iterations over N_V(f) including f itself (its weight (1 − T)² keeps the sum nonzero);
+// every iteration renormalises. A face whose sum vanishes (a zero input normal) keeps its row.
+Positions unilateral_normal_filter(const Positions& normals, const MeshTopology& topo,
+                                   const UnilateralNormalParams& params,
+                                   const Progress& progress = {},
+                                   std::string_view stage = "unilateral normal filter");
+
+struct UnilateralDenoisingParams {
+  UnilateralNormalParams normal;
+  // 50 as in the public reference implementation of Sun 2007 (GuidedDenoising), not the seed's 10.
+  VertexUpdateParams vertex{.iterations = 50};
+};
+
+// The two-stage Sun 2007 denoiser: filter the face normals, then fit the vertices to them.
+VertexUpdateReport unilateral_denoising(Mesh& mesh, const MeshTopology& topo,
+                                        const UnilateralDenoisingParams& params,
+                                        const Progress& progress = {},
+                                        std::string_view stage = "unilateral");
+
+}  // namespace medmesh::filters
