@@ -31,11 +31,21 @@ struct MeshWriteOptions {
   std::string comment;               // written where the format has comments (frame, provenance)
 };
 
+struct DecodeOptions {
+  // Decode in a forked child under RLIMIT_AS/RLIMIT_CPU and a wall-clock timeout (see
+  // sandboxed_decode.hpp). Off only where the caller is itself the sandbox (in-process fuzzing).
+  bool sandboxed = true;
+};
+
 // Decodes bytes; `format` nullopt means sniff. Throws Error (InvalidInput, TooLarge,
 // UnsupportedFormat, Unusable for a mesh with no faces).
 Mesh read_mesh(std::span<const std::uint8_t> bytes, std::optional<MeshFormat> format,
                const InputLimits& limits = {});
-Mesh read_mesh_file(const std::filesystem::path& path, const InputLimits& limits = {});
+Mesh read_mesh(std::span<const std::uint8_t> bytes, std::optional<MeshFormat> format,
+               const InputLimits& limits, const DecodeOptions& options);
+// Format from the extension, else sniffed.
+Mesh read_mesh_file(const std::filesystem::path& path, const InputLimits& limits = {},
+                    const DecodeOptions& options = {});
 
 std::vector<std::uint8_t> write_mesh(const Mesh& mesh, MeshFormat format,
                                      const MeshWriteOptions& options = {});

@@ -1,0 +1,41 @@
+#pragma once
+// Internal to the io module: the in-process codecs behind read_mesh/write_mesh and the header
+// checks that bound every allocation by the input size and InputLimits before a parser runs.
+#include <cstdint>
+#include <mutex>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "medmesh/io/mesh_io.hpp"
+
+namespace medmesh::io::detail {
+
+// Decodes without a sandbox: checks headers, parses, verifies counts. Throws Error.
+Mesh decode_in_process(std::span<const std::uint8_t> bytes, MeshFormat format,
+                       const InputLimits& limits, bool lock_openmesh = true);
+
+// Serializes every OpenMesh IO call: its readers and writers are singletons with per-call state.
+std::mutex& openmesh_io_mutex();
+
+Mesh decode_openmesh(std::span<const std::uint8_t> bytes, MeshFormat format,
+                     const InputLimits& limits, bool lock_openmesh);
+Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+std::vector<std::uint8_t> encode_openmesh(const Mesh& mesh, MeshFormat format,
+                                          const MeshWriteOptions& options);
+std::vector<std::uint8_t> encode_draco(const Mesh& mesh, const MeshWriteOptions& options);
+
+// Header pre-parsers (input_checks.cpp). Each throws InvalidInput for lying or truncated
+// headers, TooLarge for counts over the limits, UnsupportedFormat for variants we refuse.
+void check_ply(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+// Returns true for binary STL (size == 84 + 50 n), false for ascii.
+bool check_stl(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+// Validates counts and face indices; returns the text with `mtllib` lines blanked so the reader
+// never opens files named by untrusted input.
+std::string check_obj(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+void check_off(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+
+// Throws unless the result respects the limits and has faces; a decoder's last step.
+void check_decoded(const Mesh& mesh, const InputLimits& limits, const char* format_name);
+
+}  // namespace medmesh::io::detail

@@ -1,0 +1,103 @@
+// Draco .drc through libdraco 1.5.5 (ecosystem-notes §2): positions only, Edgebreaker set
+// explicitly (speed 10 would silently pick sequential), quantization 16 bits by default.
+#include <draco/compression/decode.h>
+#include <draco/compression/encode.h>
+#include <draco/mesh/mesh.h>
+
+#include <new>
+
+#include "medmesh/error.hpp"
+#include "medmesh/io/codecs.hpp"
+
+namespace medmesh::io::detail {
+
+Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits) {
+  draco::DecoderBuffer buffer;
+  buffer.Init(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  std::unique_ptr<draco::Mesh> dm;
+  try {
+    auto type = draco::Decoder::GetEncodedGeometryType(&buffer);
+    if (!type.ok())
+      throw Error(ErrorKind::InvalidInput, "not a Draco stream: " + type.status().error_msg_string());
+    if (type.value() != draco::TRIANGULAR_MESH)
+      throw Error(ErrorKind::Unusable, "Draco stream holds a point cloud, not a triangle mesh");
+    draco::Decoder decoder;
+    auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
+    if (!decoded.ok())
+      throw Error(ErrorKind::InvalidInput, "Draco decode failed: " + decoded.status().error_msg_string());
+    dm = std::move(decoded).value();
+  } catch (const std::bad_alloc&) {
+    throw Error(ErrorKind::TooLarge, "out of memory while decoding Draco");
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(ErrorKind::InvalidInput, std::string("malformed Draco: ") + e.what());
+  }
+  const draco::PointAttribute* pos = dm->GetNamedAttribute(draco::GeometryAttribute::POSITION);
+  if (pos == nullptr || pos->num_components() != 3)
+    throw Error(ErrorKind::InvalidInput, "Draco mesh has no 3-component position attribute");
+  Mesh mesh;
+  mesh.faces.resize(0, 3);
+  // Counts first, so a decoded-but-huge mesh is refused before we allocate arrays for it.
+  mesh.vertices.resize(0, 3);
+  if (dm->num_points() > limits.max_vertices || dm->num_faces() > limits.max_faces)
+    throw Error(ErrorKind::TooLarge, "Draco mesh has " + std::to_string(dm->num_points()) +
+                                         " vertices and " + std::to_string(dm->num_faces()) +
+                                         " faces, over the limits");
+  mesh.vertices.resize(dm->num_points(), 3);
+  for (draco::PointIndex i(0); i < dm->num_points(); ++i) {
+    double xyz[3];
+    if (!pos->ConvertValue<double, 3>(pos->mapped_index(i), xyz))
+      throw Error(ErrorKind::InvalidInput, "Draco position attribute cannot be read as 3 numbers");
+    mesh.vertices.row(i.value()) << xyz[0], xyz[1], xyz[2];
+  }
+  mesh.faces.resize(dm->num_faces(), 3);
+  for (draco::FaceIndex f(0); f < dm->num_faces(); ++f)
+    for (int k = 0; k < 3; ++k)
+      mesh.faces(f.value(), k) = static_cast<std::int32_t>(dm->face(f)[k].value());
+  check_decoded(mesh, limits, "Draco");
+  return mesh;
+}
+
+std::vector<std::uint8_t> encode_draco(const Mesh& mesh, const MeshWriteOptions& options) {
+  if (options.draco_position_bits < 1 || options.draco_position_bits > 30)
+    throw Error(ErrorKind::InvalidArgument, "Draco position bits must be in [1, 30], got " +
+                                                std::to_string(options.draco_position_bits));
+  for (int speed : {options.draco_encoding_speed, options.draco_decoding_speed})
+    if (speed < 0 || speed > 10)
+      throw Error(ErrorKind::InvalidArgument,
+                  "Draco speed must be in [0, 10], got " + std::to_string(speed));
+  draco::Mesh dm;
+  const auto nv = static_cast<std::uint32_t>(mesh.num_vertices());
+  dm.set_num_points(nv);
+  draco::GeometryAttribute ga;
+  ga.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false,
+          sizeof(float) * 3, 0);
+  const int att = dm.AddAttribute(ga, /*identity_mapping=*/true, nv);
+  draco::PointAttribute* pos = dm.attribute(att);
+  for (std::uint32_t i = 0; i < nv; ++i) {
+    const float xyz[3] = {static_cast<float>(mesh.vertices(i, 0)),
+                          static_cast<float>(mesh.vertices(i, 1)),
+                          static_cast<float>(mesh.vertices(i, 2))};
+    pos->SetAttributeValue(draco::AttributeValueIndex(i), xyz);
+  }
+  dm.SetNumFaces(mesh.num_faces());
+  for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+    const auto row = static_cast<Eigen::Index>(f);
+    dm.SetFace(draco::FaceIndex(static_cast<std::uint32_t>(f)),
+               {draco::PointIndex(static_cast<std::uint32_t>(mesh.faces(row, 0))),
+                draco::PointIndex(static_cast<std::uint32_t>(mesh.faces(row, 1))),
+                draco::PointIndex(static_cast<std::uint32_t>(mesh.faces(row, 2)))});
+  }
+  draco::Encoder encoder;
+  encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION, options.draco_position_bits);
+  encoder.SetSpeedOptions(options.draco_encoding_speed, options.draco_decoding_speed);
+  encoder.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
+  draco::EncoderBuffer out;
+  const draco::Status status = encoder.EncodeMeshToBuffer(dm, &out);
+  if (!status.ok()) throw Error(ErrorKind::Internal, "Draco encode failed: " + status.error_msg_string());
+  return {reinterpret_cast<const std::uint8_t*>(out.data()),
+          reinterpret_cast<const std::uint8_t*>(out.data()) + out.size()};
+}
+
+}  // namespace medmesh::io::detail

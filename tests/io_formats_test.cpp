@@ -1,0 +1,206 @@
+// Round trips through every format (PLY/STL ascii+binary, OBJ, OFF, Draco) from memory and files,
+// sniffing, writer sanitizing, and OpenMesh IO under concurrent callers.
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "medmesh/error.hpp"
+#include "medmesh/io/mesh_io.hpp"
+#include "test_support.hpp"
+
+namespace medmesh::io {
+namespace {
+
+// Largest distance from a vertex of `a` to the nearest vertex of `b` (brute force: small meshes).
+double max_nearest_distance(const Mesh& a, const Mesh& b) {
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < a.vertices.rows(); ++i)
+    worst = std::max(worst, std::sqrt((b.vertices.rowwise() - a.vertices.row(i)).rowwise().squaredNorm().minCoeff()));
+  return worst;
+}
+
+// A 300 mm object away from the origin, as patient coordinates are.
+Mesh sphere300() { return test::icosphere(150.0, 3, Vec3(120.0, -80.0, 310.0)); }
+
+struct Case {
+  MeshFormat format;
+  bool binary;
+  double tolerance;     // mm
+  bool keeps_order;     // vertex order survives the round trip
+};
+
+class IoRoundTrip : public ::testing::TestWithParam<Case> {};
+
+TEST_P(IoRoundTrip, GeometryAndTopologySurvive) {
+  const Case c = GetParam();
+  const Mesh mesh = sphere300();
+  MeshWriteOptions options;
+  options.binary = c.binary;
+  const std::vector<std::uint8_t> bytes = write_mesh(mesh, c.format, options);
+  EXPECT_EQ(sniff_mesh_format(bytes), c.format);
+
+  for (const auto& format : {std::optional<MeshFormat>(c.format), std::optional<MeshFormat>()}) {
+    const Mesh back = read_mesh(bytes, format);
+    ASSERT_EQ(back.num_faces(), mesh.num_faces());
+    ASSERT_EQ(back.num_vertices(), mesh.num_vertices());
+    EXPECT_LT(max_nearest_distance(mesh, back), c.tolerance);
+    EXPECT_LT(max_nearest_distance(back, mesh), c.tolerance);
+    // Relative change of volume and area: at most ~3x (2x) the positional error over the radius.
+    const double rel = 3.0 * c.tolerance / 150.0;
+    EXPECT_NEAR(signed_volume(back), signed_volume(mesh), rel * signed_volume(mesh));
+    EXPECT_NEAR(surface_area(back), surface_area(mesh), rel * surface_area(mesh));
+    if (c.keeps_order) {
+      EXPECT_LT((back.vertices - mesh.vertices).cwiseAbs().maxCoeff(), c.tolerance);
+      EXPECT_EQ(back.faces, mesh.faces);
+    }
+  }
+  // The in-process decoder (fuzzing path) agrees with the sandboxed one.
+  const Mesh a = read_mesh(bytes, c.format, {}, DecodeOptions{.sandboxed = false});
+  const Mesh b = read_mesh(bytes, c.format, {}, DecodeOptions{.sandboxed = true});
+  EXPECT_EQ(a.vertices, b.vertices);
+  EXPECT_EQ(a.faces, b.faces);
+}
+
+// float32 storage: ~3e-5 mm at 460 mm from the origin. Draco 16 bits: sqrt(3)/2 * 300/65535.
+INSTANTIATE_TEST_SUITE_P(
+    AllFormats, IoRoundTrip,
+    ::testing::Values(Case{MeshFormat::Ply, true, 1e-4, true}, Case{MeshFormat::Ply, false, 1e-4, true},
+                      Case{MeshFormat::Stl, true, 1e-4, false}, Case{MeshFormat::Stl, false, 1e-4, false},
+                      Case{MeshFormat::Obj, false, 1e-4, true}, Case{MeshFormat::Off, false, 1e-4, true},
+                      Case{MeshFormat::Draco, true, 0.01, false}),
+    [](const auto& info) {
+      return std::string(to_string(info.param.format)) + (info.param.binary ? "_binary" : "_ascii");
+    });
+
+TEST(IoDraco, DefaultBitsMeetTheTolerance) {
+  const Mesh mesh = sphere300();
+  const Mesh back = read_mesh(write_mesh(mesh, MeshFormat::Draco), MeshFormat::Draco);
+  const double err = std::max(max_nearest_distance(mesh, back), max_nearest_distance(back, mesh));
+  EXPECT_LT(err, 0.0041);  // theory sqrt(3)/2 * 300/(2^16 - 1) = 0.0040 mm
+  MeshWriteOptions coarse;
+  coarse.draco_position_bits = 11;
+  const Mesh rough = read_mesh(write_mesh(mesh, MeshFormat::Draco, coarse), MeshFormat::Draco);
+  const double err11 = max_nearest_distance(mesh, rough);
+  EXPECT_GT(err11, 0.01);
+  EXPECT_LT(err11, 0.127);
+}
+
+TEST(IoDraco, RejectsAbsurdOptions) {
+  const Mesh mesh = test::icosphere(1.0, 1);
+  for (auto [bits, speed] : {std::pair{0, 5}, std::pair{31, 5}, std::pair{16, 11}, std::pair{16, -1}}) {
+    MeshWriteOptions o;
+    o.draco_position_bits = bits;
+    o.draco_encoding_speed = speed;
+    try {
+      write_mesh(mesh, MeshFormat::Draco, o);
+      ADD_FAILURE() << "accepted bits " << bits << " speed " << speed;
+    } catch (const Error& e) {
+      EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
+    }
+  }
+  MeshWriteOptions fastest;  // speed 10 must stay Edgebreaker (much smaller than sequential)
+  fastest.draco_encoding_speed = fastest.draco_decoding_speed = 10;
+  const Mesh big = test::icosphere(100.0, 5);
+  EXPECT_LT(write_mesh(big, MeshFormat::Draco, fastest).size(), big.num_vertices() * 6);
+}
+
+TEST(IoFiles, WriteAndReadEveryExtension) {
+  const Mesh mesh = test::icosphere(20.0, 2);
+  const auto dir = test::temp_dir();
+  for (const char* ext : {".ply", ".stl", ".obj", ".off", ".drc"}) {
+    const auto path = dir / (std::string("mesh") + ext);
+    write_mesh_file(mesh, path);
+    const Mesh back = read_mesh_file(path);
+    EXPECT_EQ(back.num_faces(), mesh.num_faces()) << ext;
+    // Without a known extension the bytes are sniffed.
+    const auto renamed = dir / (std::string("mesh_") + (ext + 1) + ".bin");
+    std::filesystem::copy_file(path, renamed, std::filesystem::copy_options::overwrite_existing);
+    EXPECT_EQ(read_mesh_file(renamed).num_faces(), mesh.num_faces()) << ext;
+  }
+  EXPECT_THROW(write_mesh_file(mesh, dir / "mesh.xyz"), Error);
+  try {
+    read_mesh_file(dir / "missing.ply");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
+  }
+  InputLimits tiny;
+  tiny.max_input_bytes = 10;
+  try {
+    read_mesh_file(dir / "mesh.ply", tiny);
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::TooLarge);
+  }
+}
+
+TEST(IoFormats, NamesAndSniffing) {
+  EXPECT_EQ(mesh_format_from_name(".PLY"), MeshFormat::Ply);
+  EXPECT_EQ(mesh_format_from_name("draco"), MeshFormat::Draco);
+  EXPECT_EQ(mesh_format_from_name("drc"), MeshFormat::Draco);
+  EXPECT_EQ(mesh_format_from_path("a/b/c.Stl"), MeshFormat::Stl);
+  EXPECT_EQ(mesh_format_from_name("vtk"), std::nullopt);
+  auto bytes = [](std::string_view s) { return std::vector<std::uint8_t>(s.begin(), s.end()); };
+  EXPECT_EQ(sniff_mesh_format(bytes("# made by hand\nv 0 0 0\n")), MeshFormat::Obj);
+  EXPECT_EQ(sniff_mesh_format(bytes("OFF\n3 1 0\n")), MeshFormat::Off);
+  EXPECT_EQ(sniff_mesh_format(bytes("  solid x\n")), MeshFormat::Stl);
+  EXPECT_EQ(sniff_mesh_format(bytes("hello world")), std::nullopt);
+  // A binary STL whose header starts with "solid" is still binary by the size rule.
+  std::vector<std::uint8_t> stl(84 + 50, 0);
+  std::memcpy(stl.data(), "solid trap", 10);
+  stl[80] = 1;
+  EXPECT_EQ(sniff_mesh_format(stl), MeshFormat::Stl);
+}
+
+TEST(IoWrite, SanitizesInputAndKeepsNonManifoldFaces) {
+  Mesh bad = test::icosphere(1.0, 1);
+  bad.vertices(3, 1) = std::nan("");
+  EXPECT_THROW(write_mesh(bad, MeshFormat::Ply), Error);
+  Mesh out_of_range = test::icosphere(1.0, 1);
+  out_of_range.faces(2, 0) = static_cast<std::int32_t>(out_of_range.num_vertices());
+  EXPECT_THROW(write_mesh(out_of_range, MeshFormat::Obj), Error);
+  EXPECT_THROW(write_mesh(Mesh{}, MeshFormat::Stl), Error);
+
+  Mesh fin;  // three faces on one edge: OpenMesh would refuse the third without vertex copies
+  fin.vertices.resize(5, 3);
+  fin.vertices << 0, 0, 0, 1, 0, 0, 0.5, 1, 0, 0.5, -1, 0, 0.5, 0, 1;
+  fin.faces.resize(3, 3);
+  fin.faces << 0, 1, 2, 1, 0, 3, 0, 1, 4;
+  for (MeshFormat f : {MeshFormat::Ply, MeshFormat::Obj, MeshFormat::Off, MeshFormat::Stl, MeshFormat::Draco})
+    EXPECT_EQ(read_mesh(write_mesh(fin, f), f).num_faces(), 3u) << to_string(f);
+}
+
+TEST(IoWrite, CommentsLandInTheHeader) {
+  MeshWriteOptions o;
+  o.comment = "frame RAS\nsecond line";
+  const Mesh mesh = test::icosphere(1.0, 1);
+  const auto ply = write_mesh(mesh, MeshFormat::Ply, o);
+  const std::string head(ply.begin(), ply.begin() + 200);
+  EXPECT_NE(head.find("comment frame RAS second line\n"), std::string::npos);
+  EXPECT_EQ(read_mesh(ply, MeshFormat::Ply).num_faces(), mesh.num_faces());
+  const auto stl = write_mesh(mesh, MeshFormat::Stl, o);
+  EXPECT_EQ(std::string(stl.begin(), stl.begin() + 18), "medmesh: frame RAS");
+  const auto obj = write_mesh(mesh, MeshFormat::Obj, o);
+  EXPECT_EQ(std::string(obj.begin(), obj.begin() + 12), "# frame RAS ");
+}
+
+TEST(IoConcurrency, ParallelReadsAndWritesAgree) {
+  const Mesh mesh = test::icosphere(10.0, 3);
+  const auto ply = write_mesh(mesh, MeshFormat::Ply);
+  const auto obj = write_mesh(mesh, MeshFormat::Obj);
+  std::vector<std::thread> threads;
+  std::atomic<int> good{0};
+  for (int t = 0; t < 6; ++t)
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < 5; ++i) {
+        const Mesh m = read_mesh(t % 2 ? ply : obj, std::nullopt, {}, DecodeOptions{.sandboxed = t >= 4});
+        const auto again = write_mesh(m, t % 2 ? MeshFormat::Ply : MeshFormat::Obj);
+        if (m.faces == mesh.faces && again == (t % 2 ? ply : obj)) ++good;
+      }
+    });
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(good.load(), 30);
+}
+
+}  // namespace
+}  // namespace medmesh::io
