@@ -185,6 +185,11 @@ bool check_stl(Bytes bytes, const InputLimits& limits) {
       ++facets;
     check_counts(0, facets, limits, "ascii STL");
     if (facets == 0) throw Error(ErrorKind::Unusable, "ascii STL has no facets");
+    const std::size_t last = text.find_last_not_of(" \t\r\n");
+    const std::size_t line = text.find_last_of('\n', last);
+    const std::string_view tail = text.substr(line == std::string_view::npos ? 0 : line + 1);
+    if (tail.substr(tail.find_first_not_of(" \t"), 8) != "endsolid")
+      throw Error(ErrorKind::InvalidInput, "ascii STL is truncated (no final 'endsolid')");
     return false;
   }
   if (bytes.size() < 84)

@@ -1,0 +1,172 @@
+// A corpus of malformed inputs (truncated, garbage, empty, lying headers for every format): each
+// gives a medmesh::Error of a sensible kind, in-process and sandboxed, never a crash. The corpus
+// is generated here (tests/fixtures/malformed/README.md); MEDMESH_DUMP_MALFORMED=dir writes it out
+// as a fuzzing seed corpus.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+
+#include "medmesh/error.hpp"
+#include "medmesh/io/mesh_io.hpp"
+#include "test_support.hpp"
+
+namespace medmesh::io {
+namespace {
+
+using Bytes = std::vector<std::uint8_t>;
+
+Bytes text(std::string_view s) { return Bytes(s.begin(), s.end()); }
+Bytes truncate(Bytes b, double fraction) {
+  b.resize(static_cast<std::size_t>(static_cast<double>(b.size()) * fraction));
+  return b;
+}
+void put_u32(Bytes& b, std::size_t at, std::uint32_t v) { std::memcpy(b.data() + at, &v, 4); }
+
+struct Malformed {
+  std::string name;
+  Bytes bytes;
+  std::optional<MeshFormat> format;  // nullopt: sniffed
+  std::optional<ErrorKind> kind;     // nullopt: any Error
+  bool may_decode = false;           // hostile but decodable: then the result must be sane
+};
+
+std::vector<Malformed> corpus() {
+  const Mesh tet = test::icosphere(1.0, 0);
+  const Bytes ply_bin = write_mesh(tet, MeshFormat::Ply);
+  MeshWriteOptions ascii;
+  ascii.binary = false;
+  const Bytes ply_txt = write_mesh(tet, MeshFormat::Ply, ascii);
+  const Bytes stl_bin = write_mesh(tet, MeshFormat::Stl);
+  const Bytes stl_txt = write_mesh(tet, MeshFormat::Stl, ascii);
+  const Bytes obj = write_mesh(tet, MeshFormat::Obj);
+  const Bytes off = write_mesh(tet, MeshFormat::Off);
+  const Bytes drc = write_mesh(tet, MeshFormat::Draco);
+  Bytes garbage(512);
+  for (std::size_t i = 0; i < garbage.size(); ++i) garbage[i] = static_cast<std::uint8_t>((i * 7919 + 13) % 251);
+
+  std::vector<Malformed> c;
+  c.push_back({"empty", {}, std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"empty_as_ply", {}, MeshFormat::Ply, ErrorKind::InvalidInput});
+  c.push_back({"garbage_sniffed", garbage, std::nullopt, ErrorKind::UnsupportedFormat});
+  for (MeshFormat f : {MeshFormat::Ply, MeshFormat::Obj, MeshFormat::Stl, MeshFormat::Off, MeshFormat::Draco})
+    c.push_back({std::string("garbage_as_") + to_string(f), garbage, f, std::nullopt});
+
+  // PLY
+  c.push_back({"ply_binary_truncated", truncate(ply_bin, 0.8), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"ply_ascii_truncated", truncate(ply_txt, 0.6), std::nullopt, std::nullopt});
+  c.push_back({"ply_header_only", text("ply\nformat binary_little_endian 1.0\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"ply_billion_faces",
+               text("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                    "property float y\nproperty float z\nelement face 1000000000\n"
+                    "property list uchar int vertex_indices\nend_header\n"),
+               std::nullopt, ErrorKind::TooLarge});
+  c.push_back({"ply_lying_counts_under_limits",
+               text("ply\nformat binary_little_endian 1.0\nelement vertex 1000000\nproperty float x\n"
+                    "property float y\nproperty float z\nelement face 2000000\n"
+                    "property list uchar int vertex_indices\nend_header\n\x01\x02\x03"),
+               std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"ply_4e9_vertices",
+               text("ply\nformat ascii 1.0\nelement vertex 4000000000\nproperty double x\nend_header\n"),
+               std::nullopt, ErrorKind::TooLarge});
+  c.push_back({"ply_negative_count",
+               text("ply\nformat ascii 1.0\nelement vertex -5\nproperty float x\nend_header\n"),
+               std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"ply_bad_type",
+               text("ply\nformat ascii 1.0\nelement vertex 1\nproperty quaternion x\nend_header\n0\n"),
+               std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"ply_no_faces",
+               text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                    "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n"),
+               std::nullopt, ErrorKind::Unusable});
+  c.push_back({"ply_face_index_out_of_range",
+               text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                    "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                    "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"),
+               std::nullopt, std::nullopt});
+
+  // STL
+  c.push_back({"stl_binary_truncated", truncate(stl_bin, 0.9), MeshFormat::Stl, ErrorKind::InvalidInput});
+  Bytes stl_lying = stl_bin;
+  put_u32(stl_lying, 80, 1u << 30);
+  c.push_back({"stl_binary_lying_count", stl_lying, MeshFormat::Stl, ErrorKind::InvalidInput});
+  Bytes stl_zero(84, 0);
+  c.push_back({"stl_binary_zero_triangles", stl_zero, MeshFormat::Stl, ErrorKind::Unusable});
+  c.push_back({"stl_short", text("xyz"), MeshFormat::Stl, ErrorKind::InvalidInput});
+  c.push_back({"stl_ascii_truncated", truncate(stl_txt, 0.5), std::nullopt, std::nullopt});
+  c.push_back({"stl_ascii_no_facets", text("solid empty\nendsolid empty\n"), std::nullopt, ErrorKind::Unusable});
+  c.push_back({"stl_ascii_nan", text("solid n\nfacet normal 0 0 1\nouter loop\nvertex nan 0 0\n"
+                                     "vertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid n\n"),
+               std::nullopt, std::nullopt, true});
+
+  // OBJ
+  c.push_back({"obj_index_out_of_range", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"obj_index_zero", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"obj_negative_too_far", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"obj_texcoord_missing", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/2 3/3\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"obj_no_faces", text("v 0 0 0\nv 1 0 0\n"), std::nullopt, ErrorKind::Unusable});
+  c.push_back({"obj_two_vertex_face", text("v 0 0 0\nv 1 0 0\nf 1 2\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"obj_mtllib_dev_zero", text("mtllib /dev/zero\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), std::nullopt, std::nullopt, true});
+  c.push_back({"obj_truncated", truncate(obj, 0.7), MeshFormat::Obj, std::nullopt});
+
+  // OFF
+  c.push_back({"off_truncated", truncate(off, 0.5), MeshFormat::Off, std::nullopt});
+  c.push_back({"off_lying_counts", text("OFF\n100000 200000 0\n0 0 0\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"off_huge_counts", text("OFF\n4000000000 1 0\n"), std::nullopt, ErrorKind::TooLarge});
+  c.push_back({"off_binary", text("OFF BINARY\n3 1 0\n\x01\x02\x03\x04"), std::nullopt, ErrorKind::UnsupportedFormat});
+  c.push_back({"off_no_counts", text("OFF\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"off_bad_index", text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n"), std::nullopt, std::nullopt});
+
+  // Draco
+  c.push_back({"drc_magic_only", text("DRACO"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"drc_truncated", truncate(drc, 0.6), std::nullopt, std::nullopt});
+  Bytes drc_flipped = drc;
+  for (std::size_t i = 11; i < drc_flipped.size(); i += 3) drc_flipped[i] ^= 0x5a;
+  c.push_back({"drc_corrupt_body", drc_flipped, std::nullopt, std::nullopt});
+  Bytes drc_version = drc;
+  drc_version[5] = 9;
+  c.push_back({"drc_future_version", drc_version, std::nullopt, std::nullopt});
+  return c;
+}
+
+void expect_error(const Malformed& m, bool sandboxed) {
+  SCOPED_TRACE(m.name + (sandboxed ? " (sandboxed)" : " (in process)"));
+  try {
+    const Mesh mesh = read_mesh(m.bytes, m.format, {}, DecodeOptions{.sandboxed = sandboxed});
+    if (!m.may_decode) {
+      ADD_FAILURE() << "decoded " << mesh.num_faces() << " faces from malformed input";
+    } else {
+      EXPECT_TRUE(mesh.vertices.allFinite());
+      EXPECT_GE(mesh.faces.minCoeff(), 0);
+      EXPECT_LT(mesh.faces.maxCoeff(), static_cast<std::int32_t>(mesh.num_vertices()));
+    }
+  } catch (const Error& e) {
+    EXPECT_FALSE(std::string(e.what()).empty());
+    if (m.kind) {
+      EXPECT_EQ(e.kind(), *m.kind) << e.what();
+    }
+  }
+}
+
+TEST(IoMalformed, EveryCaseGivesAnError) {
+  const auto cases = corpus();
+  for (const Malformed& m : cases) expect_error(m, false);
+}
+
+TEST(IoMalformed, EveryCaseGivesAnErrorSandboxed) {
+  const auto cases = corpus();
+  for (const Malformed& m : cases) expect_error(m, true);
+}
+
+TEST(IoMalformed, DumpCorpusWhenAsked) {
+  const char* dir = std::getenv("MEDMESH_DUMP_MALFORMED");
+  if (!dir) GTEST_SKIP() << "set MEDMESH_DUMP_MALFORMED=dir to write the corpus as fuzz seeds";
+  std::filesystem::create_directories(dir);
+  for (const Malformed& m : corpus()) {
+    std::ofstream out(std::filesystem::path(dir) / m.name, std::ios::binary);
+    out.write(reinterpret_cast<const char*>(m.bytes.data()), static_cast<std::streamsize>(m.bytes.size()));
+  }
+}
+
+}  // namespace
+}  // namespace medmesh::io

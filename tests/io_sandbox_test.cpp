@@ -1,0 +1,146 @@
+// The sandboxed decode: a Draco bomb (header claiming 715M faces; the decoder of libdraco 1.5.5
+// allocates tens of GB for it, like the 61-byte PoC of google/draco#1169) fails within seconds
+// while this process stays small; timeouts, crashes and child errors come back as Errors.
+// AddressSanitizer cannot run under RLIMIT_AS (its shadow memory reserves terabytes of address
+// space), so the memory-capped cases skip in ASan builds (sandbox_caps_memory() is false there).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <csignal>
+#include <fstream>
+#include <thread>
+
+#include "medmesh/error.hpp"
+#include "medmesh/io/mesh_io.hpp"
+#include "medmesh/io/sandboxed_decode.hpp"
+#include "test_support.hpp"
+
+namespace medmesh::io {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Peak resident set of this process (VmHWM), bytes.
+std::uint64_t peak_rss() {
+  std::ifstream status("/proc/self/status");
+  std::string key;
+  std::uint64_t kb = 0;
+  while (status >> key)
+    if (key == "VmHWM:") return (status >> kb, kb * 1024);
+  return 0;
+}
+
+void append_varint(std::vector<std::uint8_t>& out, std::uint64_t v) {
+  do {
+    out.push_back(static_cast<std::uint8_t>((v & 0x7f) | (v > 0x7f ? 0x80 : 0)));
+    v >>= 7;
+  } while (v);
+}
+
+// A valid Edgebreaker tetrahedron whose connectivity header is rewritten to claim 715,827,882
+// faces and encoded symbols (the most Draco 1.5.5 accepts): the decoder sizes its corner table
+// from these counts before it reads a single symbol.
+std::vector<std::uint8_t> draco_bomb() {
+  const auto tet = write_mesh(test::icosphere(1.0, 0), MeshFormat::Draco);
+  // "DRACO", version 2.2, mesh, Edgebreaker, flags(2), traversal type, then varints:
+  // vertices, faces, attribute-data count (byte), symbols, split symbols.
+  std::size_t at = 12;
+  auto skip_varint = [&] {
+    while (tet.at(at) & 0x80) ++at;
+    ++at;
+  };
+  skip_varint();  // vertices
+  skip_varint();  // faces
+  const std::uint8_t attribute_data = tet.at(at++);
+  skip_varint();  // symbols
+  skip_varint();  // split symbols
+  std::vector<std::uint8_t> bomb(tet.begin(), tet.begin() + 12);
+  const std::uint64_t faces = 715'827'882;
+  append_varint(bomb, 1'000'000);
+  append_varint(bomb, faces);
+  bomb.push_back(attribute_data);
+  append_varint(bomb, faces);
+  append_varint(bomb, 0);
+  bomb.insert(bomb.end(), tet.begin() + static_cast<std::ptrdiff_t>(at), tet.end());
+  return bomb;
+}
+
+TEST(IoSandbox, DracoBombFailsFastAndSmall) {
+  if (!sandbox_caps_memory()) GTEST_SKIP() << "RLIMIT_AS is not applied under AddressSanitizer";
+  const auto bomb = draco_bomb();
+  ASSERT_LT(bomb.size(), 200u);
+  InputLimits limits;
+  limits.max_decode_memory_bytes = 512ull << 20;
+  const auto start = Clock::now();
+  try {
+    read_mesh(bomb, std::nullopt, limits);
+    ADD_FAILURE() << "the bomb decoded";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::TooLarge) << e.what();
+    EXPECT_NE(std::string(e.what()).find("memory"), std::string::npos) << e.what();
+  }
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - start).count(), 5.0);
+  EXPECT_LT(peak_rss(), 300ull << 20);
+}
+
+TEST(IoSandbox, TimeoutKillsTheChild) {
+  InputLimits limits;
+  limits.decode_timeout_seconds = 0.5;
+  const auto start = Clock::now();
+  try {
+    sandboxed_decode([]() -> Mesh { for (;;) std::this_thread::sleep_for(std::chrono::seconds(1)); },
+                     limits, "test");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::TooLarge);
+    EXPECT_NE(std::string(e.what()).find("wall-clock"), std::string::npos) << e.what();
+  }
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - start).count(), 3.0);
+}
+
+TEST(IoSandbox, CrashesBecomeInvalidInput) {
+  for (int sig : {SIGSEGV, SIGABRT}) {
+    try {
+      sandboxed_decode([sig]() -> Mesh { std::raise(sig); return {}; }, {}, "test");
+      ADD_FAILURE();
+    } catch (const Error& e) {
+      EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
+      EXPECT_NE(std::string(e.what()).find("signal"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(IoSandbox, OutOfMemoryBecomesTooLarge) {
+  if (!sandbox_caps_memory()) GTEST_SKIP() << "RLIMIT_AS is not applied under AddressSanitizer";
+  InputLimits limits;
+  limits.max_decode_memory_bytes = 256ull << 20;
+  try {
+    sandboxed_decode([]() -> Mesh { std::vector<char> huge(1ull << 32, 1); return {}; }, limits, "test");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::TooLarge) << e.what();
+  }
+}
+
+TEST(IoSandbox, ChildErrorsKeepKindAndMessage) {
+  try {
+    sandboxed_decode([]() -> Mesh { throw Error(ErrorKind::Unusable, "nothing to see"); }, {}, "test");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::Unusable);
+    EXPECT_STREQ(e.what(), "nothing to see");
+  }
+}
+
+TEST(IoSandbox, LargeMeshCrossesThePipeIntact) {
+  const Mesh mesh = test::icosphere(50.0, 6);  // 40962 vertices: far more than a pipe buffer
+  const Mesh back = sandboxed_decode([&] { return mesh; }, {}, "test");
+  EXPECT_EQ(back.vertices, mesh.vertices);
+  EXPECT_EQ(back.faces, mesh.faces);
+  InputLimits small;
+  small.max_faces = 1000;
+  EXPECT_THROW(sandboxed_decode([&] { return mesh; }, small, "test"), Error);
+}
+
+}  // namespace
+}  // namespace medmesh::io
