@@ -27,4 +27,16 @@ MaskVolume read_volume_file(const std::filesystem::path& path, const InputLimits
 // uint8 when they fit, else int16/int32. An LPS volume is converted to RAS on write.
 void write_nifti_file(const MaskVolume& volume, const std::filesystem::path& path);
 
+// Full control of the stored header, for tests and the synthetic-data generator.
+struct NiftiWriteOptions {
+  std::optional<VoxelType> type;  // nullopt: smallest of uint8/int16/int32 holding the labels
+  bool sform = true;              // sform_code 1 (scanner) with the affine
+  bool qform = true;              // qform_code 1 with the affine's rotation (shear is lost)
+  int version = 1;                // 1: NIfTI-1 (348-byte header), 2: NIfTI-2 (540 bytes)
+  double scl_slope = 0.0;         // 0: no scaling; else stored = (label - scl_inter) / scl_slope
+  double scl_inter = 0.0;
+};
+void write_nifti_file(const MaskVolume& volume, const std::filesystem::path& path,
+                      const NiftiWriteOptions& options);
+
 }  // namespace medmesh::io

@@ -1,0 +1,50 @@
+#pragma once
+// Shared by the NIfTI and NRRD readers (not part of the public API): typed voxel buffers to int32
+// labels, and the per-format entry points behind read_volume.
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "medmesh/error.hpp"
+#include "medmesh/limits.hpp"
+#include "medmesh/volume/mask_volume.hpp"
+
+namespace medmesh::io::detail {
+
+// Rounds (optionally scaled) voxel values to labels: NaN counts as background, values that do not
+// fit int32 are lying input. slope == 0 means "no scaling" (NIfTI convention).
+template <class T>
+void convert_labels(const void* data, std::size_t count, double slope, double inter,
+                    std::vector<std::int32_t>& out, const char* what) {
+  out.resize(count);
+  const bool scaled = slope != 0 && std::isfinite(slope) && std::isfinite(inter) && !(slope == 1 && inter == 0);
+  const auto* src = static_cast<const unsigned char*>(data);
+  for (std::size_t n = 0; n < count; ++n) {
+    T raw;
+    std::memcpy(&raw, src + n * sizeof(T), sizeof(T));  // data may be unaligned
+    if constexpr (std::is_integral_v<T> && sizeof(T) <= 2) {
+      if (!scaled) { out[n] = static_cast<std::int32_t>(raw); continue; }
+    }
+    double v = static_cast<double>(raw);
+    if (scaled) v = v * slope + inter;
+    if (std::isnan(v)) { out[n] = 0; continue; }
+    v = std::nearbyint(v);
+    if (!(v >= std::numeric_limits<std::int32_t>::min() && v <= std::numeric_limits<std::int32_t>::max()))
+      throw Error(ErrorKind::InvalidInput, std::string(what) + ": voxel value does not fit an int32 label");
+    out[n] = static_cast<std::int32_t>(v);
+  }
+}
+
+// a * b with overflow detection (header dimensions are untrusted).
+inline bool checked_mul(std::uint64_t a, std::uint64_t b, std::uint64_t& out) {
+  return !__builtin_mul_overflow(a, b, &out);
+}
+
+MaskVolume read_nifti(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+
+}  // namespace medmesh::io::detail

@@ -1,0 +1,289 @@
+// Volume decoding: NIfTI-1/-2 round trips for every label type, sform/qform/pixdim geometry,
+// NRRD raw/gzip/4-D segmentations in LPS, and refusal of lying, truncated or oversized input.
+#include <gtest/gtest.h>
+#include <zlib.h>
+
+#include <cstring>
+#include <fstream>
+#include <random>
+
+#include "medmesh/error.hpp"
+#include "medmesh/volume/volume_io.hpp"
+#include "test_support.hpp"
+
+namespace {
+using medmesh::ErrorKind;
+using medmesh::MaskVolume;
+using medmesh::VoxelType;
+using medmesh::io::NiftiWriteOptions;
+
+std::vector<std::uint8_t> file_bytes(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+std::vector<std::uint8_t> gzip(std::span<const std::uint8_t> data) {
+  z_stream zs{};
+  deflateInit2(&zs, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY);
+  std::vector<std::uint8_t> out(deflateBound(&zs, static_cast<uLong>(data.size())) + 64);
+  zs.next_in = const_cast<Bytef*>(data.data());
+  zs.avail_in = static_cast<uInt>(data.size());
+  zs.next_out = out.data();
+  zs.avail_out = static_cast<uInt>(out.size());
+  deflate(&zs, Z_FINISH);
+  out.resize(zs.total_out);
+  deflateEnd(&zs);
+  return out;
+}
+
+template <class F>
+ErrorKind kind_of(F&& f) {
+  try {
+    f();
+  } catch (const medmesh::Error& e) {
+    return e.kind();
+  }
+  return ErrorKind::Internal;  // "no error" shows up as an unexpected kind
+}
+
+Eigen::Matrix4d oblique_affine() {
+  Eigen::Matrix4d a = Eigen::Matrix4d::Identity();
+  a.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix() *
+                            Eigen::Vector3d(0.8, 0.9, 2.5).asDiagonal();
+  a.block<3, 1>(0, 3) << -100.5, 20.25, 33.0;
+  return a;
+}
+
+MaskVolume test_volume(std::int32_t max_label) {
+  MaskVolume v;
+  v.dims = {7, 5, 4};
+  v.voxel_to_world = oblique_affine();
+  v.frame = medmesh::WorldFrame::RAS;
+  v.labels.resize(v.num_voxels());
+  for (std::size_t n = 0; n < v.labels.size(); ++n) v.labels[n] = static_cast<std::int32_t>((n * 7919) % (max_label + 1));
+  return v;
+}
+
+TEST(NiftiIo, RoundTripsEveryLabelTypeAsNiiAndNiiGz) {
+  const struct { VoxelType type; std::int32_t max; } cases[] = {
+      {VoxelType::UInt8, 255}, {VoxelType::Int16, 32000}, {VoxelType::UInt16, 65535},
+      {VoxelType::Int32, 2000000}, {VoxelType::Float32, 1000}};
+  for (const auto& c : cases)
+    for (const char* ext : {".nii", ".nii.gz"}) {
+      SCOPED_TRACE(std::string(medmesh::to_string(c.type)) + ext);
+      const MaskVolume v = test_volume(c.max);
+      const auto path = medmesh::test::temp_dir() / (std::string("rt_") + medmesh::to_string(c.type) + ext);
+      NiftiWriteOptions o;
+      o.type = c.type;
+      medmesh::io::write_nifti_file(v, path, o);
+      const MaskVolume r = medmesh::io::read_volume_file(path);
+      EXPECT_EQ(r.dims, v.dims);
+      EXPECT_EQ(r.labels, v.labels);
+      EXPECT_EQ(r.source_type, c.type);
+      EXPECT_EQ(r.frame, medmesh::WorldFrame::RAS);
+      EXPECT_LT((r.voxel_to_world - v.voxel_to_world).cwiseAbs().maxCoeff(), 1e-4);  // sform holds floats
+    }
+}
+
+TEST(NiftiIo, WorldCoordinatesOfAVoxelCentreFollowSformThenQformThenPixdim) {
+  const MaskVolume v = test_volume(3);
+  const Eigen::Vector4d voxel(3, 2, 1, 1);
+  const Eigen::Vector3d expected = (v.voxel_to_world * voxel).head<3>();
+  for (int mode = 0; mode < 3; ++mode) {
+    NiftiWriteOptions o;
+    o.sform = mode == 0;
+    o.qform = mode <= 1;
+    const auto path = medmesh::test::temp_dir() / ("geom" + std::to_string(mode) + ".nii");
+    medmesh::io::write_nifti_file(v, path, o);
+    const MaskVolume r = medmesh::io::read_volume_file(path);
+    const Eigen::Vector3d world = (r.voxel_to_world * voxel).head<3>();
+    if (mode < 2) {
+      EXPECT_LT((world - expected).norm(), 1e-3) << "mode " << mode;  // sform, or qform (rotation + offset)
+    } else {
+      EXPECT_LT((world - Eigen::Vector3d(3 * 0.8, 2 * 0.9, 1 * 2.5)).norm(), 1e-5);  // pixdim only
+    }
+    EXPECT_NEAR(r.spacing()[2], 2.5, 1e-5);
+    EXPECT_EQ(r.slice_axis(), 2);
+  }
+}
+
+TEST(NiftiIo, ReadsNifti2AndScaledFloatLabels) {
+  const MaskVolume v = test_volume(9);
+  NiftiWriteOptions o;
+  o.version = 2;
+  const auto p2 = medmesh::test::temp_dir() / "v2.nii.gz";
+  medmesh::io::write_nifti_file(v, p2, o);
+  std::vector<std::uint8_t> raw(540);
+  gzFile gz = gzopen(p2.c_str(), "rb");
+  ASSERT_EQ(gzread(gz, raw.data(), 540), 540);
+  gzclose(gz);
+  std::int32_t sizeof_hdr;
+  std::memcpy(&sizeof_hdr, raw.data(), 4);
+  EXPECT_EQ(sizeof_hdr, 540);  // really NIfTI-2
+  const MaskVolume r2 = medmesh::io::read_volume_file(p2);
+  EXPECT_EQ(r2.labels, v.labels);
+  EXPECT_LT((r2.voxel_to_world - v.voxel_to_world).cwiseAbs().maxCoeff(), 1e-9);  // doubles in NIfTI-2
+
+  NiftiWriteOptions s;
+  s.type = VoxelType::Float32;
+  s.scl_slope = 0.5;
+  s.scl_inter = 1.0;
+  const auto ps = medmesh::test::temp_dir() / "scaled.nii";
+  medmesh::io::write_nifti_file(v, ps, s);
+  EXPECT_EQ(medmesh::io::read_volume_file(ps).labels, v.labels);
+}
+
+TEST(NiftiIo, LpsVolumeIsWrittenAsRas) {
+  MaskVolume v = test_volume(1);
+  v.frame = medmesh::WorldFrame::LPS;
+  const auto path = medmesh::test::temp_dir() / "lps.nii";
+  medmesh::io::write_nifti_file(v, path);
+  const MaskVolume r = medmesh::io::read_volume_file(path);
+  Eigen::Matrix4d ras = v.voxel_to_world;
+  ras.row(0) *= -1;
+  ras.row(1) *= -1;
+  EXPECT_LT((r.voxel_to_world - ras).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+TEST(NiftiIo, RefusesLyingTruncatedOversizedAndGarbageInput) {
+  const MaskVolume v = test_volume(1);
+  const auto path = medmesh::test::temp_dir() / "base.nii";
+  medmesh::io::write_nifti_file(v, path);
+  const std::vector<std::uint8_t> good = file_bytes(path);
+  using medmesh::io::read_volume;
+  using medmesh::io::VolumeFormat;
+  EXPECT_NO_THROW(read_volume(good, VolumeFormat::Nifti));
+
+  // dim[1..3] (int16 at byte 42) = 10000 each: 10^12 voxels, refused from the header.
+  std::vector<std::uint8_t> huge = good;
+  const std::int16_t d = 10000;
+  for (int a = 1; a <= 3; ++a) std::memcpy(huge.data() + 40 + 2 * a, &d, 2);
+  EXPECT_EQ(kind_of([&] { read_volume(huge, VolumeFormat::Nifti); }), ErrorKind::TooLarge);
+  EXPECT_EQ(kind_of([&] { read_volume(gzip(huge), VolumeFormat::NiftiGz); }), ErrorKind::TooLarge);
+
+  // A 4-D image with two volumes.
+  std::vector<std::uint8_t> four = good;
+  const std::int16_t four_d[2] = {4, 2};
+  std::memcpy(four.data() + 40, &four_d[0], 2);
+  std::memcpy(four.data() + 48, &four_d[1], 2);
+  EXPECT_EQ(kind_of([&] { read_volume(four, VolumeFormat::Nifti); }), ErrorKind::UnsupportedFormat);
+
+  const std::vector<std::uint8_t> truncated(good.begin(), good.end() - 10);
+  EXPECT_EQ(kind_of([&] { read_volume(truncated, VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+  std::vector<std::uint8_t> gz_cut = gzip(good);
+  gz_cut.resize(gz_cut.size() / 2);
+  EXPECT_EQ(kind_of([&] { read_volume(gz_cut, VolumeFormat::NiftiGz); }), ErrorKind::InvalidInput);
+  const std::vector<std::uint8_t> header_only(good.begin(), good.begin() + 200);
+  EXPECT_EQ(kind_of([&] { read_volume(header_only, VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+
+  std::mt19937 rng(7);
+  std::vector<std::uint8_t> garbage(4096);
+  for (auto& b : garbage) b = static_cast<std::uint8_t>(rng());
+  EXPECT_NE(kind_of([&] { read_volume(garbage, VolumeFormat::Nifti); }), ErrorKind::Internal);
+  EXPECT_EQ(kind_of([&] { read_volume(garbage, std::nullopt); }), ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(kind_of([&] { read_volume({}, VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+  medmesh::InputLimits tiny;
+  tiny.max_input_bytes = 100;
+  EXPECT_EQ(kind_of([&] { read_volume(good, VolumeFormat::Nifti, tiny); }), ErrorKind::TooLarge);
+}
+
+TEST(NiftiIo, GzipBombIsRefusedBeforeInflating) {
+  // 256^3 zeros compress to a few kB; a 1 MiB decompression cap must refuse it from the header,
+  // and a header claiming a small image inflates no further than that image.
+  MaskVolume v;
+  v.dims = {256, 256, 256};
+  v.labels.assign(v.num_voxels(), 0);
+  v.labels[0] = 1;
+  const auto path = medmesh::test::temp_dir() / "bomb.nii.gz";
+  medmesh::io::write_nifti_file(v, path);
+  const std::vector<std::uint8_t> bomb = file_bytes(path);
+  EXPECT_LT(bomb.size(), 200000u);
+  medmesh::InputLimits limits;
+  limits.max_decompressed_bytes = 1u << 20;
+  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(bomb, std::nullopt, limits); }), ErrorKind::TooLarge);
+
+  MaskVolume small = test_volume(1);
+  const auto small_path = medmesh::test::temp_dir() / "small.nii";
+  medmesh::io::write_nifti_file(small, small_path);
+  std::vector<std::uint8_t> padded = file_bytes(small_path);
+  padded.resize(padded.size() + (64u << 20), 0);  // 64 MiB of trailing zeros after the data
+  const MaskVolume r = medmesh::io::read_volume(gzip(padded), std::nullopt, limits);
+  EXPECT_EQ(r.labels, small.labels);
+}
+
+std::vector<std::uint8_t> nrrd_bytes(const std::string& header, std::span<const std::uint8_t> data) {
+  std::vector<std::uint8_t> out(header.begin(), header.end());
+  out.insert(out.end(), data.begin(), data.end());
+  return out;
+}
+
+TEST(NrrdIo, RawAndGzipWithSpaceDirectionsInLps) {
+  std::vector<std::uint8_t> data(4 * 3 * 2);
+  for (std::size_t n = 0; n < data.size(); ++n) data[n] = static_cast<std::uint8_t>(n % 3);
+  const std::string fields =
+      "type: unsigned char\ndimension: 3\nspace: left-posterior-superior\nsizes: 4 3 2\n"
+      "space directions: (0.5,0,0) (0,0.6,0) (0,0.1,3)\nkinds: domain domain domain\nendian: little\n"
+      "space origin: (10,-20,30)\n";
+  for (const bool gz : {false, true}) {
+    const auto bytes = gz ? nrrd_bytes("NRRD0004\n" + fields + "encoding: gzip\n\n", gzip(data))
+                          : nrrd_bytes("NRRD0004\n" + fields + "encoding: raw\n\n", data);
+    const MaskVolume v = medmesh::io::read_volume(bytes, medmesh::io::VolumeFormat::Nrrd);
+    EXPECT_EQ(v.frame, medmesh::WorldFrame::LPS);
+    EXPECT_EQ(v.dims, (std::array<std::int64_t, 3>{4, 3, 2}));
+    EXPECT_EQ(v.labels, std::vector<std::int32_t>(data.begin(), data.end()));
+    const Eigen::Vector3d centre = (v.voxel_to_world * Eigen::Vector4d(1, 2, 1, 1)).head<3>();
+    EXPECT_LT((centre - Eigen::Vector3d(10.5, -18.7, 33.0)).norm(), 1e-12);
+    EXPECT_EQ(v.slice_axis(), 2);
+  }
+  // RAS files come out in LPS: x and y negated.
+  const std::string ras = "NRRD0004\ntype: short\ndimension: 3\nspace: right-anterior-superior\nsizes: 2 2 1\n"
+                          "space directions: (1,0,0) (0,1,0) (0,0,1)\nendian: little\nencoding: raw\n"
+                          "space origin: (1,2,3)\n\n";
+  const std::int16_t sdata[4] = {0, 5, 0, 5};
+  const MaskVolume r = medmesh::io::read_volume(
+      nrrd_bytes(ras, {reinterpret_cast<const std::uint8_t*>(sdata), sizeof sdata}), std::nullopt);
+  EXPECT_EQ(r.source_type, VoxelType::Int16);
+  EXPECT_EQ(r.labels, (std::vector<std::int32_t>{0, 5, 0, 5}));
+  EXPECT_LT((r.voxel_to_world.col(3).head<3>() - Eigen::Vector3d(-1, -2, 3)).norm(), 1e-12);
+  EXPECT_LT((r.voxel_to_world.col(0).head<3>() - Eigen::Vector3d(-1, 0, 0)).norm(), 1e-12);
+}
+
+TEST(NrrdIo, SegNrrdLayersAreMergedOrRefusedWhenOverlapping) {
+  // Slicer's 4-D layout: list axis first (no space direction), 2 layers over 2x2x1 voxels.
+  const std::string header =
+      "NRRD0004\ntype: unsigned char\ndimension: 4\nspace: left-posterior-superior\nsizes: 2 2 2 1\n"
+      "space directions: none (1,0,0) (0,1,0) (0,0,1)\nkinds: list domain domain domain\nencoding: raw\n"
+      "space origin: (0,0,0)\nSegment0_ID:=a\nSegment0_Layer:=0\nSegment0_LabelValue:=1\n\n";
+  const std::uint8_t distinct[8] = {1, 0, 0, 1, 0, 0, 1, 0};  // layer 0 label 1, layer 1 label 1
+  const MaskVolume v = medmesh::io::read_volume(nrrd_bytes(header, distinct), std::nullopt);
+  EXPECT_EQ(v.dims, (std::array<std::int64_t, 3>{2, 2, 1}));
+  EXPECT_EQ(v.labels, (std::vector<std::int32_t>{1, 2, 0, 1}));  // layer 1 shifted above layer 0
+  const std::uint8_t overlap[8] = {1, 1, 0, 0, 0, 0, 0, 0};
+  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(nrrd_bytes(header, overlap), std::nullopt); }),
+            ErrorKind::Unusable);
+}
+
+TEST(NrrdIo, RefusesLyingTruncatedDetachedAndUnknownSpaces) {
+  const auto read = [](const std::string& header, std::size_t data_bytes) {
+    const std::vector<std::uint8_t> data(data_bytes, 1);
+    return medmesh::io::read_volume(nrrd_bytes(header, data), medmesh::io::VolumeFormat::Nrrd);
+  };
+  const std::string base = "NRRD0004\ntype: unsigned char\ndimension: 3\nspace: left-posterior-superior\n"
+                           "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\n";
+  EXPECT_NO_THROW(read(base + "sizes: 4 4 4\n\n", 64));
+  EXPECT_EQ(kind_of([&] { read(base + "sizes: 4 4 4\n\n", 63); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { read(base + "sizes: 10000 10000 10000\n\n", 64); }), ErrorKind::TooLarge);
+  EXPECT_EQ(kind_of([&] { read(base + "sizes: 4 4 4\ndata file: /etc/passwd\n\n", 0); }),
+            ErrorKind::UnsupportedFormat);
+  const std::string scanner = "NRRD0004\ntype: unsigned char\ndimension: 3\nspace: scanner-xyz\n"
+                              "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\nsizes: 2 2 2\n\n";
+  EXPECT_EQ(kind_of([&] { read(scanner, 8); }), ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(kind_of([&] { read("NRRD0004\nthis is not a header\n\n", 8); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { read("NRRD0004\ntype: unsigned char\n", 0); }), ErrorKind::InvalidInput);
+  const std::string gz = base + "sizes: 4 4 4\n\n";
+  std::vector<std::uint8_t> bad(gz.begin(), gz.end());
+  bad[bad.size() - 20] = 'Z';  // corrupt the header keys
+  EXPECT_NE(kind_of([&] { medmesh::io::read_volume(bad, std::nullopt); }), ErrorKind::Internal);
+}
+
+}  // namespace
