@@ -154,7 +154,9 @@ TEST(CotangentWeights, SliverAndDegenerateTrianglesGiveFiniteClampedWeights) {
       EXPECT_LE(w[e], 1.0);
       sum += w[e];
     }
-    if (!topo.vertex_vertices.row(v).empty()) EXPECT_NEAR(sum, 1.0, 1e-12) << "vertex " << v;
+    if (!topo.vertex_vertices.row(v).empty()) {
+      EXPECT_NEAR(sum, 1.0, 1e-12) << "vertex " << v;
+    }
   }
   LaplacianParams p;
   p.weighting = LaplacianWeighting::Cotangent;

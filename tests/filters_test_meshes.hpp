@@ -33,16 +33,18 @@ inline double sphere_radial_error(const Mesh& mesh, double radius, const Vec3& c
 
 // Boundary of the voxels whose centres lie inside a sphere of `radius` voxels, as the quad soup of
 // exposed voxel faces split into triangles with merged lattice vertices: the staircase surface of
-// a binary mask, centred at the origin, edge length `voxel`.
-inline Mesh voxel_sphere(double radius, double voxel = 1.0) {
-  const int r = static_cast<int>(std::ceil(radius)) + 1;
-  const auto inside = [&](int i, int j, int k) { return i * i + j * j + k * k <= radius * radius; };
+// a binary mask, centred at the origin, with voxel size `spacing` (mm; thick slices along z).
+inline Mesh voxel_sphere(double radius, const Vec3& spacing = Vec3::Ones()) {
+  const int r = static_cast<int>(std::ceil(radius / spacing.minCoeff())) + 1;
+  const auto inside = [&](int i, int j, int k) {
+    return Vec3(i, j, k).cwiseProduct(spacing).squaredNorm() <= radius * radius;
+  };
   std::map<std::array<int, 3>, int> index;
   std::vector<Vec3> points;
   std::vector<std::array<int, 3>> tris;
   const auto vertex = [&](int i, int j, int k) {
     const auto [it, fresh] = index.try_emplace({i, j, k}, static_cast<int>(points.size()));
-    if (fresh) points.emplace_back(voxel * (i - 0.5), voxel * (j - 0.5), voxel * (k - 0.5));
+    if (fresh) points.push_back(Vec3(i - 0.5, j - 0.5, k - 0.5).cwiseProduct(spacing));
     return it->second;
   };
   // Each direction: the neighbour offset and the exposed face's corners (lattice offsets from the

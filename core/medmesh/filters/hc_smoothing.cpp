@@ -1,8 +1,11 @@
-// Measured divergence of the cotangent variant (tests/filters_hc_test.cpp, a voxelised sphere):
-// cotangent weights vanish on the diagonal edges of the MC/voxel grid, so the neighbour-average
-// operator W gets eigenvalues near −1; one HC step maps such a mode by μ − (β + (1−β)μ)(μ − 1)
-// ≈ −2.2 at μ = −0.99, so the checkerboard grows and the normal error rises above the input's.
-// With uniform weights μ ≥ −0.5 and the factor stays ≈ −0.8: HC converges (Vollmer's original).
+// Cotangent HC on Marching Cubes meshes (measured, β = 0.2, c_max = 10): cotangent weights vanish
+// on the split-square diagonals of the voxel grid and the most negative eigenvalue of W drops to
+// μ ≈ −0.95 (power iteration on MC spheres; −0.49 with uniform weights). An HC step maps a mode by
+// β + 2(1−β)μ − (1−β)μ², ≈ −2.0 there (−0.78 uniform): every mode with μ < −0.58 grows.
+// MC of a sphere mask, 1×1×2.5 mm voxels: input 27.0°; hc-cot 17.3° (5 its), 30.2° (10), 32.3°
+// (300, volume 0.62); uniform hc 4.4°. Isotropic voxels: 20.1° → hc-cot 8.3° (5), 15.0° (40,
+// volume 0.98), uniform hc 2.3°. So hc-cot gets worse with iterations and ends above the input
+// error on thick-slice data; it is kept as the seed's baseline, not corrected.
 #include "medmesh/filters/hc_smoothing.hpp"
 
 #include <vector>
