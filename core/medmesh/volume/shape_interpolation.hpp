@@ -1,0 +1,35 @@
+#pragma once
+// Shape-based slice interpolation (Raya & Udupa 1990, IEEE TMI 9(1); Herman, Zheng & Bucholtz
+// 1992, IEEE CG&A 12(3)): per-slice signed distance maps, linear along the slice axis on a fine
+// grid, surface at level 0 — the classic volume-side alternative to smoothing the MC mesh.
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "medmesh/mesh.hpp"
+#include "medmesh/volume/mask_volume.hpp"
+
+namespace medmesh {
+
+struct ShapeInterpolationParams {
+  std::optional<std::int32_t> label;          // voxels == label; nullopt: all non-zero voxels
+  std::optional<double> target_spacing_mm;    // fine slice spacing; default: the finer in-plane spacing
+  double clamp_slices = 1.0;                  // |distance| clamp in coarse slice spacings (also the
+                                              // value of empty slices and of the caps beyond the stack)
+  std::uint64_t max_field_voxels = 400'000'000;  // fine-grid guard (1.6 GB of floats)
+};
+
+// The interpolated field on its fine grid: `geometry` carries dims and the fine voxel->world affine
+// (world coordinates of the original volume); one virtual empty slice is added at each end so the
+// surface closes half a slice beyond the outermost slices, as binary MC does.
+struct InterpolatedField {
+  std::vector<float> field;  // mm, > 0 inside
+  MaskVolume geometry;       // labels empty
+};
+InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterpolationParams& params = {});
+
+// Marching Cubes of that field at 0; the mesh keeps the volume's frame and slice direction.
+// Throws Error(Unusable) for an empty mask or an absent label, Error(TooLarge) past max_field_voxels.
+Mesh shape_interpolated_surface(const MaskVolume& volume, const ShapeInterpolationParams& params = {});
+
+}  // namespace medmesh
