@@ -1,0 +1,75 @@
+// Grid sampling and zero-set projection of phantoms (see phantom_sampling.hpp); the projection
+// defaults (3 Newton steps, displacement capped at 0.5 mm) keep vertices within one grid cell.
+#include "medmesh/synth/phantom_sampling.hpp"
+
+#include <cmath>
+
+#include "medmesh/error.hpp"
+#include "medmesh/parallel.hpp"
+
+namespace medmesh::synth {
+
+MaskVolume grid_around(const Box& box, double spacing, double margin_mm) {
+  if (!(spacing > 0.0) || !std::isfinite(spacing))
+    throw Error(ErrorKind::InvalidArgument, "grid spacing must be a positive number of mm");
+  if (!(box.max.array() >= box.min.array()).all())
+    throw Error(ErrorKind::InvalidArgument, "empty phantom bounding box");
+  const double margin = std::max(margin_mm, spacing);
+  MaskVolume grid;
+  grid.frame = WorldFrame::RAS;
+  grid.voxel_to_world.setIdentity();
+  for (int i = 0; i < 3; ++i) {
+    const double extent = box.max[i] - box.min[i] + 2.0 * margin;
+    grid.dims[i] = static_cast<std::int64_t>(std::ceil(extent / spacing)) + 1;
+    grid.voxel_to_world(i, i) = spacing;
+    // Centre the grid on the box so that the margin is the same on both sides.
+    grid.voxel_to_world(i, 3) = 0.5 * (box.min[i] + box.max[i]) - 0.5 * spacing * static_cast<double>(grid.dims[i] - 1);
+  }
+  return grid;
+}
+
+std::vector<float> sample_phantom(const Phantom& phantom, const MaskVolume& grid) {
+  const auto [nx, ny, nz] = grid.dims;
+  std::vector<float> field(static_cast<std::size_t>(nx * ny * nz));
+  const Eigen::Matrix3d linear = grid.voxel_to_world.topLeftCorner<3, 3>();
+  const Vec3 origin = grid.voxel_to_world.topRightCorner<3, 1>();
+  parallel_for(
+      static_cast<std::size_t>(nz),
+      [&](std::size_t k) {
+        const auto kk = static_cast<std::int64_t>(k);
+        for (std::int64_t j = 0; j < ny; ++j)
+          for (std::int64_t i = 0; i < nx; ++i) {
+            const Vec3 p = origin + linear * Vec3(static_cast<double>(i), static_cast<double>(j), static_cast<double>(kk));
+            field[grid.index(i, j, kk)] = static_cast<float>(phantom.eval(p));
+          }
+      },
+      1);
+  return field;
+}
+
+double project_to_zero_set(Mesh& mesh, const Phantom& phantom, const ZeroSetProjection& params) {
+  std::vector<double> moved(mesh.num_vertices(), 0.0);
+  parallel_for(mesh.num_vertices(), [&](std::size_t v) {
+    const Vec3 start = mesh.vertices.row(static_cast<Eigen::Index>(v)).transpose();
+    Vec3 p = start;
+    for (int it = 0; it < params.iterations; ++it) {
+      const double f = phantom.eval(p);
+      const Vec3 g = phantom_gradient(phantom, p);
+      const double g2 = g.squaredNorm();
+      if (g2 < 1e-12 || std::abs(f) < 1e-7) break;
+      p -= (f / g2) * g;
+    }
+    const Vec3 step = p - start;
+    const double length = step.norm();
+    // A longer step means the gradient flow left the local sheet (near a crease or a thin
+    // gap): keep the interpolated MC vertex there instead of tearing the mesh.
+    if (length > params.max_displacement) return;
+    mesh.vertices.row(static_cast<Eigen::Index>(v)) = p.transpose();
+    moved[v] = length;
+  }, 256);
+  double largest = 0.0;
+  for (double d : moved) largest = std::max(largest, d);
+  return largest;
+}
+
+}  // namespace medmesh::synth
