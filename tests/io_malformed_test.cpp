@@ -85,6 +85,18 @@ std::vector<Malformed> corpus() {
                     "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"),
                std::nullopt, std::nullopt});
 
+  c.push_back({"ply_ascii_huge_list_count",
+               text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                    "property float z\nelement face 1\nproperty list uint int vertex_indices\n"
+                    "end_header\n0 0 0\n1 0 0\n0 1 0\n4000000000 0 1 2\n"),
+               std::nullopt, ErrorKind::InvalidInput});
+  Bytes ply_bad_index = ply_bin;
+  put_u32(ply_bad_index, ply_bin.size() - 4, 1000);  // last index of the last face
+  c.push_back({"ply_binary_index_out_of_range", ply_bad_index, std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"ply_unknown_element",
+               text("ply\nformat ascii 1.0\nelement material 1\nproperty float x\nend_header\n0\n"),
+               std::nullopt, ErrorKind::UnsupportedFormat});
+
   // STL
   c.push_back({"stl_binary_truncated", truncate(stl_bin, 0.9), MeshFormat::Stl, ErrorKind::InvalidInput});
   Bytes stl_lying = stl_bin;
@@ -114,8 +126,13 @@ std::vector<Malformed> corpus() {
   c.push_back({"off_lying_counts", text("OFF\n100000 200000 0\n0 0 0\n"), std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"off_huge_counts", text("OFF\n4000000000 1 0\n"), std::nullopt, ErrorKind::TooLarge});
   c.push_back({"off_binary", text("OFF BINARY\n3 1 0\n\x01\x02\x03\x04"), std::nullopt, ErrorKind::UnsupportedFormat});
+  // Found by tests/fuzz: OpenMesh loops for as many indices as a face claims on a failed stream.
+  c.push_back({"off_face_count_loop", text("OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n40 10 3\n-2 1\n30\n"),
+               std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"off_color_variant", text("COFF\n3 1 0\n0 0 0 1 1 1 1\n1 0 0 1 1 1 1\n0 1 0 1 1 1 1\n3 0 1 2\n"),
+               std::nullopt, ErrorKind::UnsupportedFormat});
   c.push_back({"off_no_counts", text("OFF\n"), std::nullopt, ErrorKind::InvalidInput});
-  c.push_back({"off_bad_index", text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n"), std::nullopt, std::nullopt});
+  c.push_back({"off_bad_index", text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n"), std::nullopt, ErrorKind::InvalidInput});
 
   // Draco
   c.push_back({"drc_magic_only", text("DRACO"), std::nullopt, ErrorKind::InvalidInput});

@@ -1,6 +1,7 @@
 // Header pre-parsers for the OpenMesh formats: OpenMesh allocates what a header claims (a PLY
 // header claiming 4e9 vertices throws bad_alloc), so counts are checked against the payload size
 // and InputLimits first (ecosystem-notes §3.3).
+#include <algorithm>
 #include <charconv>
 #include <cstring>
 #include <string>
@@ -86,8 +87,119 @@ int ply_type_size(std::string_view t) {
   return 0;
 }
 
+bool ply_integral(std::string_view t) {
+  return ply_type_size(t) != 0 && t != "float" && t != "float32" && t != "double" && t != "float64";
+}
+
+// An integral PLY value of type t at p (host is little-endian).
+std::int64_t ply_read_integer(const std::uint8_t* p, std::string_view t, bool big_endian) {
+  std::uint8_t b[4] = {};
+  const int size = ply_type_size(t);
+  for (int k = 0; k < size; ++k) b[k] = p[big_endian ? size - 1 - k : k];
+  const bool is_signed = t[0] != 'u';
+  switch (size) {
+    case 1: return is_signed ? std::int64_t{static_cast<std::int8_t>(b[0])} : std::int64_t{b[0]};
+    case 2: {
+      std::uint16_t v;
+      std::memcpy(&v, b, 2);
+      return is_signed ? std::int64_t{static_cast<std::int16_t>(v)} : std::int64_t{v};
+    }
+    default: {
+      std::uint32_t v;
+      std::memcpy(&v, b, 4);
+      return is_signed ? std::int64_t{static_cast<std::int32_t>(v)} : std::int64_t{v};
+    }
+  }
+}
+
+// Next whitespace-separated token of an ascii body.
+std::string_view next_token(std::string_view& text) {
+  const std::size_t b = text.find_first_not_of(" \t\r\n");
+  if (b == std::string_view::npos) {
+    text = {};
+    return {};
+  }
+  const std::size_t e = std::min(text.find_first_of(" \t\r\n", b), text.size());
+  const std::string_view token = text.substr(b, e - b);
+  text.remove_prefix(e);
+  return token;
+}
+
 [[noreturn]] void bad_ply(const std::string& what) {
-  throw Error(ErrorKind::InvalidInput, "PLY header: " + what);
+  throw Error(ErrorKind::InvalidInput, "PLY: " + what);
+}
+
+struct PlyProperty {
+  std::string_view type;        // scalar type, or the item type of a list
+  std::string_view count_type;  // empty for scalars
+  bool face_indices = false;
+};
+struct PlyElement {
+  std::string_view name;
+  std::uint64_t count = 0;
+  std::vector<PlyProperty> properties;
+};
+
+// Walks the whole body, so OpenMesh only ever sees well-formed data: its readers loop on a failed
+// stream for as many items as a list count claims, and allocate what a count claims.
+std::uint64_t walk_ply_body(Bytes bytes, std::size_t offset, const std::vector<PlyElement>& elements,
+                            bool ascii, bool big_endian, std::uint64_t vertices) {
+  std::uint64_t triangles = 0;
+  std::string_view text = as_text(bytes).substr(offset);
+  std::size_t pos = offset;
+  auto truncated = [](const PlyElement& e, std::uint64_t item) {
+    bad_ply("data ends inside " + std::string(e.name) + " " + std::to_string(item) + " of " +
+            std::to_string(e.count) + " (truncated or lying header)");
+  };
+  for (const PlyElement& e : elements)
+    for (std::uint64_t item = 0; item < e.count; ++item)
+      for (const PlyProperty& p : e.properties) {
+        std::int64_t count = 1;
+        if (!p.count_type.empty()) {
+          if (ascii) {
+            const std::string_view t = next_token(text);
+            if (t.empty()) truncated(e, item);
+            if (!parse_number(t, count)) bad_ply("list count '" + std::string(t) + "' is not an integer");
+          } else {
+            const std::size_t cs = static_cast<std::size_t>(ply_type_size(p.count_type));
+            if (bytes.size() - pos < cs) truncated(e, item);
+            count = ply_read_integer(bytes.data() + pos, p.count_type, big_endian);
+            pos += cs;
+          }
+          if (count < 0) bad_ply("negative list count in " + std::string(e.name));
+          if (p.face_indices) {
+            if (count < 3 || static_cast<std::uint64_t>(count) > vertices)
+              bad_ply("face " + std::to_string(item) + " has " + std::to_string(count) + " vertices");
+            triangles += static_cast<std::uint64_t>(count) - 2;
+          }
+        }
+        const std::size_t size = static_cast<std::size_t>(ply_type_size(p.type));
+        if (!ascii) {
+          if (saturating_mul(static_cast<std::uint64_t>(count), size) > bytes.size() - pos) truncated(e, item);
+          if (p.face_indices)
+            for (std::int64_t k = 0; k < count; ++k) {
+              const std::int64_t v = ply_read_integer(bytes.data() + pos + k * size, p.type, big_endian);
+              if (v < 0 || static_cast<std::uint64_t>(v) >= vertices)
+                bad_ply("face " + std::to_string(item) + " refers to vertex " + std::to_string(v) +
+                        " of " + std::to_string(vertices));
+            }
+          pos += static_cast<std::size_t>(count) * size;
+          continue;
+        }
+        for (std::int64_t k = 0; k < count; ++k) {
+          const std::string_view t = next_token(text);
+          if (t.empty()) truncated(e, item);
+          if (p.face_indices) {
+            std::int64_t v = 0;
+            if (!parse_number(t, v) || v < 0 || static_cast<std::uint64_t>(v) >= vertices)
+              bad_ply("face " + std::to_string(item) + " has invalid vertex index '" + std::string(t) + "'");
+          } else {
+            double value = 0;
+            if (!parse_number(t, value)) bad_ply(std::string("value '").append(t).append("' is not a number"));
+          }
+        }
+      }
+  return triangles;
 }
 
 }  // namespace
@@ -97,14 +209,8 @@ void check_ply(Bytes bytes, const InputLimits& limits) {
   std::string_view text = as_text(bytes.first(std::min(bytes.size(), kMaxHeader)));
   if (next_line(text) != "ply") bad_ply("missing 'ply' magic line");
 
-  struct Element {
-    std::string_view name;
-    std::uint64_t count = 0;
-    std::uint64_t min_binary = 0;  // bytes per item at least
-    std::uint64_t min_ascii = 0;
-  };
-  std::vector<Element> elements;
-  bool ascii = false, have_format = false, ended = false;
+  std::vector<PlyElement> elements;
+  bool ascii = false, big_endian = false, have_format = false, ended = false;
   while (!text.empty()) {
     const auto t = tokens(next_line(text));
     if (t.empty() || t[0] == "comment" || t[0] == "obj_info") continue;
@@ -115,54 +221,51 @@ void check_ply(Bytes bytes, const InputLimits& limits) {
     if (t[0] == "format") {
       if (t.size() < 2) bad_ply("incomplete format line");
       if (t[1] == "ascii") ascii = true;
-      else if (t[1] != "binary_little_endian" && t[1] != "binary_big_endian")
-        bad_ply("unknown format '" + std::string(t[1]) + "'");
+      else if (t[1] == "binary_big_endian") big_endian = true;
+      else if (t[1] != "binary_little_endian") bad_ply("unknown format '" + std::string(t[1]) + "'");
       have_format = true;
     } else if (t[0] == "element") {
-      Element e;
+      PlyElement e;
       if (t.size() != 3 || !parse_number(t[2], e.count)) bad_ply("malformed element line");
       e.name = t[1];
+      // OpenMesh reads vertex and face elements; anything else is not a mesh we accept.
+      if (e.name != "vertex" && e.name != "face")
+        throw Error(ErrorKind::UnsupportedFormat, "PLY element '" + std::string(e.name) + "' is not supported");
+      if (e.name == "face" && (elements.empty() || elements.back().name != "vertex"))
+        bad_ply("the face element must follow the vertex element");
       elements.push_back(e);
     } else if (t[0] == "property") {
       if (elements.empty()) bad_ply("property before any element");
-      Element& e = elements.back();
+      PlyElement& e = elements.back();
       if (t.size() == 5 && t[1] == "list") {
-        const int count_size = ply_type_size(t[2]), item_size = ply_type_size(t[3]);
-        if (count_size == 0 || item_size == 0) bad_ply("unknown list type");
-        // A face needs at least three indices; other lists may be empty.
-        const bool face_list = e.name == "face" &&
-                               (t[4] == "vertex_indices" || t[4] == "vertex_index");
-        const int min_items = face_list ? 3 : 0;
-        e.min_binary += count_size + min_items * item_size;
-        e.min_ascii += 2 * (1 + min_items);
+        if (!ply_integral(t[2]) || ply_type_size(t[3]) == 0) bad_ply("invalid list types");
+        const bool face_indices = e.name == "face" && (t[4] == "vertex_indices" || t[4] == "vertex_index");
+        if (face_indices && !ply_integral(t[3])) bad_ply("face indices must be integers");
+        e.properties.push_back({t[3], t[2], face_indices});
       } else if (t.size() == 3) {
-        const int size = ply_type_size(t[1]);
-        if (size == 0) bad_ply("unknown property type '" + std::string(t[1]) + "'");
-        e.min_binary += size;
-        e.min_ascii += 2;  // a digit and a separator
+        if (ply_type_size(t[1]) == 0) bad_ply("unknown property type '" + std::string(t[1]) + "'");
+        e.properties.push_back({t[1], {}, false});
       } else {
         bad_ply("malformed property line");
       }
     } else {
-      bad_ply("unexpected line '" + std::string(t[0]) + "'");
+      bad_ply("unexpected header line '" + std::string(t[0]) + "'");
     }
   }
   if (!ended) bad_ply("no end_header within the first 64 KiB");
   if (!have_format) bad_ply("no format line");
-
-  std::uint64_t vertices = 0, faces = 0, needed = 0;
-  bool have_vertex = false;
-  for (const Element& e : elements) {
-    if (e.name == "vertex") vertices = e.count, have_vertex = true;
-    if (e.name == "face") faces = e.count;
-    needed = saturating_add(needed, saturating_mul(e.count, ascii ? e.min_ascii : e.min_binary));
-  }
-  if (!have_vertex) bad_ply("no vertex element");
+  if (elements.empty() || elements.front().name != "vertex") bad_ply("no vertex element first");
+  const std::uint64_t vertices = elements.front().count;
+  const std::uint64_t faces = elements.size() > 1 ? elements[1].count : 0;
   check_counts(vertices, faces, limits, "PLY");
+  if (faces == 0) throw Error(ErrorKind::Unusable, "PLY file has no faces");
+  if (std::none_of(elements[1].properties.begin(), elements[1].properties.end(),
+                   [](const PlyProperty& p) { return p.face_indices; }))
+    bad_ply("face element without a vertex_indices list");
   const std::size_t header_size =
       static_cast<std::size_t>(text.data() - reinterpret_cast<const char*>(bytes.data()));
-  check_payload(needed, bytes.size() - header_size, "PLY");
-  if (faces == 0) throw Error(ErrorKind::Unusable, "PLY file has no faces");
+  const std::uint64_t triangles = walk_ply_body(bytes, header_size, elements, ascii, big_endian, vertices);
+  check_counts(vertices, triangles, limits, "PLY");
 }
 
 bool check_stl(Bytes bytes, const InputLimits& limits) {
@@ -250,29 +353,59 @@ std::string check_obj(Bytes bytes, const InputLimits& limits) {
 }
 
 void check_off(Bytes bytes, const InputLimits& limits) {
+  // Strict, line-based: plain "OFF", then "nv nf ne", nv lines "x y z", nf lines "k i1 .. ik".
+  // OpenMesh's OFF reader loops on a failed stream as long as a face's count says, so nothing
+  // else reaches it.
   std::string_view text = as_text(bytes);
-  std::vector<std::string_view> header;
-  // Header keyword, then "nv nf ne" possibly on the same line; '#' lines are comments.
-  while (!text.empty() && header.size() < 4) {
-    const std::string_view line = next_line(text);
-    const std::size_t hash = line.find('#');
-    for (std::string_view tok : tokens(line.substr(0, hash)))
-      if (header.size() < 4) header.push_back(tok);
-  }
-  if (header.empty() || header[0].size() < 3 || header[0].substr(header[0].size() - 3) != "OFF")
+  std::size_t line_no = 0;
+  auto content_line = [&]() -> std::vector<std::string_view> {
+    while (!text.empty()) {
+      const std::string_view line = next_line(text);
+      ++line_no;
+      auto t = tokens(line.substr(0, line.find('#')));
+      if (!t.empty()) return t;
+    }
+    return {};
+  };
+  auto bad = [&](const std::string& what) {
+    throw Error(ErrorKind::InvalidInput, "OFF line " + std::to_string(line_no) + ": " + what);
+  };
+  std::vector<std::string_view> t = content_line();
+  if (t.empty() || t[0].size() < 3 || t[0].substr(t[0].size() - 3) != "OFF")
     throw Error(ErrorKind::InvalidInput, "OFF header keyword missing");
-  if (header[0].find('n') != std::string_view::npos || header[0].find('4') != std::string_view::npos)
-    throw Error(ErrorKind::UnsupportedFormat, "OFF variants with other than 3 dimensions are not supported");
-  if (header.size() > 1 && header[1] == "BINARY")
+  if (t.size() > 1 && t[1] == "BINARY")
     throw Error(ErrorKind::UnsupportedFormat, "binary OFF is not supported");
+  if (t[0] != "OFF")
+    throw Error(ErrorKind::UnsupportedFormat, "OFF variant '" + std::string(t[0]) + "' is not supported (plain OFF only)");
+  t.erase(t.begin());
+  if (t.empty()) t = content_line();
   std::uint64_t nv = 0, nf = 0, ne = 0;
-  if (header.size() < 4 || !parse_number(header[1], nv) || !parse_number(header[2], nf) ||
-      !parse_number(header[3], ne))
+  if (t.size() != 3 || !parse_number(t[0], nv) || !parse_number(t[1], nf) || !parse_number(t[2], ne))
     throw Error(ErrorKind::InvalidInput, "OFF header lacks the 'vertices faces edges' counts");
   check_counts(nv, nf, limits, "OFF");
-  // Ascii minimum: "0 0 0\n" per vertex, "3 0 0 0\n" per face.
+  // Ascii minimum: "0 0 0\n" per vertex, "3 0 0 0\n" per face; refuses lying counts up front.
   check_payload(saturating_add(saturating_mul(nv, 6), saturating_mul(nf, 8)), text.size(), "OFF");
   if (nf == 0) throw Error(ErrorKind::Unusable, "OFF file has no faces");
+  for (std::uint64_t v = 0; v < nv; ++v) {
+    t = content_line();
+    double x = 0;
+    if (t.size() != 3 || !parse_number(t[0], x) || !parse_number(t[1], x) || !parse_number(t[2], x))
+      bad("vertex " + std::to_string(v) + " is not 'x y z'");
+  }
+  std::uint64_t triangles = 0;
+  for (std::uint64_t f = 0; f < nf; ++f) {
+    t = content_line();
+    std::uint64_t k = 0;
+    if (t.empty() || !parse_number(t[0], k) || k < 3 || k > nv || t.size() != k + 1)
+      bad("face " + std::to_string(f) + " is not 'k i1 .. ik' with 3 <= k <= " + std::to_string(nv));
+    for (std::uint64_t c = 1; c <= k; ++c) {
+      std::uint64_t index = 0;
+      if (!parse_number(t[c], index) || index >= nv)
+        bad("face " + std::to_string(f) + " has invalid vertex index '" + std::string(t[c]) + "'");
+    }
+    triangles += k - 2;
+  }
+  check_counts(nv, triangles, limits, "OFF");
 }
 
 void check_decoded(const Mesh& mesh, const InputLimits& limits, const char* format_name) {
