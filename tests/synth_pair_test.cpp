@@ -19,11 +19,11 @@ using namespace medmesh::synth;
 namespace {
 
 // Small grids keep each pair well under a second.
-PairParams test_params(int k = 4) {
+PairParams test_params(int k = 4, double ref_spacing = 0.5) {
   PairParams p;
   p.k = k;
   p.hr_spacing = 1.0;
-  p.ref_spacing = 0.5;
+  p.ref_spacing = ref_spacing;
   return p;
 }
 
@@ -68,7 +68,7 @@ std::string file_bytes(const std::filesystem::path& path) {
 TEST(SynthPair, CoarseMaskKeepsEveryKthSlice) {
   const auto phantom = make_phantom(PhantomKind::Blob, 1);
   for (int axis : {0, 2}) {
-    PairParams p = test_params(3);
+    PairParams p = test_params(3, 1.0);
     p.axis = axis;
     const SynthPair pair = make_phantom_pair(*phantom, p);
     const Vec3 hr = pair.hr_mask.spacing(), coarse = pair.coarse_mask.spacing();
@@ -156,7 +156,7 @@ TEST(SynthPair, BoneReferenceHasRealRidgeBlobDoesNot) {
 
 TEST(SynthPair, SameSeedIdenticalFilesDifferentSeedDifferent) {
   const auto dir = test::temp_dir();
-  PairParams p = test_params(3);
+  PairParams p = test_params(3, 1.0);
   p.noise.amplitude_voxels = 1.0;
   p.noise.seed = 77;
   for (const char* name : {"a", "b"}) {
@@ -187,7 +187,7 @@ TEST(SynthPair, SameSeedIdenticalFilesDifferentSeedDifferent) {
 
 TEST(SynthPair, BoundaryNoiseOnlyMovesTheContour) {
   const auto phantom = make_phantom(PhantomKind::Blob, 6);
-  PairParams clean = test_params(2);
+  PairParams clean = test_params(2, 1.0);
   PairParams noisy = clean;
   noisy.noise.amplitude_voxels = 1.5;
   noisy.noise.seed = 3;

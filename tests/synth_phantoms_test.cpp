@@ -31,24 +31,31 @@ TEST(SynthPhantoms, InsideNegativeFarAwayPositive) {
     }
 }
 
-TEST(SynthPhantoms, InsideRegionLiesWithinBounds) {
+TEST(SynthPhantoms, InsideRegionLiesWithinBoundsAndTightBounds) {
   for (PhantomKind kind : kAllKinds) {
-    const auto phantom = make_phantom(kind, 3);
-    Box box = phantom->bounds();
+    const auto phantom = rotate_phantom(make_phantom(kind, 3), Rng(3).rotation());
+    const Box loose = phantom->bounds();
+    const Box tight = tight_bounds(*phantom, 1.0);
+    EXPECT_TRUE((tight.min.array() >= loose.min.array()).all() && (tight.max.array() <= loose.max.array()).all());
     const Vec3 pad = Vec3::Constant(4.0);
-    const MaskVolume grid = grid_around({box.min - pad, box.max + pad}, 1.0, 0.0);
+    const MaskVolume grid = grid_around({loose.min - pad, loose.max + pad}, 0.8, 0.0);
     const std::vector<float> f = sample_phantom(*phantom, grid);
-    std::size_t inside = 0, escaped = 0;
+    std::size_t inside = 0, escaped = 0, escaped_tight = 0;
+    auto within = [](const Vec3& p, const Box& b) {
+      return (p.array() >= b.min.array()).all() && (p.array() <= b.max.array()).all();
+    };
     for (std::int64_t k = 0; k < grid.dims[2]; ++k)
       for (std::int64_t j = 0; j < grid.dims[1]; ++j)
         for (std::int64_t i = 0; i < grid.dims[0]; ++i) {
           if (f[grid.index(i, j, k)] >= 0.0f) continue;
           ++inside;
           const Vec3 p = (grid.voxel_to_world * Eigen::Vector4d(double(i), double(j), double(k), 1.0)).head<3>();
-          escaped += !((p.array() >= box.min.array()).all() && (p.array() <= box.max.array()).all());
+          escaped += !within(p, loose);
+          escaped_tight += !within(p, tight);
         }
     EXPECT_GT(inside, 100u) << to_string(kind);
     EXPECT_EQ(escaped, 0u) << to_string(kind);
+    EXPECT_EQ(escaped_tight, 0u) << to_string(kind);
   }
 }
 

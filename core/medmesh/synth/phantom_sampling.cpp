@@ -3,6 +3,8 @@
 #include "medmesh/synth/phantom_sampling.hpp"
 
 #include <cmath>
+#include <limits>
+#include <string>
 
 #include "medmesh/error.hpp"
 #include "medmesh/parallel.hpp"
@@ -45,6 +47,27 @@ std::vector<float> sample_phantom(const Phantom& phantom, const MaskVolume& grid
       },
       1);
   return field;
+}
+
+Box tight_bounds(const Phantom& phantom, double step) {
+  if (!(step > 0.0)) throw Error(ErrorKind::InvalidArgument, "tight_bounds: step must be positive");
+  const Box loose = phantom.bounds();
+  const MaskVolume grid = grid_around(loose, step, step);
+  const std::vector<float> field = sample_phantom(phantom, grid);
+  Box box{Vec3::Constant(std::numeric_limits<double>::infinity()), Vec3::Constant(-std::numeric_limits<double>::infinity())};
+  for (std::int64_t k = 0; k < grid.dims[2]; ++k)
+    for (std::int64_t j = 0; j < grid.dims[1]; ++j)
+      for (std::int64_t i = 0; i < grid.dims[0]; ++i) {
+        if (field[grid.index(i, j, k)] >= 1.5 * step) continue;
+        const Vec3 p = (grid.voxel_to_world * Eigen::Vector4d(double(i), double(j), double(k), 1.0)).head<3>();
+        box.min = box.min.cwiseMin(p);
+        box.max = box.max.cwiseMax(p);
+      }
+  if (!(box.max.array() >= box.min.array()).all())
+    throw Error(ErrorKind::Unusable, std::string("phantom ") + to_string(phantom.kind()) + " has no inside region");
+  box.min = (box.min - Vec3::Constant(step)).cwiseMax(loose.min);
+  box.max = (box.max + Vec3::Constant(step)).cwiseMin(loose.max);
+  return box;
 }
 
 double project_to_zero_set(Mesh& mesh, const Phantom& phantom, const ZeroSetProjection& params) {

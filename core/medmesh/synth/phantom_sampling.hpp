@@ -13,6 +13,11 @@ namespace medmesh::synth {
 // at least one voxel of margin on every side.
 MaskVolume grid_around(const Box& box, double spacing, double margin_mm);
 
+// The phantom's bounds shrunk to its inside region, found by sampling at `step` mm: samples with
+// f < 1.5 step (an inside point is within step·√3/2 of a sample and |∇f| ≈ 1), grown by one step.
+// Loose bounds (unions of lobe boxes, rotated boxes) otherwise inflate the fine grids several-fold.
+Box tight_bounds(const Phantom& phantom, double step = 1.0);
+
 // f at every voxel centre of grid (i fastest), in parallel over slices.
 std::vector<float> sample_phantom(const Phantom& phantom, const MaskVolume& grid);
 

@@ -109,7 +109,8 @@ SynthPair make_phantom_pair(const Phantom& phantom, const PairParams& params, co
   if (!(params.margin_mm >= 0.0 && params.margin_mm <= 100.0))
     throw Error(ErrorKind::InvalidArgument, "margin must be in [0, 100] mm");
   const int axis = params.axis.value_or(2);
-  const Box box = phantom.bounds();
+  // A 1 mm probe finds every part at least ~1 mm thick (all phantom kinds are).
+  const Box box = tight_bounds(phantom, 1.0);
 
   SynthPair pair;
   progress.report("synth: high-resolution mask", 0.0);
