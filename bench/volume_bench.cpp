@@ -1,0 +1,66 @@
+// Marching Cubes on CT-sized masks (256^3 sphere, 512x512x128 blob) and shape-based interpolation
+// of a 5 mm-sliced mask; medians of 3 repetitions.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+
+#include "medmesh/volume/marching_cubes.hpp"
+#include "medmesh/volume/shape_interpolation.hpp"
+
+namespace {
+
+// Sphere of radius 0.4 * extent, or (blob) the same sphere with a smooth radial ripple.
+medmesh::MaskVolume make_mask(std::array<std::int64_t, 3> dims, const Eigen::Vector3d& spacing, bool blob) {
+  medmesh::MaskVolume v;
+  v.dims = dims;
+  v.voxel_to_world.topLeftCorner<3, 3>() = spacing.asDiagonal();
+  v.frame = medmesh::WorldFrame::RAS;
+  v.labels.assign(v.num_voxels(), 0);
+  const Eigen::Vector3d extent(dims[0] * spacing[0], dims[1] * spacing[1], dims[2] * spacing[2]);
+  const Eigen::Vector3d c = extent / 2;
+  const double r = 0.4 * extent.minCoeff();
+  for (std::int64_t k = 0; k < dims[2]; ++k)
+    for (std::int64_t j = 0; j < dims[1]; ++j)
+      for (std::int64_t i = 0; i < dims[0]; ++i) {
+        const Eigen::Vector3d p = Eigen::Vector3d(i * spacing[0], j * spacing[1], k * spacing[2]) - c;
+        const Eigen::Vector3d q = p.cwiseQuotient(extent / extent.minCoeff());  // ellipsoid across the box
+        const double rr = blob ? r * (1 + 0.15 * std::sin(3 * std::atan2(q[1], q[0])) * std::cos(2 * q[2] / r)) : r;
+        if (q.norm() < rr) v.labels[v.index(i, j, k)] = 1;
+      }
+  return v;
+}
+
+const medmesh::MaskVolume& sphere256() {
+  static const medmesh::MaskVolume v = make_mask({256, 256, 256}, Eigen::Vector3d(1, 1, 1), false);
+  return v;
+}
+const medmesh::MaskVolume& blob512() {
+  static const medmesh::MaskVolume v = make_mask({512, 512, 128}, Eigen::Vector3d(0.7, 0.7, 2.5), true);
+  return v;
+}
+
+void BM_MarchingCubesSphere256(benchmark::State& state) {
+  const auto& v = sphere256();
+  std::size_t faces = 0;
+  for (auto _ : state) faces = medmesh::marching_cubes(v).num_faces();
+  state.counters["faces"] = static_cast<double>(faces);
+}
+BENCHMARK(BM_MarchingCubesSphere256)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+
+void BM_MarchingCubesBlob512x512x128(benchmark::State& state) {
+  const auto& v = blob512();
+  std::size_t faces = 0;
+  for (auto _ : state) faces = medmesh::marching_cubes(v).num_faces();
+  state.counters["faces"] = static_cast<double>(faces);
+}
+BENCHMARK(BM_MarchingCubesBlob512x512x128)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+
+void BM_ShapeInterpolation256x256x40(benchmark::State& state) {
+  static const medmesh::MaskVolume v = make_mask({256, 256, 40}, Eigen::Vector3d(0.8, 0.8, 5.0), true);
+  std::size_t faces = 0;
+  for (auto _ : state) faces = medmesh::shape_interpolated_surface(v).num_faces();
+  state.counters["faces"] = static_cast<double>(faces);
+}
+BENCHMARK(BM_ShapeInterpolation256x256x40)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+
+}  // namespace

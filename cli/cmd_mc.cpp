@@ -1,0 +1,153 @@
+// `medmesh mc MASK OUT`: NIfTI/NRRD mask -> Marching Cubes (or shape-based interpolation + MC)
+// -> optional comparison filter -> mesh file whose metadata states its frame and slice direction.
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "medmesh/error.hpp"
+#include "medmesh/filters/filter_registry.hpp"
+#include "medmesh/io/mesh_io.hpp"
+#include "medmesh/volume/marching_cubes.hpp"
+#include "medmesh/volume/shape_interpolation.hpp"
+#include "medmesh/volume/volume_io.hpp"
+
+namespace {
+
+struct McArgs {
+  std::string input, output;
+  std::optional<std::int32_t> label;
+  bool all = false;
+  std::string interpolate = "none";
+  std::optional<double> interp_spacing;
+  std::string smooth;
+  std::string frame;
+  std::string slice_direction;
+  int draco_bits = 16;
+  bool json = false;
+};
+
+// "x" | "y" | "z" (world axes) or "X,Y,Z".
+medmesh::Vec3 parse_direction(const std::string& text) {
+  if (text == "x") return medmesh::Vec3::UnitX();
+  if (text == "y") return medmesh::Vec3::UnitY();
+  if (text == "z") return medmesh::Vec3::UnitZ();
+  medmesh::Vec3 v;
+  char c1 = 0, c2 = 0;
+  std::istringstream in(text);
+  if (!(in >> v[0] >> c1 >> v[1] >> c2 >> v[2]) || c1 != ',' || c2 != ',' || !(in >> std::ws).eof() ||
+      !v.allFinite() || v.norm() == 0)
+    throw medmesh::Error(medmesh::ErrorKind::InvalidArgument,
+                         "--slice-direction must be x, y, z or three numbers X,Y,Z (not all zero)");
+  return v.normalized();
+}
+
+// Adding 0.0 turns -0 (from RAS<->LPS negation) into 0.
+std::string vec_text(const medmesh::Vec3& v) {
+  std::ostringstream s;
+  s << v[0] + 0.0 << "," << v[1] + 0.0 << "," << v[2] + 0.0;
+  return s.str();
+}
+
+void run(const McArgs& args) {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  medmesh::cli::print_progress("read", 0.0);
+  const medmesh::MaskVolume volume = medmesh::io::read_volume_file(args.input);
+  medmesh::cli::print_progress("read", 1.0);
+
+  std::optional<medmesh::Vec3> direction;
+  if (!args.slice_direction.empty()) direction = parse_direction(args.slice_direction);
+  medmesh::cli::print_progress("surface", 0.0);
+  medmesh::Mesh mesh;
+  if (args.interpolate == "sdf") {
+    medmesh::ShapeInterpolationParams p;
+    p.label = args.label;
+    p.target_spacing_mm = args.interp_spacing;
+    mesh = medmesh::shape_interpolated_surface(volume, p);
+    if (direction) mesh.slice_direction = direction;
+  } else {
+    medmesh::MarchingCubesParams p;
+    p.label = args.label;
+    p.slice_direction = direction;
+    mesh = medmesh::marching_cubes(volume, p);
+  }
+  medmesh::cli::print_progress("surface", 1.0);
+  if (!args.smooth.empty())
+    medmesh::filters::apply_filter(mesh, args.smooth, {}, medmesh::Progress([](std::string_view stage, double f) {
+                                     medmesh::cli::print_progress(stage, f);
+                                     return true;
+                                   }));
+  if (!args.frame.empty()) {
+    const auto target = medmesh::parse_world_frame(args.frame);
+    if (mesh.frame == medmesh::WorldFrame::Unknown)
+      throw medmesh::Error(medmesh::ErrorKind::InvalidArgument,
+                           "--frame: the mask's own frame is unknown (NRRD without space), cannot convert");
+    medmesh::convert_frame(mesh, *target);
+  }
+  const std::string slice = mesh.slice_direction ? vec_text(*mesh.slice_direction) : "unknown";
+  medmesh::io::MeshWriteOptions write;
+  write.draco_position_bits = args.draco_bits;
+  write.comment = std::string("frame=") + medmesh::to_string(mesh.frame) + " slice_direction=" + slice +
+                  " source=medmesh mc " + std::filesystem::path(args.input).filename().string() +
+                  (args.label ? " label=" + std::to_string(*args.label) : std::string(" label=all")) +
+                  " interpolate=" + args.interpolate + (args.smooth.empty() ? "" : " smooth=" + args.smooth);
+  medmesh::io::write_mesh_file(mesh, args.output, write);
+  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  const double volume_mm3 = medmesh::signed_volume(mesh), area = medmesh::surface_area(mesh);
+  if (args.json) {
+    nlohmann::json j = {{"input", args.input},
+                        {"output", args.output},
+                        {"dims", volume.dims},
+                        {"spacing_mm", {volume.spacing()[0], volume.spacing()[1], volume.spacing()[2]}},
+                        {"source_type", medmesh::to_string(volume.source_type)},
+                        {"label", args.label ? nlohmann::json(*args.label) : nlohmann::json("all")},
+                        {"interpolate", args.interpolate},
+                        {"smooth", args.smooth.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.smooth)},
+                        {"vertices", mesh.num_vertices()},
+                        {"faces", mesh.num_faces()},
+                        {"volume_mm3", volume_mm3},
+                        {"area_mm2", area},
+                        {"frame", medmesh::to_string(mesh.frame)},
+                        {"seconds", seconds}};
+    if (mesh.slice_direction)
+      j["slice_direction"] = {(*mesh.slice_direction)[0] + 0.0, (*mesh.slice_direction)[1] + 0.0,
+                             (*mesh.slice_direction)[2] + 0.0};
+    std::cout << j.dump() << "\n";
+  } else {
+    std::cerr << "wrote " << args.output << ": " << mesh.num_faces() << " faces, " << mesh.num_vertices()
+              << " vertices, volume " << volume_mm3 << " mm^3, area " << area << " mm^2, frame "
+              << medmesh::to_string(mesh.frame) << ", slice direction " << slice << ", " << seconds << " s\n";
+  }
+}
+
+const medmesh::cli::CommandRegistration registration{
+    "mc", "Mask volume (NIfTI/NRRD) to a closed surface mesh by Marching Cubes", [](CLI::App& app) {
+      auto args = std::make_shared<McArgs>();
+      app.add_option("MASK", args->input, "mask volume: .nii, .nii.gz, .nrrd, .seg.nrrd")
+          ->required()->check(CLI::ExistingFile);
+      app.add_option("OUT", args->output, "output mesh; the extension picks the format (.ply .obj .stl .off .drc)")
+          ->required();
+      auto* label = app.add_option("--label", args->label, "extract voxels with this label");
+      app.add_flag("--all", args->all, "extract all non-zero voxels (default)")->excludes(label);
+      app.add_option("--interpolate", args->interpolate,
+                     "none: MC of the mask; sdf: shape-based slice interpolation (Raya & Udupa 1990) then MC")
+          ->check(CLI::IsMember({"none", "sdf"}));
+      app.add_option("--interp-spacing", args->interp_spacing,
+                     "slice spacing (mm) of the interpolated grid; default: the in-plane spacing")
+          ->check(CLI::PositiveNumber);
+      app.add_option("--smooth", args->smooth, "run this comparison filter on the mesh (see `medmesh smooth`)");
+      app.add_option("--frame", args->frame, "output frame; default: the mask's own (RAS for NIfTI, LPS for NRRD)")
+          ->check(CLI::IsMember({"ras", "lps", "RAS", "LPS"}));
+      app.add_option("--slice-direction", args->slice_direction,
+                     "slice axis stored with the mesh: x, y, z or X,Y,Z in the mask's world frame; "
+                     "default: the voxel axis with the largest spacing");
+      app.add_option("--draco-bits", args->draco_bits, "Draco position quantization bits")->check(CLI::Range(1, 30));
+      app.add_flag("--json", args->json, "print one JSON report on stdout");
+      return [args] { run(*args); };
+    }};
+
+}  // namespace
