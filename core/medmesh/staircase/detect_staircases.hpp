@@ -1,0 +1,48 @@
+#pragma once
+// Staircase-vertex identification, the whole of seed §4.1: unilateral normal filter (T = 0.6, 6 its),
+// tensor voting + k-means, slice direction (known axis preferred, else estimated), decoupling.
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "medmesh/filters/unilateral_normal_filter.hpp"
+#include "medmesh/mesh.hpp"
+#include "medmesh/progress.hpp"
+#include "medmesh/staircase/normal_tensor_voting.hpp"
+#include "medmesh/staircase/slice_direction_estimation.hpp"
+#include "medmesh/staircase/staircase_decoupling.hpp"
+
+namespace medmesh::staircase {
+
+struct StaircaseParams {
+  filters::UnilateralNormalParams normal_filter{.threshold = 0.6, .iterations = 6};  // [seed]
+  TensorVotingParams voting;
+  SliceDirectionParams direction;
+  DecouplingParams decoupling;
+  // The axis to use (the user's); else Mesh::slice_direction; else the estimate.
+  std::optional<Vec3> slice_direction;
+  bool force_estimate = false;  // estimate even when an axis is known
+};
+
+enum class VertexLabel : std::uint8_t { Other = 0, Staircase = 1, RealFeature = 2 };
+
+struct StaircaseDetection {
+  Positions filtered_normals;           // per face, unit
+  TensorVoting voting;
+  std::vector<std::uint8_t> staircase;  // 1 per staircase vertex
+  Vec3 slice_direction = Vec3::UnitZ(); // unit, world
+  bool estimated = false;               // false when a known axis was used
+  double confidence = 1.0;              // estimate's confidence; 1 for a known axis
+  SliceDirectionEstimate estimate;      // filled when estimated
+
+  std::size_t count(VertexClass c) const;
+  std::size_t staircase_count() const;
+  VertexLabel label(std::size_t v) const;
+};
+
+// Throws Unusable for a mesh without faces, InvalidArgument for a zero slice direction.
+StaircaseDetection detect_staircases(const Mesh& mesh, const MeshTopology& topo, const StaircaseParams& params = {},
+                                     const Progress& progress = {});
+
+}  // namespace medmesh::staircase

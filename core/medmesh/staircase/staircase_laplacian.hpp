@@ -1,0 +1,50 @@
+#pragma once
+// Staircase-sensitive Laplacian (seed eq. 4–7): v' = v + λ_v Σ ω_uv (u − v) / Σ ω_uv, cotangent ω (eq. 6),
+// λ_v = 1 − d_v/d_max (eq. 7, d_v to the nearest staircase vertex through a kd-tree), 5 iterations.
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "medmesh/filters/laplacian_weights.hpp"
+#include "medmesh/mesh.hpp"
+#include "medmesh/progress.hpp"
+
+namespace medmesh::staircase {
+
+enum class StaircaseFalloff {
+  Global,  // eq. 7: λ_v = 1 − d_v / d_max over the whole mesh [seed]
+  Local    // Moench et al.: λ_v = b + (1 − b) max(0, 1 − d_v / t) (notes §3)
+};
+
+struct StaircaseLaplacianParams {
+  int iterations = 5;  // [seed]
+  filters::LaplacianWeighting weighting = filters::LaplacianWeighting::Cotangent;  // eq. 6 [seed]
+  filters::CotangentParams cot;  // clamped to [0, 10], uniform fallback for vanishing rows (notes §3)
+  StaircaseFalloff falloff = StaircaseFalloff::Global;
+  double local_radius_mm = 3.0;  // t of the local falloff (InVesalius t_max = 3)
+  double local_floor = 0.0;      // b of the local falloff: 0 leaves vertices beyond t untouched
+  bool fix_boundary = true;      // open-mesh boundary vertices never move (notes §3)
+  // A step that turns a face normal against its pre-step direction is undone at that face's corners.
+  bool guard_flips = true;
+};
+
+struct StaircaseLaplacianReport {
+  std::size_t staircase_vertices = 0;
+  double d_max = 0.0;             // mm, largest distance to a staircase vertex
+  std::size_t uniform_fallback_rows = 0;  // summed over iterations
+  std::size_t reverted_vertices = 0;      // by the flip guard, summed over iterations
+};
+
+// λ_v per vertex (1 at staircase vertices); all zeros when there is no staircase vertex.
+std::vector<double> staircase_step_weights(const Positions& vertices, std::span<const std::uint8_t> staircase,
+                                           const StaircaseLaplacianParams& params, double* d_max = nullptr);
+
+// Jacobi iterations of eq. 4 with the weights recomputed from the current positions; λ_v from the
+// input positions. A mesh without staircase vertices is left as it is.
+StaircaseLaplacianReport staircase_laplacian(Mesh& mesh, const MeshTopology& topo,
+                                             const StaircaseLaplacianParams& params,
+                                             const std::vector<std::uint8_t>& staircase_vertices,
+                                             const Progress& progress = {});
+
+}  // namespace medmesh::staircase

@@ -1,0 +1,163 @@
+// Staircase detection on phantom pairs (issue 3): slice direction under random rotations, low
+// confidence where there are no staircases, precision/recall against the phantom-defined truth
+// (stairs_support.hpp), and real ridges kept as features.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "medmesh/staircase/detect_staircases.hpp"
+#include "medmesh/synth/random.hpp"
+#include "medmesh/volume/marching_cubes.hpp"
+#include "medmesh/volume/volume_io.hpp"
+#include "stairs_support.hpp"
+#include "test_support.hpp"
+
+namespace medmesh {
+namespace {
+
+using staircase::detect_staircases;
+using staircase::StaircaseParams;
+
+StaircaseParams estimating() {
+  StaircaseParams params;
+  params.force_estimate = true;
+  return params;
+}
+
+TEST(StairsDetection, SliceDirectionUnderRandomRotations) {
+  synth::Rng rng(2024);
+  int cases = 0, within = 0;
+  double worst = 0.0;
+  for (auto kind : {synth::PhantomKind::Blob, synth::PhantomKind::Torus, synth::PhantomKind::Sphere,
+                    synth::PhantomKind::Bone, synth::PhantomKind::Vessels, synth::PhantomKind::Sheet})
+    for (int k : {3, 4, 5}) {
+      auto phantom = synth::make_phantom(kind, 11 + static_cast<std::uint64_t>(k));
+      const auto pair = test::small_pair(*phantom, k);
+      for (int r = 0; r < 3; ++r) {
+        const Mesh mesh = test::rotated(pair.coarse, rng.rotation());
+        const auto det = detect_staircases(mesh, MeshTopology::build(mesh), estimating());
+        const double error = test::axis_angle_deg(det.slice_direction, *mesh.slice_direction);
+        ++cases;
+        within += error <= 3.0;
+        worst = std::max(worst, error);
+        EXPECT_TRUE(det.estimated);
+        if (error > 3.0)
+          std::printf("  miss: %s k=%d rotation %d: %.2f deg, confidence %.2f\n", synth::to_string(kind), k, r, error,
+                      det.confidence);
+      }
+    }
+  std::printf("slice direction within 3 deg: %d / %d, worst %.2f deg\n", within, cases, worst);
+  EXPECT_GE(within, 0.95 * cases);
+}
+
+TEST(StairsDetection, LowConfidenceWithoutStaircases) {
+  // Isotropic MC (k = 1): every axis shows the same voxel steps, none is the slice axis.
+  for (auto kind : {synth::PhantomKind::Blob, synth::PhantomKind::Bone, synth::PhantomKind::Vessels,
+                    synth::PhantomKind::Sheet, synth::PhantomKind::Torus}) {
+    auto phantom = synth::make_phantom(kind, 3);
+    const auto pair = test::small_pair(*phantom, 1);
+    const Mesh mesh = test::rotated(pair.coarse, synth::Rng(5).rotation());
+    const auto det = detect_staircases(mesh, MeshTopology::build(mesh), estimating());
+    std::printf("isotropic %-8s confidence %.3f\n", synth::to_string(kind), det.confidence);
+    EXPECT_LT(det.confidence, 0.25) << synth::to_string(kind);
+  }
+  const Mesh sphere = test::icosphere(20.0, 5);
+  const auto det = detect_staircases(sphere, MeshTopology::build(sphere), estimating());
+  std::printf("smooth sphere confidence %.3f, %zu staircase vertices\n", det.confidence, det.staircase_count());
+  EXPECT_LT(det.confidence, 0.25);
+  // With staircases the same estimator is confident.
+  auto blob = synth::make_phantom(synth::PhantomKind::Blob, 3);
+  const auto pair = test::small_pair(*blob, 4);
+  const auto stairs = detect_staircases(pair.coarse, MeshTopology::build(pair.coarse), estimating());
+  std::printf("blob k=4 confidence %.3f\n", stairs.confidence);
+  EXPECT_GT(stairs.confidence, 0.5);
+}
+
+TEST(StairsDetection, KnownAxisIsUsedUnlessEstimationIsForced) {
+  auto phantom = synth::make_phantom(synth::PhantomKind::Blob, 4);
+  const auto pair = test::small_pair(*phantom, 3);
+  const MeshTopology topo = MeshTopology::build(pair.coarse);
+  const auto known = detect_staircases(pair.coarse, topo);
+  EXPECT_FALSE(known.estimated);
+  EXPECT_DOUBLE_EQ(known.confidence, 1.0);
+  EXPECT_LT(test::axis_angle_deg(known.slice_direction, Vec3::UnitZ()), 1e-9);
+  StaircaseParams user;
+  user.slice_direction = Vec3(0, 2, 0);
+  const auto given = detect_staircases(pair.coarse, topo, user);
+  EXPECT_LT(test::axis_angle_deg(given.slice_direction, Vec3::UnitY()), 1e-9);
+  EXPECT_LT(given.staircase_count(), known.staircase_count() / 4);  // the wrong axis finds few steps
+  const auto forced = detect_staircases(pair.coarse, topo, estimating());
+  EXPECT_TRUE(forced.estimated);
+  user.slice_direction = Vec3::Zero();
+  EXPECT_THROW(detect_staircases(pair.coarse, topo, user), Error);
+}
+
+TEST(StairsDetection, PrecisionAndRecallOnFeaturelessPhantoms) {
+  for (auto kind : {synth::PhantomKind::Blob, synth::PhantomKind::Torus, synth::PhantomKind::Sphere})
+    for (int k : {3, 4, 5})
+      for (std::uint64_t seed : {1u, 2u}) {
+        auto phantom = synth::make_phantom(kind, seed);
+        const auto pair = test::small_pair(*phantom, k);
+        const auto det = detect_staircases(pair.coarse, MeshTopology::build(pair.coarse), estimating());
+        const auto truth = test::staircase_truth(pair, *phantom);
+        std::size_t tp = 0, fp = 0, fn = 0;
+        for (std::size_t v = 0; v < truth.size(); ++v) {
+          tp += truth[v] && det.staircase[v];
+          fp += !truth[v] && det.staircase[v];
+          fn += truth[v] && !det.staircase[v];
+        }
+        const double precision = double(tp) / double(std::max<std::size_t>(1, tp + fp));
+        const double recall = double(tp) / double(std::max<std::size_t>(1, tp + fn));
+        std::printf("%-7s k=%d seed %llu: %zu true staircase vertices, precision %.3f recall %.3f\n",
+                    synth::to_string(kind), k, static_cast<unsigned long long>(seed), tp + fn, precision, recall);
+        EXPECT_GT(tp + fn, 100u);
+        EXPECT_GE(precision, 0.8);
+        EXPECT_GE(recall, 0.8);
+      }
+}
+
+TEST(StairsDetection, RealRidgesStayFeatures) {
+  for (std::uint64_t seed : {1u, 2u, 3u})
+    for (int k : {3, 5}) {
+      auto phantom = synth::make_phantom(synth::PhantomKind::Bone, seed);
+      const auto pair = test::small_pair(*phantom, k);
+      const auto det = detect_staircases(pair.coarse, MeshTopology::build(pair.coarse), estimating());
+      const auto ridge = test::ridge_truth(pair.coarse, *phantom, *pair.coarse.slice_direction);
+      std::size_t total = 0, kept = 0;
+      for (std::size_t v = 0; v < ridge.size(); ++v)
+        if (ridge[v]) ++total, kept += det.label(v) == staircase::VertexLabel::RealFeature;
+      std::printf("bone seed %llu k=%d: %zu ridge vertices, %.1f %% real features\n",
+                  static_cast<unsigned long long>(seed), k, total, 100.0 * double(kept) / double(std::max<std::size_t>(1, total)));
+      EXPECT_GT(total, 20u);
+      EXPECT_GE(kept, 0.9 * double(total));
+    }
+}
+
+// Real HR masks: the coarse mesh of every 4th slice, direction estimated and compared with the
+// mask's slice axis.
+TEST(StairsDetection, RealMasks) {
+  const auto data = test::shared_data_dir();
+  if (!data || !std::filesystem::exists(*data / "real")) GTEST_SKIP() << "no ../shared/data/real";
+  int cases = 0, within = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(*data / "real")) {
+    const auto path = entry.path() / "hr_mask.nii.gz";
+    if (!std::filesystem::exists(path)) continue;
+    const MaskVolume hr = io::read_volume_file(path);
+    synth::PairParams p;
+    p.k = 4;
+    const MaskVolume coarse = synth::keep_every_kth_slice(hr, hr.slice_axis(), p.k);
+    const Mesh mesh = marching_cubes(coarse);
+    const auto det = detect_staircases(mesh, MeshTopology::build(mesh), estimating());
+    const double error = test::axis_angle_deg(det.slice_direction, coarse.slice_direction());
+    ++cases;
+    within += error <= 3.0;
+    std::printf("%-34s %7zu faces: %6.2f deg off, confidence %.2f, %zu staircase vertices\n",
+                entry.path().filename().c_str(), mesh.num_faces(), error, det.confidence, det.staircase_count());
+  }
+  std::printf("real masks within 3 deg: %d / %d\n", within, cases);
+  EXPECT_GE(within, 0.95 * cases);
+}
+
+}  // namespace
+}  // namespace medmesh
