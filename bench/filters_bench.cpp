@@ -91,7 +91,9 @@ const FilterCall unilateral_normals = [](Mesh& m, const MeshTopology& t) {
 const FilterCall vertex_update_10 = [](Mesh& m, const MeshTopology& t) {
   vertex_update(m, t, face_normals(m), {});
 };
-const FilterCall unilateral = [](Mesh& m, const MeshTopology& t) { unilateral_denoising(m, t, {}); };
+const FilterCall unilateral = [](Mesh& m, const MeshTopology& t) {
+  unilateral_denoising(m, t, {});
+};
 const FilterCall bilateral = [](Mesh& m, const MeshTopology& t) { bilateral_denoising(m, t, {}); };
 const FilterCall sinc = [](Mesh& m, const MeshTopology& t) { windowed_sinc(m, t, {}); };
 

@@ -49,7 +49,8 @@ TEST(UnilateralNormalFilter, SmoothsCubeSidesAndKeepsTheNinetyDegreeEdges) {
   EXPECT_LT(mean_after, 0.25 * mean_before);
   // Across a 90° edge n_i·n_j ≈ 0 < T: the other side never bleeds in.
   EXPECT_LT(edge_max, 5.0);
-  for (Eigen::Index f = 0; f < filtered.rows(); ++f) EXPECT_NEAR(filtered.row(f).norm(), 1.0, 1e-12);
+  for (Eigen::Index f = 0; f < filtered.rows(); ++f)
+    EXPECT_NEAR(filtered.row(f).norm(), 1.0, 1e-12);
 }
 
 TEST(UnilateralNormalFilter, ZeroNormalsStayZeroAndNeverPoisonNeighbours) {

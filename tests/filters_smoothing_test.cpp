@@ -103,7 +103,8 @@ TEST(WindowedSinc, LowersNormalErrorAndKeepsVolumeWithinOnePercent) {
     const double error = test::sphere_normal_error_deg(s.mesh);
     const double ratio = signed_volume(s.mesh) / s.volume_before;
     std::printf("windowed-sinc (%s): normal error %.2f -> %.2f deg, volume ratio %.5f\n",
-                window == SincWindow::Nuttall ? "nuttall" : "hamming", s.error_before, error, ratio);
+                window == SincWindow::Nuttall ? "nuttall" : "hamming", s.error_before, error,
+                ratio);
     EXPECT_LT(error, 0.5 * s.error_before);
     EXPECT_NEAR(ratio, 1.0, 0.01);
   }
@@ -132,6 +133,28 @@ TEST(WindowedSinc, NormalizationMakesTheResultIndependentOfPlacement) {
   windowed_sinc(b.mesh, b.topo, {});
   b.mesh.vertices.rowwise() -= offset.transpose();
   EXPECT_LT((a.mesh.vertices - b.mesh.vertices).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(WindowedSinc, BoundaryIsFixedOrSmoothedAlongItself) {
+  Mesh open = test::icosphere(1.0, 3);
+  open.faces.conservativeResize(open.faces.rows() - 40, 3);  // a hole with a jagged rim
+  test::add_normal_noise(open, 0.01, 3);
+  const auto topo = MeshTopology::build(open);
+  for (const bool smooth_boundary : {false, true}) {
+    Mesh m = open;
+    WindowedSincParams p;
+    p.boundary_smoothing = smooth_boundary;
+    windowed_sinc(m, topo, p);
+    ASSERT_TRUE(m.vertices.allFinite());
+    int moved = 0;
+    for (std::size_t v = 0; v < m.num_vertices(); ++v)
+      if (topo.boundary_vertex[v]) moved += (m.vertices.row(v) - open.vertices.row(v)).norm() > 0;
+    if (smooth_boundary) {
+      EXPECT_GT(moved, 0);
+    } else {
+      EXPECT_EQ(moved, 0);
+    }
+  }
 }
 
 TEST(CotangentWeights, SliverAndDegenerateTrianglesGiveFiniteClampedWeights) {
@@ -195,7 +218,8 @@ TEST(CotangentWeights, VoxelGridDiagonalsGetZeroWeight) {
   int diagonals = 0;
   for (std::size_t v = 0; v < topo.vertex_vertices.rows(); ++v)
     for (int e = topo.vertex_vertices.offsets[v]; e < topo.vertex_vertices.offsets[v + 1]; ++e) {
-      const double len = (m.vertices.row(v) - m.vertices.row(topo.vertex_vertices.indices[e])).norm();
+      const auto u = topo.vertex_vertices.indices[e];
+      const double len = (m.vertices.row(v) - m.vertices.row(u)).norm();
       if (len > 1.2) {
         ++diagonals;
         EXPECT_NEAR(w[e], 0.0, 1e-12);

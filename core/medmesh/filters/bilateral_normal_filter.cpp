@@ -30,7 +30,8 @@ Positions bilateral_normal_filter(const Positions& normals, const Positions& cen
                                   const Eigen::VectorXd& areas, const MeshTopology& topo,
                                   const BilateralNormalParams& params, const Progress& progress,
                                   std::string_view stage) {
-  const double sigma_c = params.sigma_c_multiplier * mean_adjacent_centroid_distance(centroids, topo);
+  const double sigma_c =
+      params.sigma_c_multiplier * mean_adjacent_centroid_distance(centroids, topo);
   // A mesh without edge-adjacent faces has no spatial scale; its normals have no neighbours anyway.
   const double inv_2sc2 = sigma_c > 0.0 ? 1.0 / (2.0 * sigma_c * sigma_c) : 0.0;
   const double inv_2ss2 = 1.0 / (2.0 * params.sigma_s * params.sigma_s);

@@ -1,6 +1,6 @@
 #pragma once
-// Zheng et al. 2011 local bilateral normal filter (notes §6.3): n_i ← normalize(Σ_{j∈N_V(i)} A_j
-// W_c(‖c_i−c_j‖) W_s(‖n_i−n_j‖) n_j); σ_c = mean edge-adjacent centroid distance, σ_s = 0.35, n1 = 20, n2 = 10.
+// Zheng et al. 2011 bilateral filter (notes §6.3): n_i ← normalize(Σ_{N_V(i)} A_j W_c W_s n_j);
+// σ_c = mean edge-adjacent centroid distance, σ_s = 0.35, n1 = 20 normal its, n2 = 10 vertex its.
 #include <string_view>
 
 #include "medmesh/filters/vertex_update.hpp"

@@ -232,10 +232,12 @@ void apply_filter(Mesh& mesh, const std::string& name, const FilterOverrides& ov
     check_value(name, key, spec->second, value);
     values[key] = value;
   }
-  if (mesh.empty()) throw Error(ErrorKind::Unusable, "filter '" + name + "': the mesh has no faces");
+  if (mesh.empty())
+    throw Error(ErrorKind::Unusable, "filter '" + name + "': the mesh has no faces");
   const auto nv = static_cast<std::int32_t>(mesh.num_vertices());
   if (mesh.faces.size() > 0 && (mesh.faces.minCoeff() < 0 || mesh.faces.maxCoeff() >= nv))
-    throw Error(ErrorKind::InvalidInput, "filter '" + name + "': a face refers to a missing vertex");
+    throw Error(ErrorKind::InvalidInput,
+                "filter '" + name + "': a face refers to a missing vertex");
   progress.report(name, 0.0);
   const MeshTopology topo = MeshTopology::build(mesh);
   it->run(mesh, topo, values, progress, name);

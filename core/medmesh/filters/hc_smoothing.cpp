@@ -27,7 +27,9 @@ void hc_smoothing(Mesh& mesh, const MeshTopology& topo, const HcParams& params,
     const Positions& q = mesh.vertices;
     neighbour_average(q, topo, weights, p);
     // A fixed vertex averages to itself, so its b is 0 and it pushes its neighbours by nothing.
-    const auto is_fixed = [&](std::size_t v) { return params.fix_boundary && topo.boundary_vertex[v]; };
+    const auto is_fixed = [&](std::size_t v) {
+      return params.fix_boundary && topo.boundary_vertex[v];
+    };
     parallel_for(n, [&](std::size_t v) {
       if (is_fixed(v)) p.row(v) = q.row(v);
     });

@@ -1,6 +1,6 @@
 #pragma once
 // Laplacian weights over the 1-ring: uniform, or cotangent ω_uv = cot α_uv + cot β_uv (seed eq. 5)
-// with each cot clamped to [0, c_max] (c_max = 10) and a uniform fallback when Σω ≤ 1e-8 (notes §3).
+// each cot clamped to [0, c_max] (c_max = 10), uniform fallback when Σω ≤ 1e-8 (notes §3).
 #include <cstddef>
 #include <cstdint>
 #include <span>

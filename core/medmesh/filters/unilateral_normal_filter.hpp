@@ -1,6 +1,6 @@
 #pragma once
 // Sun, Rosin, Martin, Langbein 2007 (seed eq. 9–10): n_i ← normalize(Σ_{j∈N_V(i)∪{i}} w_ij n_j),
-// w_ij = (n_i·n_j − T)² where n_i·n_j > T; defaults T = 0.5, 20 normal its, 50 vertex its (Sun's code).
+// w_ij = (n_i·n_j − T)² where n_i·n_j > T; defaults T = 0.5, 20 normal its, 50 vertex its (Sun).
 #include <string_view>
 
 #include "medmesh/filters/vertex_update.hpp"

@@ -1,5 +1,5 @@
 #pragma once
-// Taubin, Zhang, Golub 1996 windowed-sinc low pass as Chebyshev polynomial in the uniform Laplacian,
+// Taubin, Zhang, Golub 1996 windowed sinc low pass: Chebyshev polynomial of the uniform Laplacian,
 // like vtkWindowedSincPolyDataFilter: 20 iterations, pass band 0.1, Nuttall window (VTK 9.4).
 #include <string_view>
 #include <vector>
@@ -15,7 +15,7 @@ struct WindowedSincParams {
   int iterations = 20;   // degree of the Chebyshev expansion = Laplacian applications
   double pass_band = 0.1;  // k_PB in (0, 2); 3D Slicer passes 10^(−4·factor), 0.01 by default
   SincWindow window = SincWindow::Nuttall;  // Hamming changed the overall size by up to 1 %
-  bool normalize_coordinates = true;  // as Slicer: centre on the bounding box, scale by its diagonal
+  bool normalize_coordinates = true;  // as Slicer: centre on the bounding box, divide by diagonal
   // Off (as Slicer): boundary vertices stay fixed. On (VTK's default): a boundary vertex with two
   // boundary edges turning by less than edge_angle_degrees moves along its boundary neighbours.
   bool boundary_smoothing = false;
