@@ -74,9 +74,9 @@ TEST(TriangleIndex, ReportsOriginalFaceIndexSkippingZeroAreaFaces) {
 }
 
 TEST(TriangleIndex, ParallelQueriesMatchSequentialOnes) {
-  const Mesh sphere = test::icosphere(1.0, 4);
+  const Mesh sphere = test::icosphere(1.0, 3);
   const TriangleIndex index(sphere);
-  const Positions points = sample_surface(test::icosphere(1.3, 2), 20000, 7);
+  const Positions points = sample_surface(test::icosphere(1.3, 2), 5000, 7);
   std::vector<ClosestPoint> parallel(points.rows());
   parallel_for(parallel.size(), [&](std::size_t i) { parallel[i] = index.closest_point(points.row(i).transpose()); }, 16);
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
@@ -121,20 +121,21 @@ TEST(SurfaceSampling, DeterministicOnTheSurfaceAndAreaUniform) {
 }
 
 TEST(SurfaceDistance, SphereAgainstItselfIsZero) {
-  const Mesh s = test::icosphere(1.0, 4);
-  const auto r = surface_distance(s, s, {.samples = 20000});
+  const Mesh s = test::icosphere(1.0, 3);
+  const auto r = surface_distance(s, s, {.samples = 5000});
   EXPECT_LT(r.symmetric.max, 1e-9);
   EXPECT_LT(r.symmetric.mean, 1e-9);
   EXPECT_LT(r.e_v, 1e-9);
-  EXPECT_EQ(r.result_to_reference.count, s.num_vertices() + 20000);
+  EXPECT_EQ(r.result_to_reference.count, s.num_vertices() + 5000);
   EXPECT_DOUBLE_EQ(r.vertex_histogram.percent[0], 100.0);
 }
 
 TEST(SurfaceDistance, ConcentricSpheresAreTheRadiusGapApart) {
-  // Level 6: chordal error of the unit sphere below 1e-4, i.e. < 0.1 % of the 0.1 gap.
-  const Mesh inner = test::icosphere(1.0, 6);
-  const Mesh outer = test::icosphere(1.1, 6);
-  const auto r = surface_distance(inner, outer);
+  // Level 5: chordal error of the unit sphere about 2e-4, i.e. 0.2 % of the 0.1 gap (level 6
+  // would be 0.05 % but takes minutes in Debug+ASan builds).
+  const Mesh inner = test::icosphere(1.0, 5);
+  const Mesh outer = test::icosphere(1.1, 5);
+  const auto r = surface_distance(inner, outer, {.samples = 10000});
   EXPECT_NEAR(r.symmetric.mean, 0.1, 0.001);
   EXPECT_NEAR(r.symmetric.max, 0.1, 0.001);
   EXPECT_NEAR(r.result_to_reference.rms, 0.1, 0.001);

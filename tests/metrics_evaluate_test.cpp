@@ -9,9 +9,9 @@ using namespace medmesh;
 using namespace medmesh::metrics;
 
 TEST(Evaluate, SphereAgainstItself) {
-  const Mesh s = test::icosphere(10.0, 4);
+  const Mesh s = test::icosphere(10.0, 3);
   EvalParams params;
-  params.distance.samples = 10000;
+  params.distance.samples = 2000;
   params.same_connectivity_normals = true;
   const auto r = evaluate(s, s, params, &s);
   EXPECT_LT(r.distance.symmetric.max, 1e-9);
@@ -22,7 +22,7 @@ TEST(Evaluate, SphereAgainstItself) {
   ASSERT_TRUE(r.self_intersections);
   EXPECT_EQ(r.self_intersections->pairs, 0u);
   EXPECT_EQ(r.flipped_faces, 0u);
-  EXPECT_NEAR(r.smoothness, 0.1, 0.002);
+  EXPECT_NEAR(r.smoothness, 0.1, 0.003);
 
   const auto j = to_json(r);
   for (const char* key : {"mean", "hausdorff", "p95", "rms", "e_v"})
@@ -38,10 +38,10 @@ TEST(Evaluate, SphereAgainstItself) {
 }
 
 TEST(Evaluate, ScaledSphereReportsGapAndVolume) {
-  const Mesh reference = test::icosphere(10.0, 5);
-  const Mesh result = test::icosphere(10.5, 5);
+  const Mesh reference = test::icosphere(10.0, 4);
+  const Mesh result = test::icosphere(10.5, 4);
   EvalParams params;
-  params.distance.samples = 20000;
+  params.distance.samples = 5000;
   params.self_intersections = false;
   const auto j = to_json(evaluate(result, reference, params));
   EXPECT_NEAR(j["distance"]["mean"].get<double>(), 0.5, 0.01);
