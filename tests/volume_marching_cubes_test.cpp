@@ -23,34 +23,46 @@ struct TopologyReport {
   std::int64_t euler = 0;
 };
 
+// Sorted flat arrays rather than maps: the sanitizer build runs these checks on ~100k faces.
 TopologyReport check_topology(const Mesh& m) {
   TopologyReport r;
-  std::map<std::pair<int, int>, int> directed;
+  const auto key = [](std::int64_t a, std::int64_t b) { return static_cast<std::uint64_t>(a) << 32 | static_cast<std::uint64_t>(b); };
+  std::vector<std::uint64_t> directed;
+  // Around a vertex v, face (v, a, b) links a -> b; a disc means the links form one single cycle.
+  std::vector<std::array<int, 3>> links;
   for (Eigen::Index f = 0; f < m.faces.rows(); ++f)
-    for (int e = 0; e < 3; ++e) ++directed[{m.faces(f, e), m.faces(f, (e + 1) % 3)}];
-  for (const auto& [edge, count] : directed) {
-    const auto rev = directed.find({edge.second, edge.first});
-    if (count != 1 || rev == directed.end() || rev->second != 1) r.closed_oriented = false;
-  }
-  // Around a vertex v, face (v, a, b) links a -> b; a disc means one single cycle.
-  std::vector<std::map<int, int>> link(m.num_vertices());
-  for (Eigen::Index f = 0; f < m.faces.rows(); ++f)
-    for (int e = 0; e < 3; ++e) link[m.faces(f, e)][m.faces(f, (e + 1) % 3)] = m.faces(f, (e + 2) % 3);
-  for (const auto& l : link) {
-    if (l.empty()) { r.manifold_vertices = false; continue; }
+    for (int e = 0; e < 3; ++e) {
+      directed.push_back(key(m.faces(f, e), m.faces(f, (e + 1) % 3)));
+      links.push_back({m.faces(f, e), m.faces(f, (e + 1) % 3), m.faces(f, (e + 2) % 3)});
+    }
+  std::sort(directed.begin(), directed.end());
+  if (std::adjacent_find(directed.begin(), directed.end()) != directed.end()) r.closed_oriented = false;
+  for (const std::uint64_t d : directed)
+    if (!std::binary_search(directed.begin(), directed.end(), key(std::int64_t(d & 0xffffffffu), std::int64_t(d >> 32))))
+      r.closed_oriented = false;
+  std::sort(links.begin(), links.end());
+  std::vector<bool> used(m.num_vertices(), false);
+  for (std::size_t b = 0; b < links.size();) {
+    std::size_t e = b;
+    while (e < links.size() && links[e][0] == links[b][0]) ++e;
+    used[static_cast<std::size_t>(links[b][0])] = true;
     std::size_t steps = 0;
-    int a = l.begin()->first;
+    int a = links[b][1];
     do {
-      const auto it = l.find(a);
-      if (it == l.end()) { steps = 0; break; }
-      a = it->second;
+      const auto it = std::lower_bound(links.begin() + std::ptrdiff_t(b), links.begin() + std::ptrdiff_t(e),
+                                       std::array<int, 3>{links[b][0], a, INT_MIN});
+      if (it == links.begin() + std::ptrdiff_t(e) || (*it)[1] != a) { steps = 0; break; }
+      a = (*it)[2];
       ++steps;
-    } while (a != l.begin()->first && steps <= l.size());
-    if (steps != l.size()) r.manifold_vertices = false;
+    } while (a != links[b][1] && steps <= e - b);
+    if (steps != e - b) r.manifold_vertices = false;
+    b = e;
   }
-  std::set<std::array<double, 3>> positions;
-  for (Eigen::Index v = 0; v < m.vertices.rows(); ++v)
-    if (!positions.insert({m.vertices(v, 0), m.vertices(v, 1), m.vertices(v, 2)}).second) r.duplicate_vertices = true;
+  if (std::find(used.begin(), used.end(), false) != used.end()) r.manifold_vertices = false;
+  std::vector<std::array<double, 3>> positions(m.num_vertices());
+  for (Eigen::Index v = 0; v < m.vertices.rows(); ++v) positions[v] = {m.vertices(v, 0), m.vertices(v, 1), m.vertices(v, 2)};
+  std::sort(positions.begin(), positions.end());
+  r.duplicate_vertices = std::adjacent_find(positions.begin(), positions.end()) != positions.end();
   const Eigen::VectorXd areas = medmesh::face_areas(m);
   if (areas.size() > 0 && areas.minCoeff() <= 1e-12) r.degenerate_faces = true;
   r.euler = static_cast<std::int64_t>(m.num_vertices()) - static_cast<std::int64_t>(directed.size() / 2) +

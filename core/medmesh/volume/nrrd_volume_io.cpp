@@ -171,7 +171,7 @@ MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& lim
     if (voxels > limits.max_voxels)
       throw Error(ErrorKind::TooLarge, "nrrd: " + std::to_string(voxels) + " voxels exceed the limit of " +
                                            std::to_string(limits.max_voxels));
-    if (data_bytes > limits.max_decompressed_bytes || elements > limits.max_voxels * 64)
+    if (data_bytes > limits.max_decompressed_bytes)
       throw Error(ErrorKind::TooLarge, "nrrd: voxel data exceeds the decompressed size limit");
   }
   NrrdHandles full;
