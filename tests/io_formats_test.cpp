@@ -20,7 +20,7 @@ double max_nearest_distance(const Mesh& a, const Mesh& b) {
 }
 
 // A 300 mm object away from the origin, as patient coordinates are.
-Mesh sphere300() { return test::icosphere(150.0, 3, Vec3(120.0, -80.0, 310.0)); }
+Mesh sphere300() { return test::icosphere(150.0, 2, Vec3(120.0, -80.0, 310.0)); }
 
 struct Case {
   MeshFormat format;

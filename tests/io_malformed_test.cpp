@@ -93,6 +93,9 @@ std::vector<Malformed> corpus() {
   Bytes ply_bad_index = ply_bin;
   put_u32(ply_bad_index, ply_bin.size() - 4, 1000);  // last index of the last face
   c.push_back({"ply_binary_index_out_of_range", ply_bad_index, std::nullopt, ErrorKind::InvalidInput});
+  // Found by tests/fuzz: OpenMesh's PLY header parser loops forever on an unparsable version.
+  c.push_back({"ply_bad_version", text("ply\nformat binary_little_endian \xca" "1.om\nelement vertex 0\nend_header\n"),
+               std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"ply_unknown_element",
                text("ply\nformat ascii 1.0\nelement material 1\nproperty float x\nend_header\n0\n"),
                std::nullopt, ErrorKind::UnsupportedFormat});

@@ -105,7 +105,8 @@ TEST(IoSandbox, CrashesBecomeInvalidInput) {
       ADD_FAILURE();
     } catch (const Error& e) {
       EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
-      EXPECT_NE(std::string(e.what()).find("signal"), std::string::npos) << e.what();
+      // "died with signal N"; under ASan its SEGV handler exits with status 1 instead.
+      EXPECT_NE(std::string(e.what()).find("decoder"), std::string::npos) << e.what();
     }
   }
 }

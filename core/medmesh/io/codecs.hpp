@@ -27,7 +27,8 @@ std::vector<std::uint8_t> encode_draco(const Mesh& mesh, const MeshWriteOptions&
 
 // Header pre-parsers (input_checks.cpp). Each throws InvalidInput for lying or truncated
 // headers, TooLarge for counts over the limits, UnsupportedFormat for variants we refuse.
-void check_ply(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+// Returns the file with a header regenerated from the validated one.
+std::string check_ply(std::span<const std::uint8_t> bytes, const InputLimits& limits);
 // Returns true for binary STL (size == 84 + 50 n), false for ascii.
 bool check_stl(std::span<const std::uint8_t> bytes, const InputLimits& limits);
 // Validates counts and face indices; returns the text with `mtllib` lines blanked so the reader

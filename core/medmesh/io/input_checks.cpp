@@ -132,6 +132,7 @@ std::string_view next_token(std::string_view& text) {
 struct PlyProperty {
   std::string_view type;        // scalar type, or the item type of a list
   std::string_view count_type;  // empty for scalars
+  std::string_view name;
   bool face_indices = false;
 };
 struct PlyElement {
@@ -204,7 +205,7 @@ std::uint64_t walk_ply_body(Bytes bytes, std::size_t offset, const std::vector<P
 
 }  // namespace
 
-void check_ply(Bytes bytes, const InputLimits& limits) {
+std::string check_ply(Bytes bytes, const InputLimits& limits) {
   constexpr std::size_t kMaxHeader = 1 << 16;
   std::string_view text = as_text(bytes.first(std::min(bytes.size(), kMaxHeader)));
   if (next_line(text) != "ply") bad_ply("missing 'ply' magic line");
@@ -219,7 +220,7 @@ void check_ply(Bytes bytes, const InputLimits& limits) {
       break;
     }
     if (t[0] == "format") {
-      if (t.size() < 2) bad_ply("incomplete format line");
+      if (t.size() != 3 || t[2] != "1.0") bad_ply("format line is not '<encoding> 1.0'");
       if (t[1] == "ascii") ascii = true;
       else if (t[1] == "binary_big_endian") big_endian = true;
       else if (t[1] != "binary_little_endian") bad_ply("unknown format '" + std::string(t[1]) + "'");
@@ -241,10 +242,10 @@ void check_ply(Bytes bytes, const InputLimits& limits) {
         if (!ply_integral(t[2]) || ply_type_size(t[3]) == 0) bad_ply("invalid list types");
         const bool face_indices = e.name == "face" && (t[4] == "vertex_indices" || t[4] == "vertex_index");
         if (face_indices && !ply_integral(t[3])) bad_ply("face indices must be integers");
-        e.properties.push_back({t[3], t[2], face_indices});
+        e.properties.push_back({t[3], t[2], t[4], face_indices});
       } else if (t.size() == 3) {
         if (ply_type_size(t[1]) == 0) bad_ply("unknown property type '" + std::string(t[1]) + "'");
-        e.properties.push_back({t[1], {}, false});
+        e.properties.push_back({t[1], {}, t[2], false});
       } else {
         bad_ply("malformed property line");
       }
@@ -266,6 +267,21 @@ void check_ply(Bytes bytes, const InputLimits& limits) {
       static_cast<std::size_t>(text.data() - reinterpret_cast<const char*>(bytes.data()));
   const std::uint64_t triangles = walk_ply_body(bytes, header_size, elements, ascii, big_endian, vertices);
   check_counts(vertices, triangles, limits, "PLY");
+
+  // OpenMesh's header parser spins on lines it cannot parse: it only ever sees a header
+  // regenerated from what was validated here (comments and obj_info dropped).
+  std::string out = std::string("ply\nformat ") +
+                    (ascii ? "ascii" : big_endian ? "binary_big_endian" : "binary_little_endian") + " 1.0\n";
+  for (const PlyElement& e : elements) {
+    out.append("element ").append(e.name).append(" ").append(std::to_string(e.count)).append("\n");
+    for (const PlyProperty& p : e.properties) {
+      out.append("property ");
+      if (!p.count_type.empty()) out.append("list ").append(p.count_type).append(" ");
+      out.append(p.type).append(" ").append(p.name).append("\n");
+    }
+  }
+  out.append("end_header\n").append(as_text(bytes).substr(header_size));
+  return out;
 }
 
 bool check_stl(Bytes bytes, const InputLimits& limits) {

@@ -94,7 +94,7 @@ Mesh decode_openmesh(std::span<const std::uint8_t> bytes, MeshFormat format,
   OpenMesh::IO::Options options;
   std::string text;
   switch (format) {
-    case MeshFormat::Ply: check_ply(bytes, limits); break;
+    case MeshFormat::Ply: text = check_ply(bytes, limits); break;
     case MeshFormat::Stl:
       if (check_stl(bytes, limits)) options += OpenMesh::IO::Options::Binary;
       break;

@@ -107,7 +107,7 @@ std::string child_death_message(int status, std::string_view what, const InputLi
            std::to_string(limits.max_decode_memory_bytes >> 20) + " MiB";
   }
   return std::string(what) + " decoder exited with status " + std::to_string(WEXITSTATUS(status)) +
-         " without a result";
+         " without a result (it crashed or was stopped)";
 }
 
 Mesh parse_result(const std::vector<std::uint8_t>& data, std::string_view what,
