@@ -8,6 +8,7 @@
 #include <random>
 
 #include "medmesh/error.hpp"
+#include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/volume_io.hpp"
 #include "test_support.hpp"
 
@@ -246,6 +247,25 @@ TEST(NrrdIo, RawAndGzipWithSpaceDirectionsInLps) {
   EXPECT_EQ(r.labels, (std::vector<std::int32_t>{0, 5, 0, 5}));
   EXPECT_LT((r.voxel_to_world.col(3).head<3>() - Eigen::Vector3d(-1, -2, 3)).norm(), 1e-12);
   EXPECT_LT((r.voxel_to_world.col(0).head<3>() - Eigen::Vector3d(-1, 0, 0)).norm(), 1e-12);
+}
+
+TEST(NrrdIo, RasSphereMeshesAtItsLpsPlace) {
+  // Sphere of radius 6 mm around RAS (10, 20, 30) on a 1 x 1 x 2 mm grid, gzip-encoded.
+  const int nx = 20, ny = 20, nz = 10;
+  std::vector<std::uint8_t> data(nx * ny * nz, 0);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        if (Eigen::Vector3d(i - 10.0, j - 10.0, 2.0 * k - 10.0).norm() < 6.0) data[i + nx * (j + ny * k)] = 1;
+  const std::string header = "NRRD0004\ntype: uint8\ndimension: 3\nspace: right-anterior-superior\nsizes: 20 20 10\n"
+                             "space directions: (1,0,0) (0,1,0) (0,0,2)\nkinds: domain domain domain\n"
+                             "encoding: gzip\nspace origin: (0,10,20)\n\n";
+  const MaskVolume v = medmesh::io::read_volume(nrrd_bytes(header, gzip(data)), std::nullopt);
+  const medmesh::Mesh m = medmesh::marching_cubes(v);
+  EXPECT_EQ(m.frame, medmesh::WorldFrame::LPS);
+  EXPECT_GT(medmesh::signed_volume(m), 0);  // RAS->LPS keeps the orientation
+  const Eigen::Vector3d centre = m.vertices.colwise().mean().transpose();
+  EXPECT_LT((centre - Eigen::Vector3d(-10, -20, 30)).norm(), 0.05);
 }
 
 TEST(NrrdIo, SegNrrdLayersAreMergedOrRefusedWhenOverlapping) {

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+
+#include <tbb/task_arena.h>
 #include <set>
 
 #include "medmesh/error.hpp"
@@ -248,6 +250,12 @@ TEST(MarchingCubes, OutputIsDeterministic) {
   const Mesh m1 = medmesh::marching_cubes(v), m2 = medmesh::marching_cubes(v);
   EXPECT_EQ(m1.vertices, m2.vertices);
   EXPECT_EQ(m1.faces, m2.faces);
+  // Independent of the thread count: slabs are fixed-size and merged in order.
+  Mesh serial;
+  tbb::task_arena one(1);
+  one.execute([&] { serial = medmesh::marching_cubes(v); });
+  EXPECT_EQ(serial.vertices, m1.vertices);
+  EXPECT_EQ(serial.faces, m1.faces);
 }
 
 }  // namespace
