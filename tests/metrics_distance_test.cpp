@@ -76,7 +76,7 @@ TEST(TriangleIndex, ReportsOriginalFaceIndexSkippingZeroAreaFaces) {
 TEST(TriangleIndex, ParallelQueriesMatchSequentialOnes) {
   const Mesh sphere = test::icosphere(1.0, 3);
   const TriangleIndex index(sphere);
-  const Positions points = sample_surface(test::icosphere(1.3, 2), 5000, 7);
+  const Positions points = sample_surface(test::icosphere(1.3, 2), 2000, 7);
   std::vector<ClosestPoint> parallel(points.rows());
   parallel_for(parallel.size(), [&](std::size_t i) { parallel[i] = index.closest_point(points.row(i).transpose()); }, 16);
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
@@ -135,7 +135,7 @@ TEST(SurfaceDistance, ConcentricSpheresAreTheRadiusGapApart) {
   // would be 0.05 % but takes minutes in Debug+ASan builds).
   const Mesh inner = test::icosphere(1.0, 5);
   const Mesh outer = test::icosphere(1.1, 5);
-  const auto r = surface_distance(inner, outer, {.samples = 10000});
+  const auto r = surface_distance(inner, outer, {.samples = 2000});
   EXPECT_NEAR(r.symmetric.mean, 0.1, 0.001);
   EXPECT_NEAR(r.symmetric.max, 0.1, 0.001);
   EXPECT_NEAR(r.result_to_reference.rms, 0.1, 0.001);

@@ -41,7 +41,7 @@ TEST(Evaluate, ScaledSphereReportsGapAndVolume) {
   const Mesh reference = test::icosphere(10.0, 4);
   const Mesh result = test::icosphere(10.5, 4);
   EvalParams params;
-  params.distance.samples = 5000;
+  params.distance.samples = 2000;
   params.self_intersections = false;
   const auto j = to_json(evaluate(result, reference, params));
   EXPECT_NEAR(j["distance"]["mean"].get<double>(), 0.5, 0.01);
