@@ -1,5 +1,6 @@
-// Staircase-sensitive Laplacian on phantom pairs (issue 3): normal error against the reference,
-// volume ratio, side by side with the plain cotangent Laplacian and Taubin, far-vertex movement.
+// Staircase-sensitive Laplacian on phantom pairs (issue 3): mean angular normal error against the
+// reference, volume ratio, side by side with the plain cotangent Laplacian and Taubin at equal
+// iterations, and how far vertices away from staircases move compared with a uniform Laplacian.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -23,59 +24,63 @@ double mean_move(const Mesh& a, const Mesh& b, const std::vector<std::uint8_t>& 
   std::size_t n = 0;
   for (std::size_t v = 0; v < a.num_vertices(); ++v)
     if (mask[v]) sum += (a.vertices.row(v) - b.vertices.row(v)).norm(), ++n;
-  return n ? sum / n : 0.0;
+  return n ? sum / double(n) : 0.0;
 }
 
-TEST(StairsLaplacian, Explore) {
-  const double hr = std::getenv("HR") ? std::atof(std::getenv("HR")) : 1.0;
-  for (auto kind : {synth::PhantomKind::Blob, synth::PhantomKind::Torus, synth::PhantomKind::Sphere,
-                    synth::PhantomKind::Bone, synth::PhantomKind::Vessels, synth::PhantomKind::Sheet})
+struct Row {
+  double error_ratio, volume;
+};
+
+Row score(const Mesh& m, const synth::SynthPair& pair, const metrics::TriangleIndex& index, double e0) {
+  return {metrics::normal_error(m, pair.reference, index).mean_deg / e0, metrics::volume_ratio(m, pair.reference).ratio};
+}
+
+// Organ-like, featureless-to-mildly-featured phantoms at 0.5 mm (slices 1.5 and 2.5 mm apart).
+TEST(StairsLaplacian, LowersNormalErrorKeepsVolumeAndLeavesFarVerticesAlone) {
+  const int iterations = StaircaseLaplacianParams{}.iterations;
+  for (auto kind : {synth::PhantomKind::Blob, synth::PhantomKind::Sphere, synth::PhantomKind::Bone})
     for (int k : {3, 5}) {
       auto phantom = synth::make_phantom(kind, 7);
-      const auto pair = test::small_pair(*phantom, k, hr);
+      const auto pair = test::small_pair(*phantom, k, 0.5);
       const MeshTopology topo = MeshTopology::build(pair.coarse);
       const auto det = detect_staircases(pair.coarse, topo);
       const metrics::TriangleIndex index(pair.reference);
       const double e0 = metrics::normal_error(pair.coarse, pair.reference, index).mean_deg;
-      auto report = [&](const char* name, const Mesh& m) {
-        std::printf("  %-22s err=%.2f (%.2fx) vol=%.4f\n", name, metrics::normal_error(m, pair.reference, index).mean_deg,
-                    metrics::normal_error(m, pair.reference, index).mean_deg / e0, metrics::volume_ratio(m, pair.reference).ratio);
-      };
-      std::printf("%s k=%d err0=%.2f vol0=%.4f stairs=%zu\n", synth::to_string(kind), k, e0,
-                  metrics::volume_ratio(pair.coarse, pair.reference).ratio, det.staircase_count());
-      StaircaseLaplacianParams gp;
-      Mesh g = pair.coarse;
-      const auto rep = staircase_laplacian(g, topo, gp, det.staircase);
-      report("staircase global", g);
-      double dmax = 0;
-      const auto lam = staircase_step_weights(pair.coarse.vertices, det.staircase, gp, &dmax);
-      std::vector<std::uint8_t> far(lam.size());
-      for (std::size_t v = 0; v < lam.size(); ++v) far[v] = (1 - lam[v]) * dmax > 3.0;
-      for (double t : {2.0, 3.0, 5.0}) {
-        StaircaseLaplacianParams lp;
-        lp.falloff = StaircaseFalloff::Local;
-        lp.local_radius_mm = t;
-        Mesh l = pair.coarse;
-        staircase_laplacian(l, topo, lp, det.staircase);
-        char name[64];
-        std::snprintf(name, sizeof name, "staircase local t=%.0f", t);
-        report(name, l);
-      }
-      Mesh c = pair.coarse, u = pair.coarse, tb = pair.coarse;
-      filters::LaplacianParams cp{.iterations = 5, .lambda = 1.0, .weighting = filters::LaplacianWeighting::Cotangent, .cot = {}};
-      filters::laplacian_smoothing(c, topo, cp);
-      report("cot laplacian", c);
-      filters::LaplacianParams up{.iterations = 5, .lambda = 1.0, .weighting = filters::LaplacianWeighting::Uniform, .cot = {}};
-      filters::laplacian_smoothing(u, topo, up);
-      report("uniform laplacian", u);
+
+      Mesh stairs = pair.coarse, cot = pair.coarse, uniform = pair.coarse, taubin = pair.coarse;
+      const StaircaseLaplacianParams params;
+      const auto report = staircase_laplacian(stairs, topo, params, det.staircase);
+      filters::LaplacianParams plain{.iterations = iterations, .lambda = 1.0,
+                                     .weighting = filters::LaplacianWeighting::Cotangent, .cot = {}};
+      filters::laplacian_smoothing(cot, topo, plain);
+      plain.weighting = filters::LaplacianWeighting::Uniform;
+      filters::laplacian_smoothing(uniform, topo, plain);
       filters::TaubinParams tp;
-      tp.iterations = 5;
+      tp.iterations = iterations;
       tp.weighting = filters::LaplacianWeighting::Cotangent;
-      filters::taubin_smoothing(tb, topo, tp);
-      report("taubin cot", tb);
-      std::printf("  far(>3mm)=%zu move global=%.3f uniform=%.3f ratio=%.3f reverted=%zu dmax=%.1f\n",
-                  std::count(far.begin(), far.end(), 1), mean_move(g, pair.coarse, far), mean_move(u, pair.coarse, far),
-                  mean_move(g, pair.coarse, far) / mean_move(u, pair.coarse, far), rep.reverted_vertices, dmax);
+      filters::taubin_smoothing(taubin, topo, tp);
+
+      // Far: more than 3 mm from every staircase vertex.
+      double d_max = 0.0;
+      const auto lambda = staircase_step_weights(pair.coarse.vertices, det.staircase, params, &d_max);
+      std::vector<std::uint8_t> far(lambda.size());
+      for (std::size_t v = 0; v < lambda.size(); ++v) far[v] = (1.0 - lambda[v]) * d_max > 3.0;
+      const auto n_far = static_cast<std::size_t>(std::count(far.begin(), far.end(), 1));
+      const double move_ratio = mean_move(stairs, pair.coarse, far) / mean_move(uniform, pair.coarse, far);
+
+      const Row s = score(stairs, pair, index, e0), c = score(cot, pair, index, e0), u = score(uniform, pair, index, e0),
+                t = score(taubin, pair, index, e0);
+      std::printf("%-6s k=%d input %.2f deg: error ratio / volume ratio  staircase %.2f / %.4f  cotangent %.2f / %.4f  "
+                  "uniform %.2f / %.4f  taubin %.2f / %.4f;  %zu far vertices move %.2fx uniform; %zu reverted\n",
+                  synth::to_string(kind), k, e0, s.error_ratio, s.volume, c.error_ratio, c.volume, u.error_ratio, u.volume,
+                  t.error_ratio, t.volume, n_far, move_ratio, report.reverted_vertices);
+      EXPECT_LE(s.error_ratio, 0.6);
+      EXPECT_GE(s.volume, 0.98);
+      EXPECT_LE(s.volume, 1.02);
+      EXPECT_GE(s.volume, c.volume);  // less shrinkage than the plain cotangent Laplacian
+      if (n_far >= 50) {
+        EXPECT_LE(move_ratio, 0.5);
+      }
     }
 }
 
