@@ -146,6 +146,16 @@ std::vector<Malformed> corpus() {
   Bytes drc_version = drc;
   drc_version[5] = 9;
   c.push_back({"drc_future_version", drc_version, std::nullopt, std::nullopt});
+  // Found by tests/fuzz: a Draco position attribute stored as bool (UB when converted).
+  static const char kDracoBoolPositions[] =
+      "\x44\x52\x41\x43\x4f\x02\x02\x01\x01\x00\x00\x00\x04\x04\x00\x03"
+      "\x00\x00\x01\x2f\x01\x01\x10\x01\xff\x00\x00\x01\x00\x0b\x03\x00"
+      "\x15\x00\x00\x00\x44\x52\x41\x43\x4f\x02\x02\x01\x01\x00\x00\x00"
+      "\x04\xff\xff\xff\xbe\xff\xff\x10\x01\xff\x44\x52\x41\x65\x6e\x6f"
+      "\x65\x6e\x64\x20\x31\x0a\x20\x30\x30\x20\x33\x20\x4f\x34\x0a\x33"
+      "\x20\x31";
+  c.push_back({"drc_bool_positions", Bytes(kDracoBoolPositions, kDracoBoolPositions + sizeof kDracoBoolPositions - 1),
+               std::nullopt, std::nullopt});
   return c;
 }
 

@@ -36,6 +36,11 @@ Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits
   const draco::PointAttribute* pos = dm->GetNamedAttribute(draco::GeometryAttribute::POSITION);
   if (pos == nullptr || pos->num_components() != 3)
     throw Error(ErrorKind::InvalidInput, "Draco mesh has no 3-component position attribute");
+  // Converting bool storage loads arbitrary bytes as bool (undefined behaviour, found by
+  // tests/fuzz); positions must be numbers.
+  const draco::DataType type = pos->data_type();
+  if (type == draco::DT_BOOL || type == draco::DT_INVALID || type >= draco::DT_TYPES_COUNT)
+    throw Error(ErrorKind::InvalidInput, "Draco position attribute is not numeric");
   Mesh mesh;
   mesh.faces.resize(0, 3);
   // Counts first, so a decoded-but-huge mesh is refused before we allocate arrays for it.
