@@ -90,7 +90,8 @@ nlohmann::json to_json(const EvalReport& r) {
     j["self_intersections_capped"] = r.self_intersections->capped;
     j["self_intersections_faces_not_tested"] = r.self_intersections->faces_not_tested;
   } else {
-    j["self_intersections"] = nullptr;  // not computed: disabled or mesh above the face cap
+    j["self_intersections"] = nullptr;  // not computed: disabled, or the mesh is above the face cap
+    j["self_intersections_skipped"] = r.self_intersections ? "faces above max_faces" : "disabled";
   }
   j["smoothness"] = r.smoothness;
   j["smoothness_reference"] = r.reference_smoothness;
