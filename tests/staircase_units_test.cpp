@@ -162,6 +162,22 @@ TEST(StaircaseUnits, LaplacianMovesOnlyNearStaircasesAndKeepsBoundaryFixed) {
   EXPECT_EQ((untouched.vertices - sphere.vertices).norm(), 0.0);
 }
 
+TEST(StaircaseUnits, VolumeIsRestoredOnClosedMeshesOnly) {
+  Mesh sphere = test::icosphere(10.0, 3);
+  test::add_normal_noise(sphere, 0.3, 2);
+  const MeshTopology topo = MeshTopology::build(sphere);
+  std::vector<std::uint8_t> stairs(sphere.num_vertices(), 0);
+  for (std::size_t v = 0; v < stairs.size(); ++v) stairs[v] = sphere.vertices(static_cast<Eigen::Index>(v), 2) > 5.0;
+  Mesh restored = sphere, paper = sphere;
+  const auto report = staircase_laplacian(restored, topo, {}, stairs);
+  StaircaseLaplacianParams eq7;
+  eq7.restore_volume = false;
+  staircase_laplacian(paper, topo, eq7, stairs);
+  EXPECT_LT(signed_volume(paper), 0.995 * signed_volume(sphere));  // the Laplacian shrinks
+  EXPECT_NEAR(signed_volume(restored), signed_volume(sphere), 1e-6 * signed_volume(sphere));
+  EXPECT_GT(report.volume_offset_mm, 0.0);
+}
+
 TEST(StaircaseUnits, LabelledPlyHasColouredVertices) {
   const Mesh box = grid_box(Vec3(10, 10, 10), 4);
   const MeshTopology topo = MeshTopology::build(box);

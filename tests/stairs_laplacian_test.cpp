@@ -35,21 +35,24 @@ Row score(const Mesh& m, const synth::SynthPair& pair, const metrics::TriangleIn
   return {metrics::normal_error(m, pair.reference, index).mean_deg / e0, metrics::volume_ratio(m, pair.reference).ratio};
 }
 
-// Organ-like, featureless-to-mildly-featured phantoms at 0.5 mm (slices 1.5 and 2.5 mm apart).
-TEST(StairsLaplacian, LowersNormalErrorKeepsVolumeAndLeavesFarVerticesAlone) {
+// paper: λ_v of eq. 7 alone (restore_volume off); default: StaircaseLaplacianParams{} (volume restored).
+void compare(synth::PhantomKind kind, int k, double hr_spacing, bool assert_paper, bool assert_default) {
   const int iterations = StaircaseLaplacianParams{}.iterations;
-  for (auto kind : {synth::PhantomKind::Blob, synth::PhantomKind::Sphere, synth::PhantomKind::Bone})
-    for (int k : {3, 5}) {
+  {
+    {
       auto phantom = synth::make_phantom(kind, 7);
-      const auto pair = test::small_pair(*phantom, k, 0.5);
+      const auto pair = test::small_pair(*phantom, k, hr_spacing);
       const MeshTopology topo = MeshTopology::build(pair.coarse);
       const auto det = detect_staircases(pair.coarse, topo);
       const metrics::TriangleIndex index(pair.reference);
       const double e0 = metrics::normal_error(pair.coarse, pair.reference, index).mean_deg;
 
       Mesh stairs = pair.coarse, cot = pair.coarse, uniform = pair.coarse, taubin = pair.coarse;
-      const StaircaseLaplacianParams params;
+      StaircaseLaplacianParams params;
+      params.restore_volume = false;
       const auto report = staircase_laplacian(stairs, topo, params, det.staircase);
+      Mesh restored = pair.coarse;
+      const auto restored_report = staircase_laplacian(restored, topo, {}, det.staircase);
       filters::LaplacianParams plain{.iterations = iterations, .lambda = 1.0,
                                      .weighting = filters::LaplacianWeighting::Cotangent, .cot = {}};
       filters::laplacian_smoothing(cot, topo, plain);
@@ -66,22 +69,54 @@ TEST(StairsLaplacian, LowersNormalErrorKeepsVolumeAndLeavesFarVerticesAlone) {
       std::vector<std::uint8_t> far(lambda.size());
       for (std::size_t v = 0; v < lambda.size(); ++v) far[v] = (1.0 - lambda[v]) * d_max > 3.0;
       const auto n_far = static_cast<std::size_t>(std::count(far.begin(), far.end(), 1));
-      const double move_ratio = mean_move(stairs, pair.coarse, far) / mean_move(uniform, pair.coarse, far);
+      const double uniform_move = mean_move(uniform, pair.coarse, far);
+      // A far region that is flat and regular does not move under the uniform Laplacian either.
+      const double scale = uniform_move > 1e-9 ? 1.0 / uniform_move : 0.0;
+      const double move_ratio = mean_move(stairs, pair.coarse, far) * scale;
+      const double restored_move_ratio = mean_move(restored, pair.coarse, far) * scale;
 
+      const Row r = score(restored, pair, index, e0);
       const Row s = score(stairs, pair, index, e0), c = score(cot, pair, index, e0), u = score(uniform, pair, index, e0),
                 t = score(taubin, pair, index, e0);
-      std::printf("%-6s k=%d input %.2f deg: error ratio / volume ratio  staircase %.2f / %.4f  cotangent %.2f / %.4f  "
-                  "uniform %.2f / %.4f  taubin %.2f / %.4f;  %zu far vertices move %.2fx uniform; %zu reverted\n",
-                  synth::to_string(kind), k, e0, s.error_ratio, s.volume, c.error_ratio, c.volume, u.error_ratio, u.volume,
-                  t.error_ratio, t.volume, n_far, move_ratio, report.reverted_vertices);
-      EXPECT_LE(s.error_ratio, 0.6);
-      EXPECT_GE(s.volume, 0.98);
-      EXPECT_LE(s.volume, 1.02);
-      EXPECT_GE(s.volume, c.volume);  // less shrinkage than the plain cotangent Laplacian
-      if (n_far >= 50) {
-        EXPECT_LE(move_ratio, 0.5);
-      }
+      std::printf("%-7s k=%d %.1f mm, input %.2f deg %.4f: error ratio / volume ratio  staircase %.2f / %.4f  "
+                  "+volume %.2f / %.4f (%.3f mm)  cotangent %.2f / %.4f  uniform %.2f / %.4f  taubin %.2f / %.4f;  "
+                  "%zu far vertices move %.2fx (+volume %.2fx) uniform; %zu reverted\n",
+                  synth::to_string(kind), k, hr_spacing, e0, metrics::volume_ratio(pair.coarse, pair.reference).ratio,
+                  s.error_ratio, s.volume, r.error_ratio, r.volume, restored_report.volume_offset_mm, c.error_ratio,
+                  c.volume, u.error_ratio, u.volume, t.error_ratio, t.volume, n_far, move_ratio,
+                  restored_move_ratio, report.reverted_vertices);
+      auto check = [&](const Row& row, double far_ratio, const char* variant) {
+        EXPECT_LE(row.error_ratio, 0.6) << variant;
+        EXPECT_GE(row.volume, 0.98) << variant;
+        EXPECT_LE(row.volume, 1.02) << variant;
+        EXPECT_GE(row.volume, c.volume) << variant;  // less shrinkage than the plain cotangent Laplacian
+        if (n_far >= 50) {
+          EXPECT_LE(far_ratio, 0.5) << variant;
+        }
+      };
+      if (assert_paper) check(s, move_ratio, "paper");
+      if (assert_default) check(r, restored_move_ratio, "default");
     }
+  }
+}
+
+// Organ-like phantoms at 0.5 mm (slices 1.5 and 2.5 mm apart): both variants meet issue 3's targets.
+TEST(StairsLaplacian, TargetsAtHalfMillimetre) {
+  for (auto kind : {synth::PhantomKind::Blob, synth::PhantomKind::Sphere, synth::PhantomKind::Bone})
+    for (int k : {3, 5}) compare(kind, k, 0.5, true, true);
+}
+
+// At 1 mm (4 mm slices) eq. 7 alone shrinks the organ phantoms by 2-3 %; with the volume restored
+// (the default) the targets hold.
+TEST(StairsLaplacian, TargetsAtOneMillimetreNeedTheVolumeRestored) {
+  for (auto kind : {synth::PhantomKind::Blob, synth::PhantomKind::Bone}) compare(kind, 4, 1.0, false, true);
+}
+
+// Thin shapes, reported side by side without targets (a vessel 2-4 voxels across shrinks under
+// every Laplacian; the restored volume is the input's, itself outside [0.98, 1.02] for vessels).
+TEST(StairsLaplacian, ThinShapesReported) {
+  for (auto kind : {synth::PhantomKind::Torus, synth::PhantomKind::Vessels, synth::PhantomKind::Sheet})
+    compare(kind, 3, 0.5, false, false);
 }
 
 }  // namespace

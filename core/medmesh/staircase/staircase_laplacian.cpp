@@ -75,6 +75,42 @@ std::size_t revert_flips(const Positions& before, const Triangles& faces, const 
   }
 }
 
+// Gradient of the enclosed volume with respect to each vertex, (1/6) Σ_f x_b × x_c over its faces
+// (x_b, x_c the face's next corners in order): the area-weighted outward normal, over 3.
+Positions volume_gradient(const Mesh& mesh, const MeshTopology& topo) {
+  Positions g = Positions::Zero(mesh.vertices.rows(), 3);
+  parallel_for(mesh.num_vertices(), [&](std::size_t v) {
+    Vec3 sum = Vec3::Zero();
+    for (const auto f : topo.vertex_faces.row(v)) {
+      int k = 0;
+      while (static_cast<std::size_t>(mesh.faces(f, k)) != v && k < 2) ++k;
+      const Vec3 b = mesh.vertices.row(mesh.faces(f, (k + 1) % 3)), c = mesh.vertices.row(mesh.faces(f, (k + 2) % 3));
+      sum += b.cross(c);
+    }
+    g.row(static_cast<Eigen::Index>(v)) = sum.transpose() / 6.0;
+  });
+  return g;
+}
+
+// Newton steps on δ for V(x + δ λ_v n_v) = target; returns the total offset.
+double restore_volume(Mesh& mesh, const MeshTopology& topo, const std::vector<double>& lambda, double target) {
+  double total = 0.0;
+  for (int it = 0; it < 3; ++it) {
+    const Positions g = volume_gradient(mesh, topo);
+    double slope = 0.0;
+    for (std::size_t v = 0; v < lambda.size(); ++v) slope += lambda[v] * g.row(static_cast<Eigen::Index>(v)).norm();
+    if (!(slope > 0.0)) break;
+    const double delta = (target - signed_volume(mesh)) / slope;
+    for (std::size_t v = 0; v < lambda.size(); ++v) {
+      const double norm = g.row(static_cast<Eigen::Index>(v)).norm();
+      if (norm > 0.0)
+        mesh.vertices.row(static_cast<Eigen::Index>(v)) += delta * lambda[v] / norm * g.row(static_cast<Eigen::Index>(v));
+    }
+    total += delta;
+  }
+  return total;
+}
+
 }  // namespace
 
 StaircaseLaplacianReport staircase_laplacian(Mesh& mesh, const MeshTopology& topo,
@@ -89,6 +125,7 @@ StaircaseLaplacianReport staircase_laplacian(Mesh& mesh, const MeshTopology& top
   if (report.staircase_vertices == 0) return report;
   const std::span<const std::uint8_t> fixed =
       params.fix_boundary ? std::span<const std::uint8_t>(topo.boundary_vertex) : std::span<const std::uint8_t>();
+  const double input_volume = signed_volume(mesh);
   std::vector<double> weights;
   Positions next;
   for (int it = 0; it < params.iterations; ++it) {
@@ -99,6 +136,9 @@ StaircaseLaplacianReport staircase_laplacian(Mesh& mesh, const MeshTopology& top
     mesh.vertices.swap(next);
     progress.report("staircase laplacian", static_cast<double>(it + 1) / params.iterations);
   }
+  const bool closed = std::find(topo.boundary_vertex.begin(), topo.boundary_vertex.end(), 1) == topo.boundary_vertex.end();
+  if (params.restore_volume && closed && input_volume > 0.0)
+    report.volume_offset_mm = restore_volume(mesh, topo, lambda, input_volume);
   return report;
 }
 

@@ -27,6 +27,11 @@ struct StaircaseLaplacianParams {
   bool fix_boundary = true;      // open-mesh boundary vertices never move (notes §3)
   // A step that turns a face normal against its pre-step direction is undone at that face's corners.
   bool guard_flips = true;
+  // Not in the seed: afterwards, offset every vertex by δ·λ_v along its normal, δ chosen so that a
+  // closed mesh encloses its input volume again (undoes the Laplacian's shrinkage where it acted).
+  // On by default: eq. 7 alone loses 2-3 % of an organ phantom's volume at 1 mm / 4 mm slices
+  // (tests/stairs_laplacian_test.cpp), outside the [0.98, 1.02] target; normals are unaffected.
+  bool restore_volume = true;
 };
 
 struct StaircaseLaplacianReport {
@@ -34,6 +39,7 @@ struct StaircaseLaplacianReport {
   double d_max = 0.0;             // mm, largest distance to a staircase vertex
   std::size_t uniform_fallback_rows = 0;  // summed over iterations
   std::size_t reverted_vertices = 0;      // by the flip guard, summed over iterations
+  double volume_offset_mm = 0.0;          // δ of restore_volume (0 when off or the mesh is open)
 };
 
 // λ_v per vertex (1 at staircase vertices); all zeros when there is no staircase vertex.
@@ -41,7 +47,7 @@ std::vector<double> staircase_step_weights(const Positions& vertices, std::span<
                                            const StaircaseLaplacianParams& params, double* d_max = nullptr);
 
 // Jacobi iterations of eq. 4 with the weights recomputed from the current positions; λ_v from the
-// input positions. A mesh without staircase vertices is left as it is.
+// input positions; then the volume restore. A mesh without staircase vertices is left as it is.
 StaircaseLaplacianReport staircase_laplacian(Mesh& mesh, const MeshTopology& topo,
                                              const StaircaseLaplacianParams& params,
                                              const std::vector<std::uint8_t>& staircase_vertices,
