@@ -5,7 +5,11 @@
 
 #include <cstdio>
 
+#include <algorithm>
+#include <filesystem>
+
 #include "medmesh/filters/laplacian_smoothing.hpp"
+#include "medmesh/volume/volume_io.hpp"
 #include "medmesh/filters/taubin_smoothing.hpp"
 #include "medmesh/metrics/normal_error.hpp"
 #include "medmesh/metrics/volume_ratio.hpp"
@@ -117,6 +121,51 @@ TEST(StairsLaplacian, TargetsAtOneMillimetreNeedTheVolumeRestored) {
 TEST(StairsLaplacian, ThinShapesReported) {
   for (auto kind : {synth::PhantomKind::Torus, synth::PhantomKind::Vessels, synth::PhantomKind::Sheet})
     compare(kind, 3, 0.5, false, false);
+}
+
+// Real HR masks (skipped when ../shared/data is absent): coarse = every 4th slice, reference = MC
+// of the lightly blurred HR mask (synth::make_mask_pair). Cases above 40k coarse faces are skipped.
+// Every case improves and keeps the input's volume.
+TEST(StairsLaplacian, RealMasks) {
+  const auto data = test::shared_data_dir();
+  if (!data || !std::filesystem::exists(*data / "real")) GTEST_SKIP() << "no ../shared/data/real";
+  std::vector<double> paper_error, paper_volume, default_error, default_volume;
+  for (const auto& entry : std::filesystem::directory_iterator(*data / "real")) {
+    const auto path = entry.path() / "hr_mask.nii.gz";
+    if (!std::filesystem::exists(path)) continue;
+    synth::PairParams p;
+    p.k = 4;
+    const auto pair = synth::make_mask_pair(io::read_volume_file(path), p);
+    if (pair.coarse.num_faces() > 40000) continue;
+    const MeshTopology topo = MeshTopology::build(pair.coarse);
+    const auto det = detect_staircases(pair.coarse, topo);
+    const metrics::TriangleIndex index(pair.reference);
+    const double e0 = metrics::normal_error(pair.coarse, pair.reference, index).mean_deg;
+    Mesh paper = pair.coarse, restored = pair.coarse;
+    StaircaseLaplacianParams eq7;
+    eq7.restore_volume = false;
+    staircase_laplacian(paper, topo, eq7, det.staircase);
+    staircase_laplacian(restored, topo, {}, det.staircase);
+    const Row a = score(paper, pair, index, e0), b = score(restored, pair, index, e0);
+    std::printf("%-32s %6zu faces, input %.2f deg %.4f: eq. 7 %.2f / %.4f, default %.2f / %.4f\n",
+                entry.path().filename().c_str(), pair.coarse.num_faces(), e0,
+                metrics::volume_ratio(pair.coarse, pair.reference).ratio, a.error_ratio, a.volume, b.error_ratio,
+                b.volume);
+    EXPECT_LT(b.error_ratio, 1.0) << entry.path().filename();
+    EXPECT_NEAR(b.volume, metrics::volume_ratio(pair.coarse, pair.reference).ratio, 1e-6) << entry.path().filename();
+    paper_error.push_back(a.error_ratio), paper_volume.push_back(a.volume);
+    default_error.push_back(b.error_ratio), default_volume.push_back(b.volume);
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
+  std::printf("real masks (%zu): median error ratio / volume ratio: eq. 7 %.2f / %.4f, default %.2f / %.4f\n",
+              paper_error.size(), median(paper_error), median(paper_volume), median(default_error),
+              median(default_volume));
+  // 0.6x holds on the 0.5 mm atlases (2 mm slices) but not on the frog masks (6 mm slices), where
+  // five iterations cannot flatten the steps: the median is about 0.67.
+  EXPECT_LE(median(default_error), 0.75);
 }
 
 }  // namespace
