@@ -14,10 +14,7 @@
 namespace medmesh::staircase {
 
 std::vector<std::int32_t> feature_faces(const MeshTopology& topo, const std::vector<VertexClass>& classes) {
-  const std::size_t m = topo.vertex_faces.indices.empty()
-                            ? 0
-                            : static_cast<std::size_t>(*std::max_element(topo.vertex_faces.indices.begin(),
-                                                                         topo.vertex_faces.indices.end())) + 1;
+  const std::size_t m = topo.face_faces.rows();
   std::vector<std::uint8_t> mark(m, 0);
   for (std::size_t v = 0; v < classes.size() && v < topo.vertex_faces.rows(); ++v)
     if (is_feature(classes[v]))

@@ -1,6 +1,6 @@
 #pragma once
-// Staircase-sensitive Laplacian (seed eq. 4–7): v' = v + λ_v Σ ω_uv (u − v) / Σ ω_uv, cotangent ω (eq. 6),
-// λ_v = 1 − d_v/d_max (eq. 7, d_v to the nearest staircase vertex through a kd-tree), 5 iterations.
+// Staircase-sensitive Laplacian (seed eq. 4–7): v' = v + λ_v Σ ω_uv (u − v) / Σ ω_uv, cotangent ω (eq. 6), λ_v =
+// 1 − d_v/d_max (eq. 7, kd-tree d_v), 5 iterations; by default the input volume is restored (not in the seed).
 #include <cstddef>
 #include <cstdint>
 #include <span>
