@@ -168,6 +168,7 @@ Mesh sandboxed_decode(const std::function<Mesh()>& decode, const InputLimits& li
     run_child(fds[1], decode, limits);
   }
   ::close(fds[1]);
+  ::fcntl(fds[0], F_SETPIPE_SZ, 1 << 20);  // fewer wake-ups for large meshes; best effort
 
   // Read while the child writes (a pipe holds 64 KiB); never accept more than the limits allow.
   const std::uint64_t max_bytes = 17 + limits.max_vertices * 24 + limits.max_faces * 12 + kMaxMessage;
@@ -176,7 +177,7 @@ Mesh sandboxed_decode(const std::function<Mesh()>& decode, const InputLimits& li
   std::vector<std::uint8_t> data;
   std::string failure;
   ErrorKind failure_kind = ErrorKind::TooLarge;
-  std::vector<std::uint8_t> chunk(1 << 16);
+  std::vector<std::uint8_t> chunk(1 << 20);
   for (;;) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());
@@ -202,6 +203,12 @@ Mesh sandboxed_decode(const std::function<Mesh()>& decode, const InputLimits& li
       break;
     }
     data.insert(data.end(), chunk.begin(), chunk.begin() + n);
+    if (data.size() >= 17 && data.size() == static_cast<std::size_t>(n) && data[0] == kResultMesh) {
+      std::uint64_t counts[2];
+      std::memcpy(counts, data.data() + 1, sizeof counts);
+      if (counts[0] <= limits.max_vertices && counts[1] <= limits.max_faces)
+        data.reserve(17 + counts[0] * 24 + counts[1] * 12);  // no regrowth copies of big results
+    }
   }
   ::close(fds[0]);
   if (!failure.empty()) ::kill(pid, SIGKILL);
