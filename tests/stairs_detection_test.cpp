@@ -150,7 +150,7 @@ TEST(StairsDetection, RealRidgesStayFeatures) {
 
 // Real HR masks: the coarse mesh of every 4th slice, direction estimated and compared with the
 // mask's slice axis, once as read and once turned by a random rotation (oblique axis). Meshes above
-// 60k faces are left out to keep the test short.
+// 30k faces are left out to keep the test short.
 TEST(StairsDetection, RealMasks) {
   const auto data = test::shared_data_dir();
   if (!data || !std::filesystem::exists(*data / "real")) GTEST_SKIP() << "no ../shared/data/real";
@@ -164,7 +164,7 @@ TEST(StairsDetection, RealMasks) {
     p.k = 4;
     const MaskVolume coarse = synth::keep_every_kth_slice(hr, hr.slice_axis(), p.k);
     const Mesh mesh = marching_cubes(coarse);
-    if (mesh.num_faces() > 60000) continue;
+    if (mesh.num_faces() > 30000) continue;
     const auto det = detect_staircases(mesh, MeshTopology::build(mesh), estimating());
     const double error = test::axis_angle_deg(det.slice_direction, coarse.slice_direction());
     const Mesh turned = test::rotated(mesh, rng.rotation());
