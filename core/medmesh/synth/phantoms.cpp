@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "medmesh/error.hpp"
 #include "medmesh/synth/random.hpp"
