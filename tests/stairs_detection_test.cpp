@@ -180,5 +180,34 @@ TEST(StairsDetection, RealMasks) {
   EXPECT_GE(within, 0.95 * cases);
 }
 
+// The HR masks themselves: the 0.5 and 1 mm isotropic ones have no slice axis to find and must
+// report low confidence; the frog masks (1.5 mm slices, 1 mm in-plane) have one, found within 3 deg.
+// (The confidence ramp of SliceDirectionParams was set from these masks.) Meshes above 50k faces
+// are left out to keep the test short.
+TEST(StairsDetection, RealHighResolutionMasks) {
+  const auto data = test::shared_data_dir();
+  if (!data || !std::filesystem::exists(*data / "real")) GTEST_SKIP() << "no ../shared/data/real";
+  for (const auto& entry : std::filesystem::directory_iterator(*data / "real")) {
+    const auto path = entry.path() / "hr_mask.nii.gz";
+    if (!std::filesystem::exists(path)) continue;
+    const MaskVolume hr = io::read_volume_file(path);
+    const Mesh mesh = marching_cubes(hr);
+    if (mesh.num_faces() > 50000) continue;
+    const auto det = detect_staircases(mesh, MeshTopology::build(mesh), estimating());
+    const Vec3 spacing = hr.spacing();
+    const bool isotropic = spacing.maxCoeff() < 1.1 * spacing.minCoeff();
+    const double error = test::axis_angle_deg(det.slice_direction, hr.slice_direction());
+    std::printf("%-34s %s %6zu faces: confidence %.2f, %5.1f deg from the mask's third/slice axis\n",
+                entry.path().filename().c_str(), isotropic ? "isotropic  " : "anisotropic", mesh.num_faces(),
+                det.confidence, error);
+    if (isotropic) {
+      EXPECT_LT(det.confidence, 0.25) << entry.path().filename();
+    } else {
+      EXPECT_LE(error, 3.0) << entry.path().filename();
+      EXPECT_GT(det.confidence, 0.25) << entry.path().filename();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace medmesh

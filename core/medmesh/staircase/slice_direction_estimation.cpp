@@ -63,6 +63,8 @@ SliceDirectionEstimate estimate_slice_direction(const Positions& normals, std::s
                                                 const SliceDirectionParams& params) {
   if (!(params.density_radius > 0.0) || !(params.epsilon > 0.0) || params.max_samples < 1)
     throw Error(ErrorKind::InvalidArgument, "slice direction: radius, epsilon and max_samples must be positive");
+  if (!(params.min_tread_share >= 0.0 && params.full_tread_share > params.min_tread_share))
+    throw Error(ErrorKind::InvalidArgument, "slice direction: tread shares must satisfy 0 <= min < full");
   SliceDirectionEstimate out;
   out.feature_faces = faces.size();
   if (faces.empty()) return out;
@@ -141,8 +143,9 @@ SliceDirectionEstimate estimate_slice_direction(const Positions& normals, std::s
 
   const double separation =
       score[best] == 0 ? 0.0 : 1.0 - static_cast<double>(out.runner_up_faces) / static_cast<double>(score[best]);
+  const double share = static_cast<double>(score[best]) / static_cast<double>(normals.rows());
   const double support =
-      std::min(1.0, static_cast<double>(score[best]) / static_cast<double>(std::max<std::size_t>(1, params.full_support_faces)));
+      std::clamp((share - params.min_tread_share) / (params.full_tread_share - params.min_tread_share), 0.0, 1.0);
   out.confidence = std::clamp(separation * support, 0.0, 1.0);
   return out;
 }

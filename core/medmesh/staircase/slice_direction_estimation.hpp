@@ -20,10 +20,13 @@ struct SliceDirectionParams {
   double epsilon = kPerpendicularEpsilon;
   std::size_t max_samples = 20000;  // deterministic stride subsample for density and clustering
   int refinement_iterations = 3;    // principal axis of the perpendicular facets, re-selected each time
-  // Confidence: the best axis must beat every candidate more than min_separation_deg away ...
+  // Confidence = separation × support. Separation: the best axis must beat every candidate more
+  // than min_separation_deg away. Support: share of all facets that are perpendicular feature facets
+  // (tread rims), ramped from min_tread_share to full_tread_share. Measured: isotropic MC meshes of
+  // the 20 real masks 0.2-3.2 %, their 1.5 mm-slice masks 8.9-13.6 %, phantoms with k >= 3 ~20-30 %.
   double min_separation_deg = 30.0;
-  // ... and rest on this many perpendicular feature facets before it counts fully.
-  std::size_t full_support_faces = 200;
+  double min_tread_share = 0.02;
+  double full_tread_share = 0.08;
 };
 
 struct SliceDirectionEstimate {
