@@ -9,7 +9,7 @@
 
 #include "commands.hpp"
 #include "medmesh/error.hpp"
-#include "medmesh/filters/filter_registry.hpp"
+#include "medmesh/smoothing/smoothing_registry.hpp"
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
@@ -77,7 +77,7 @@ void run(const McArgs& args) {
   }
   medmesh::cli::print_progress("surface", 1.0);
   if (!args.smooth.empty())
-    medmesh::filters::apply_filter(mesh, args.smooth, {}, medmesh::Progress([](std::string_view stage, double f) {
+    medmesh::smoothing::apply_filter(mesh, args.smooth, {}, medmesh::Progress([](std::string_view stage, double f) {
                                      medmesh::cli::print_progress(stage, f);
                                      return true;
                                    }));

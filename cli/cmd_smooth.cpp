@@ -1,5 +1,5 @@
 // `medmesh smooth IN OUT --method NAME`: runs one comparison filter of the registry
-// (core/medmesh/filters/filter_registry.hpp) on a mesh file; `--list` prints methods and defaults.
+// (core/medmesh/smoothing/smoothing_registry.hpp) on a mesh file; `--list` prints methods and defaults.
 #include <chrono>
 #include <iostream>
 #include <optional>
@@ -8,7 +8,7 @@
 
 #include "commands.hpp"
 #include "medmesh/error.hpp"
-#include "medmesh/filters/filter_registry.hpp"
+#include "medmesh/smoothing/smoothing_registry.hpp"
 #include "medmesh/io/mesh_io.hpp"
 
 namespace {
@@ -21,8 +21,8 @@ struct SmoothOptions {
   bool json = false;
 };
 
-medmesh::filters::FilterOverrides parse_overrides(const SmoothOptions& o) {
-  medmesh::filters::FilterOverrides overrides;
+medmesh::smoothing::FilterOverrides parse_overrides(const SmoothOptions& o) {
+  medmesh::smoothing::FilterOverrides overrides;
   for (const auto& text : o.params) {
     const auto eq = text.find('=');
     if (eq == std::string::npos || eq == 0)
@@ -46,7 +46,7 @@ medmesh::filters::FilterOverrides parse_overrides(const SmoothOptions& o) {
 }
 
 void list_filters(bool json) {
-  const auto& filters = medmesh::filters::available_filters();
+  const auto& filters = medmesh::smoothing::available_filters();
   if (json) {
     nlohmann::json out = nlohmann::json::array();
     for (const auto& f : filters)
@@ -70,7 +70,7 @@ void run(const SmoothOptions& o) {
   medmesh::Mesh mesh = medmesh::io::read_mesh_file(o.input);
   const double volume_before = medmesh::signed_volume(mesh);
   const auto start = std::chrono::steady_clock::now();
-  medmesh::filters::apply_filter(mesh, o.method, overrides,
+  medmesh::smoothing::apply_filter(mesh, o.method, overrides,
                                  medmesh::Progress([](std::string_view stage, double fraction) {
                                    medmesh::cli::print_progress(stage, fraction);
                                    return true;
@@ -80,7 +80,7 @@ void run(const SmoothOptions& o) {
   medmesh::io::write_mesh_file(mesh, o.output);
   if (!o.json) return;
   nlohmann::json parameters;
-  for (const auto& f : medmesh::filters::available_filters())
+  for (const auto& f : medmesh::smoothing::available_filters())
     if (f.name == o.method) parameters = f.defaults;
   for (const auto& [key, value] : overrides) parameters[key] = value;
   std::cout << nlohmann::json{{"method", o.method},

@@ -27,8 +27,10 @@ medmesh_module(filters filters PUBLIC medmesh_topology)
 medmesh_module(metrics metrics PUBLIC medmesh_topology PRIVATE CGAL::CGAL nanoflann::nanoflann)
 medmesh_module(synth synth PUBLIC medmesh_volume medmesh_io medmesh_filters)
 medmesh_module(staircase staircase PUBLIC medmesh_filters PRIVATE nanoflann::nanoflann)
+# Name-based access to every smoothing method (comparison filters and staircase-aware ones).
+medmesh_module(smoothing smoothing PUBLIC medmesh_filters medmesh_staircase)
 
 add_library(medmesh_core INTERFACE)
 add_library(medmesh::core ALIAS medmesh_core)
 target_link_libraries(medmesh_core INTERFACE medmesh_base medmesh_topology medmesh_io
-  medmesh_volume medmesh_filters medmesh_metrics medmesh_synth medmesh_staircase)
+  medmesh_volume medmesh_filters medmesh_metrics medmesh_synth medmesh_staircase medmesh_smoothing)

@@ -1,4 +1,4 @@
-#include "medmesh/filters/filter_registry.hpp"
+#include "medmesh/smoothing/smoothing_registry.hpp"
 
 #include <cmath>
 #include <functional>
@@ -12,7 +12,9 @@
 #include "medmesh/filters/unilateral_normal_filter.hpp"
 #include "medmesh/filters/windowed_sinc.hpp"
 
-namespace medmesh::filters {
+namespace medmesh::smoothing {
+
+using namespace medmesh::filters;  // the filter functions this table names
 
 namespace {
 
@@ -243,4 +245,4 @@ void apply_filter(Mesh& mesh, const std::string& name, const FilterOverrides& ov
   it->run(mesh, topo, values, progress, name);
 }
 
-}  // namespace medmesh::filters
+}  // namespace medmesh::smoothing

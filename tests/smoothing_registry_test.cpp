@@ -6,10 +6,10 @@
 #include <limits>
 
 #include "filters_test_meshes.hpp"
-#include "medmesh/filters/filter_registry.hpp"
+#include "medmesh/smoothing/smoothing_registry.hpp"
 #include "test_support.hpp"
 
-namespace medmesh::filters {
+namespace medmesh::smoothing {
 namespace {
 
 ErrorKind kind_of(const std::function<void()>& f) {
@@ -121,4 +121,4 @@ TEST(FilterRegistry, ProgressCallbackCancels) {
 }
 
 }  // namespace
-}  // namespace medmesh::filters
+}  // namespace medmesh::smoothing

@@ -1,5 +1,5 @@
 #pragma once
-// Name-based access to every comparison filter, for the CLI (`medmesh smooth --method NAME`),
+// Name-based access to every smoothing method (comparison filters, staircase-aware), for the CLI (`medmesh smooth --method NAME`),
 // `medmesh mc --smooth`, the service and the quality benchmark.
 #include <map>
 #include <string>
@@ -8,7 +8,7 @@
 #include "medmesh/mesh.hpp"
 #include "medmesh/progress.hpp"
 
-namespace medmesh::filters {
+namespace medmesh::smoothing {
 
 // Overrides of a filter's parameters by name ("iterations", "lambda", "mu", "pass_band", ...);
 // unknown names are an Error(InvalidArgument), out-of-range values too.
@@ -26,4 +26,4 @@ const std::vector<FilterInfo>& available_filters();
 void apply_filter(Mesh& mesh, const std::string& name, const FilterOverrides& overrides = {},
                   const Progress& progress = {});
 
-}  // namespace medmesh::filters
+}  // namespace medmesh::smoothing
