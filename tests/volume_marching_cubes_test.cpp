@@ -3,14 +3,19 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <numbers>
+#include <random>
+#include <string>
 
 #include <tbb/task_arena.h>
 #include <set>
 
 #include "medmesh/error.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
+#include "medmesh/volume/volume_io.hpp"
+#include "test_support.hpp"
 
 namespace {
 using medmesh::MaskVolume;
@@ -79,6 +84,29 @@ void expect_closed_sphere_topology(const Mesh& m) {
   EXPECT_FALSE(r.duplicate_vertices);
   EXPECT_FALSE(r.degenerate_faces);
   EXPECT_EQ(r.euler, 2);
+}
+
+bool has_duplicate_faces(const Mesh& m) {
+  std::vector<std::array<int, 3>> sorted(m.num_faces());
+  for (Eigen::Index f = 0; f < m.faces.rows(); ++f) {
+    sorted[f] = {m.faces(f, 0), m.faces(f, 1), m.faces(f, 2)};
+    std::sort(sorted[f].begin(), sorted[f].end());
+  }
+  std::sort(sorted.begin(), sorted.end());
+  return std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end();
+}
+
+// Closed (each undirected edge in two faces of opposite direction), no duplicate faces, a disc
+// around every vertex; the empty string when all hold.
+std::string closed_surface_failure(const MaskVolume& v) {
+  const Mesh m = medmesh::marching_cubes(v);
+  const TopologyReport r = check_topology(m);
+  std::string why;
+  if (!r.closed_oriented) why += " not closed/oriented;";
+  if (!r.manifold_vertices) why += " vertex without a disc;";
+  if (has_duplicate_faces(m)) why += " duplicate faces;";
+  if (r.degenerate_faces) why += " degenerate faces;";
+  return why;
 }
 
 Vec3 area_centroid(const Mesh& m) {
@@ -151,6 +179,45 @@ TEST(MarchingCubes, EveryCaseOfATwoByTwoBlockIsClosedAndOriented) {
     EXPECT_FALSE(r.degenerate_faces) << "case " << cs;
     EXPECT_GT(medmesh::signed_volume(m), 0) << "case " << cs;
   }
+}
+
+TEST(MarchingCubes, EveryCaseOfTwoCubesSharingAFaceIsClosedWithoutDuplicates) {
+  // All 4096 masks of a 3x2x2 block, and its two rotations: every cube case meets every other
+  // across a shared face in each direction, where in-face triangles would duplicate.
+  const std::array<std::array<std::int64_t, 3>, 3> shapes{{{3, 2, 2}, {2, 3, 2}, {2, 2, 3}}};
+  for (const auto& dims : shapes)
+    for (int bits = 1; bits < 4096; ++bits) {
+      MaskVolume v;
+      v.dims = dims;
+      v.labels.resize(12);
+      for (int c = 0; c < 12; ++c) v.labels[static_cast<std::size_t>(c)] = (bits >> c) & 1;
+      const std::string why = closed_surface_failure(v);
+      ASSERT_TRUE(why.empty()) << dims[0] << "x" << dims[1] << "x" << dims[2] << " mask " << bits << ":" << why;
+    }
+}
+
+TEST(MarchingCubes, RandomThreeByThreeBlocksAreClosedWithoutDuplicates) {
+  std::mt19937_64 rng(20261213);
+  for (int trial = 0; trial < 20000; ++trial) {
+    MaskVolume v;
+    v.dims = {3, 3, 3};
+    const std::uint64_t bits = rng();
+    v.labels.resize(27);
+    for (int c = 0; c < 27; ++c) v.labels[static_cast<std::size_t>(c)] = static_cast<std::int32_t>((bits >> c) & 1);
+    if (std::none_of(v.labels.begin(), v.labels.end(), [](std::int32_t l) { return l != 0; })) continue;
+    const std::string why = closed_surface_failure(v);
+    ASSERT_TRUE(why.empty()) << "trial " << trial << " mask " << (bits & ((1u << 27) - 1)) << ":" << why;
+  }
+}
+
+TEST(MarchingCubes, FrogHeartMaskGivesAClosedSurface) {
+  // This real mask produced two in-face duplicate triangles before loops avoided in-face chords.
+  const auto data = medmesh::test::shared_data_dir();
+  if (!data) GTEST_SKIP() << "shared data directory not available";
+  const auto path = *data / "real" / "frog_heart" / "hr_mask.nii.gz";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not available";
+  const MaskVolume v = medmesh::io::read_volume_file(path);
+  EXPECT_EQ(closed_surface_failure(v), "");
 }
 
 TEST(MarchingCubes, SphereOnAnisotropicGridHasAnalyticVolumeAndCentroid) {

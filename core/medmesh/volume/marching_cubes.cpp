@@ -44,6 +44,68 @@ Eigen::Vector3d edge_midpoint(int e) {
   return 0.5 * (corner_position(kEdges[e].c0) + corner_position(kEdges[e].c1));
 }
 
+// Bit mask of the two cube faces containing edge e (face 2a + s is the face at coordinate s on axis a).
+int edge_faces(int e) {
+  int faces = 0;
+  for (int a = 0; a < 3; ++a)
+    if (a != kEdges[e].axis) faces |= 1 << (2 * a + ((kEdges[e].c0 >> a) & 1));
+  return faces;
+}
+
+// Triangulates one crossing loop (counter-clockwise seen from outside). No diagonal may join two
+// crossings of one cube face: such a chord lies in the face, the cube across it can build the same
+// chord, and a fan over it gave duplicate in-face triangles and non-manifold edges. Among the valid
+// triangulations (interval DP over the <= 12 loop vertices at the edge midpoints) the one with the
+// smallest summed aspect ratio wins; strict comparisons keep the choice deterministic.
+void triangulate_loop(const std::vector<int>& loop, std::vector<std::array<std::uint8_t, 3>>& tris) {
+  const int n = static_cast<int>(loop.size());
+  constexpr double kInvalid = std::numeric_limits<double>::infinity();
+  const auto vertex = [&](int i) { return edge_midpoint(loop[static_cast<std::size_t>(i)]); };
+  // Loop neighbours are joined by face segments; any other pair is a diagonal.
+  const auto chord_ok = [&](int i, int j) {
+    return (j - i == 1) || (i == 0 && j == n - 1) ||
+           (edge_faces(loop[static_cast<std::size_t>(i)]) & edge_faces(loop[static_cast<std::size_t>(j)])) == 0;
+  };
+  const auto aspect = [&](int i, int k, int j) {
+    const Eigen::Vector3d a = vertex(i), b = vertex(k), c = vertex(j);
+    const double area = 0.5 * (b - a).cross(c - a).norm();
+    if (area <= 1e-12) return kInvalid;
+    // 1 for an equilateral triangle, growing as it degenerates.
+    return ((b - a).squaredNorm() + (c - b).squaredNorm() + (a - c).squaredNorm()) / (4.0 * std::sqrt(3.0) * area);
+  };
+  // cost[i][j], split[i][j]: best triangulation of the sub-polygon loop[i..j] closed by chord (i, j).
+  std::vector<double> cost(static_cast<std::size_t>(n * n), 0.0);
+  std::vector<int> split(static_cast<std::size_t>(n * n), -1);
+  const auto at = [n](int i, int j) { return static_cast<std::size_t>(i * n + j); };
+  for (int len = 2; len < n; ++len)
+    for (int i = 0; i + len < n; ++i) {
+      const int j = i + len;
+      cost[at(i, j)] = kInvalid;
+      if (!chord_ok(i, j)) continue;
+      for (int k = i + 1; k < j; ++k) {
+        const double c = cost[at(i, k)] + cost[at(k, j)] + aspect(i, k, j);
+        if (c < cost[at(i, j)]) {
+          cost[at(i, j)] = c;
+          split[at(i, j)] = k;
+        }
+      }
+    }
+  if (!(cost[at(0, n - 1)] < kInvalid))
+    throw Error(ErrorKind::Internal, "marching cubes table: loop has no triangulation free of in-face chords");
+  std::vector<std::array<int, 2>> stack{{0, n - 1}};
+  while (!stack.empty()) {
+    const auto [i, j] = stack.back();
+    stack.pop_back();
+    if (j - i < 2) continue;
+    const int k = split[at(i, j)];
+    tris.push_back({static_cast<std::uint8_t>(loop[static_cast<std::size_t>(i)]),
+                    static_cast<std::uint8_t>(loop[static_cast<std::size_t>(k)]),
+                    static_cast<std::uint8_t>(loop[static_cast<std::size_t>(j)])});
+    stack.push_back({k, j});
+    stack.push_back({i, k});
+  }
+}
+
 struct CaseTable {
   std::array<std::uint16_t, 257> start{};       // triangles of case s: tris[start[s] .. start[s+1])
   std::vector<std::array<std::uint8_t, 3>> tris;  // cube edge ids, counter-clockwise seen from outside
@@ -111,9 +173,7 @@ CaseTable build_case_table() {
       }
       if (loop.size() < 3 || next[static_cast<std::size_t>(loop.back())] != e0)
         throw Error(ErrorKind::Internal, "marching cubes table: segment chain does not close");
-      for (std::size_t i = 1; i + 1 < loop.size(); ++i)
-        table.tris.push_back({static_cast<std::uint8_t>(loop[0]), static_cast<std::uint8_t>(loop[i]),
-                              static_cast<std::uint8_t>(loop[i + 1])});
+      triangulate_loop(loop, table.tris);
     }
   }
   table.start[256] = static_cast<std::uint16_t>(table.tris.size());
