@@ -22,6 +22,9 @@ endif()
 if(MEDMESH_SANITIZE)
   add_compile_options(-fsanitize=${MEDMESH_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${MEDMESH_SANITIZE})
+  # GCC 12's -Wmaybe-uninitialized reports false positives inside libstdc++/OpenMesh/Eigen
+  # templates once sanitizer instrumentation changes inlining; the Release build keeps it on.
+  add_compile_options(-Wno-maybe-uninitialized)
 endif()
 
 include(cmake/Dependencies.cmake)

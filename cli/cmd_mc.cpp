@@ -30,21 +30,6 @@ struct McArgs {
   bool json = false;
 };
 
-// "x" | "y" | "z" (world axes) or "X,Y,Z".
-medmesh::Vec3 parse_direction(const std::string& text) {
-  if (text == "x") return medmesh::Vec3::UnitX();
-  if (text == "y") return medmesh::Vec3::UnitY();
-  if (text == "z") return medmesh::Vec3::UnitZ();
-  medmesh::Vec3 v;
-  char c1 = 0, c2 = 0;
-  std::istringstream in(text);
-  if (!(in >> v[0] >> c1 >> v[1] >> c2 >> v[2]) || c1 != ',' || c2 != ',' || !(in >> std::ws).eof() ||
-      !v.allFinite() || v.norm() == 0)
-    throw medmesh::Error(medmesh::ErrorKind::InvalidArgument,
-                         "--slice-direction must be x, y, z or three numbers X,Y,Z (not all zero)");
-  return v.normalized();
-}
-
 // Adding 0.0 turns -0 (from RAS<->LPS negation) into 0.
 std::string vec_text(const medmesh::Vec3& v) {
   std::ostringstream s;
@@ -60,7 +45,7 @@ void run(const McArgs& args) {
   medmesh::cli::print_progress("read", 1.0);
 
   std::optional<medmesh::Vec3> direction;
-  if (!args.slice_direction.empty()) direction = parse_direction(args.slice_direction);
+  if (!args.slice_direction.empty()) direction = medmesh::cli::parse_direction(args.slice_direction);
   medmesh::cli::print_progress("surface", 0.0);
   medmesh::Mesh mesh;
   if (args.interpolate == "sdf") {

@@ -21,21 +21,6 @@ struct StaircaseArgs {
   bool json = false;
 };
 
-// "x" | "y" | "z" (world axes) or "X,Y,Z"; "auto" is handled by the caller.
-medmesh::Vec3 parse_direction(const std::string& text) {
-  if (text == "x") return medmesh::Vec3::UnitX();
-  if (text == "y") return medmesh::Vec3::UnitY();
-  if (text == "z") return medmesh::Vec3::UnitZ();
-  medmesh::Vec3 v;
-  char c1 = 0, c2 = 0;
-  std::istringstream in(text);
-  if (!(in >> v[0] >> c1 >> v[1] >> c2 >> v[2]) || c1 != ',' || c2 != ',' || !(in >> std::ws).eof() ||
-      !v.allFinite() || v.norm() == 0)
-    throw medmesh::Error(medmesh::ErrorKind::InvalidArgument,
-                         "--slice-direction must be x, y, z, auto or three numbers X,Y,Z (not all zero)");
-  return v.normalized();
-}
-
 void run(const StaircaseArgs& args) {
   using namespace medmesh;
   const Progress progress([](std::string_view stage, double fraction) {
@@ -56,7 +41,7 @@ void run(const StaircaseArgs& args) {
   if (args.slice_direction == "auto")
     params.force_estimate = true;
   else if (!args.slice_direction.empty())
-    params.slice_direction = parse_direction(args.slice_direction);
+    params.slice_direction = medmesh::cli::parse_direction(args.slice_direction);
   const MeshTopology topo = MeshTopology::build(mesh);
   const auto det = staircase::detect_staircases(mesh, topo, params, progress);
   if (!args.out.empty()) staircase::write_labelled_ply(mesh, det, args.out);

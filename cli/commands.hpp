@@ -7,6 +7,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "medmesh/mesh.hpp"
+
 namespace medmesh::cli {
 
 // Called once to declare the subcommand's flags; returns the action to run when it is chosen.
@@ -25,6 +27,10 @@ struct CommandRegistration {
     command_registry().push_back({std::move(name), std::move(description), std::move(setup)});
   }
 };
+
+// A --slice-direction value: "x" | "y" | "z" (world axes) or "X,Y,Z", normalised; throws
+// Error(InvalidArgument) otherwise ("auto" is the caller's to handle).
+Vec3 parse_direction(const std::string& text);
 
 // Progress on stderr so that --json output on stdout stays clean.
 void print_progress(std::string_view stage, double fraction);

@@ -32,7 +32,9 @@ TEST(FilterRegistry, ListsEveryFilterWithItsPaperDefaults) {
   std::vector<std::string> names;
   for (const auto& f : available_filters()) names.push_back(f.name);
   EXPECT_EQ(names, (std::vector<std::string>{"laplacian", "laplacian-cot", "taubin", "hc", "hc-cot",
-                                             "unilateral", "bilateral", "windowed-sinc"}));
+                                             "unilateral", "bilateral", "windowed-sinc",
+                                             "staircase-laplacian"}));
+  EXPECT_EQ(info("staircase-laplacian").defaults.at("iterations"), 5);
   EXPECT_EQ(info("taubin").defaults.at("lambda"), 0.5);
   EXPECT_EQ(info("taubin").defaults.at("mu"), -0.53);
   EXPECT_EQ(info("taubin").defaults.at("iterations"), 30);
@@ -61,7 +63,11 @@ TEST(FilterRegistry, EveryFilterLowersTheNormalErrorOfANoisySphere) {
                    return true;
                  }));
     const double after = test::sphere_normal_error_deg(m);
-    EXPECT_LT(after, 0.6 * before) << f.name;
+    // The staircase-sensitive Laplacian acts only near staircases; a noisy sphere has none.
+    if (f.name == "staircase-laplacian")
+      EXPECT_LE(after, before) << f.name;
+    else
+      EXPECT_LT(after, 0.6 * before) << f.name;
     ASSERT_GE(fractions.size(), 2u) << f.name;
     EXPECT_TRUE(std::is_sorted(fractions.begin(), fractions.end())) << f.name;
     EXPECT_NEAR(fractions.back(), 1.0, 1e-12) << f.name;
@@ -98,10 +104,21 @@ TEST(FilterRegistry, UnknownNamesAndAbsurdValuesAreInvalidArguments) {
     EXPECT_EQ(kind_of([&] { apply_filter(m, name, overrides); }), ErrorKind::InvalidArgument)
         << name << " " << overrides.begin()->first << " = " << overrides.begin()->second;
   EXPECT_EQ(kind_of([&] { apply_filter(m, "no-such-filter"); }), ErrorKind::InvalidArgument);
-  EXPECT_EQ(kind_of([&] { apply_filter(m, "staircase-laplacian"); }), ErrorKind::InvalidArgument);
+  EXPECT_EQ(kind_of([&] { apply_filter(m, "staircase-laplacian", {{"local_floor", 2}}); }),
+            ErrorKind::InvalidArgument);
   // Edge values inside the ranges are accepted.
   apply_filter(m, "unilateral", {{"threshold", -0.99}, {"iterations", 1}});
   apply_filter(m, "windowed-sinc", {{"pass_band", 1.99}, {"iterations", 2}});
+}
+
+TEST(FilterRegistry, StaircaseLaplacianSmoothsAThickSliceVoxelSphere) {
+  // Terraces one 2.5 mm slice thick: detection finds the slice axis, the filter removes the steps.
+  Mesh m = test::voxel_sphere(8.0, Vec3(1.0, 1.0, 2.5));
+  const double before = test::sphere_normal_error_deg(m);
+  const double volume = signed_volume(m);
+  apply_filter(m, "staircase-laplacian");
+  EXPECT_LT(test::sphere_normal_error_deg(m), 0.6 * before);
+  EXPECT_NEAR(signed_volume(m) / volume, 1.0, 0.02);
 }
 
 TEST(FilterRegistry, EmptyMeshIsUnusable) {

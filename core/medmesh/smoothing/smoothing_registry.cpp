@@ -11,6 +11,8 @@
 #include "medmesh/filters/taubin_smoothing.hpp"
 #include "medmesh/filters/unilateral_normal_filter.hpp"
 #include "medmesh/filters/windowed_sinc.hpp"
+#include "medmesh/staircase/detect_staircases.hpp"
+#include "medmesh/staircase/staircase_laplacian.hpp"
 
 namespace medmesh::smoothing {
 
@@ -169,10 +171,48 @@ Entry windowed_sinc_entry() {
           }};
 }
 
+// Staircase detection (seed §4.1) on the mesh, then the staircase-sensitive Laplacian (eq. 4-7).
+// The slice direction is the mesh's own (from its mask) when known, else estimated.
+Entry staircase_laplacian_entry() {
+  const staircase::StaircaseLaplacianParams d;
+  return {"staircase-laplacian",
+          "Wei et al. 2018 staircase-sensitive cotangent Laplacian after staircase detection",
+          {{"iterations", count(d.iterations)},
+           {"c_max", {d.cot.c_max, 0, 1e6, false, true}},
+           {"local_falloff", flag(d.falloff == staircase::StaircaseFalloff::Local)},
+           {"local_radius_mm", {d.local_radius_mm, 0, 1e4, false, true}},
+           {"local_floor", {d.local_floor, 0, 1}},
+           {"restore_volume", flag(d.restore_volume)},
+           {"fix_boundary", flag(d.fix_boundary)}},
+          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p,
+             const std::string& stage) {
+            staircase::StaircaseLaplacianParams q;
+            q.iterations = as_int(v, "iterations");
+            q.cot.c_max = v.at("c_max");
+            q.falloff = as_bool(v, "local_falloff") ? staircase::StaircaseFalloff::Local
+                                                    : staircase::StaircaseFalloff::Global;
+            q.local_radius_mm = v.at("local_radius_mm");
+            q.local_floor = v.at("local_floor");
+            q.restore_volume = as_bool(v, "restore_volume");
+            q.fix_boundary = as_bool(v, "fix_boundary");
+            // Both halves report under this method's own name, as every other entry does.
+            const auto half = [&p, &stage](double begin) {
+              return Progress([&p, &stage, begin](std::string_view, double fraction) {
+                p.report(stage, begin + 0.5 * fraction);
+                return true;
+              });
+            };
+            const auto detection = staircase::detect_staircases(m, t, {}, half(0.0));
+            staircase::staircase_laplacian(m, t, q, detection.staircase, half(0.5));
+            p.report(stage, 1.0);  // also when no staircase vertex left the Laplacian nothing to do
+          }};
+}
+
 const std::vector<Entry>& entries() {
   static const std::vector<Entry> table = {
       laplacian_entry(false), laplacian_entry(true), taubin_entry(), hc_entry(false),
-      hc_entry(true),         unilateral_entry(),    bilateral_entry(), windowed_sinc_entry()};
+      hc_entry(true),         unilateral_entry(),    bilateral_entry(), windowed_sinc_entry(),
+      staircase_laplacian_entry()};
   return table;
 }
 
