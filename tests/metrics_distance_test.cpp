@@ -15,22 +15,6 @@ using namespace medmesh;
 using namespace medmesh::metrics;
 
 namespace {
-// n x n grid of unit squares in the plane z = height, normal +z.
-Mesh grid(int n, double height = 0.0) {
-  Mesh m;
-  m.vertices.resize((n + 1) * (n + 1), 3);
-  for (int i = 0; i <= n; ++i)
-    for (int j = 0; j <= n; ++j) m.vertices.row(i * (n + 1) + j) << j, i, height;
-  m.faces.resize(2 * n * n, 3);
-  int f = 0;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      const int a = i * (n + 1) + j, b = a + 1, c = a + n + 1, d = c + 1;
-      m.faces.row(f++) << a, b, d;
-      m.faces.row(f++) << a, d, c;
-    }
-  return m;
-}
 
 Mesh single_triangle() {
   Mesh m;
@@ -57,7 +41,7 @@ TEST(TriangleIndex, ClosestPointInEveryVoronoiRegionOfATriangle) {
 }
 
 TEST(TriangleIndex, ReportsOriginalFaceIndexSkippingZeroAreaFaces) {
-  Mesh m = grid(4);
+  Mesh m = test::grid_mesh(4);
   // Prepend a degenerate face so the indexed triangles and the face numbers differ by one.
   Triangles faces(m.faces.rows() + 1, 3);
   faces.row(0) << 0, 1, 2;  // collinear corners
@@ -146,7 +130,7 @@ TEST(SurfaceDistance, ConcentricSpheresAreTheRadiusGapApart) {
 }
 
 TEST(SurfaceDistance, PlaneTranslatedAlongItsNormalIsTheTranslationAway) {
-  const auto r = surface_distance(grid(20, 0.0), grid(20, 0.75), {.samples = 5000});
+  const auto r = surface_distance(test::grid_mesh(20), test::grid_mesh(20, 1.0, Vec3(0, 0, 0.75)), {.samples = 5000});
   for (const auto& s : {r.result_to_reference, r.reference_to_result, r.symmetric}) {
     EXPECT_NEAR(s.mean, 0.75, 1e-12);
     EXPECT_NEAR(s.rms, 0.75, 1e-12);
@@ -172,7 +156,7 @@ TEST(SurfaceDistance, SummaryStatisticsOnKnownValues) {
 
 TEST(SurfaceDistance, VertexErrorWeightsByIncidentArea) {
   // A flat grid with one vertex set at distance 1 and the rest at 0.
-  const Mesh m = grid(2);
+  const Mesh m = test::grid_mesh(2);
   std::vector<double> d(m.num_vertices(), 0.0);
   d[4] = 1.0;  // centre vertex: incident to 6 of the 8 half-unit triangles
   EXPECT_NEAR(vertex_error(m, d), std::sqrt(6 * 0.5 / (3 * 4.0)), 1e-12);

@@ -11,21 +11,8 @@ using namespace medmesh;
 using namespace medmesh::metrics;
 
 namespace {
-Mesh square(int n) {
-  Mesh m;
-  m.vertices.resize((n + 1) * (n + 1), 3);
-  for (int i = 0; i <= n; ++i)
-    for (int j = 0; j <= n; ++j) m.vertices.row(i * (n + 1) + j) << double(j) / n - 0.5, double(i) / n - 0.5, 0;
-  m.faces.resize(2 * n * n, 3);
-  int f = 0;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      const int a = i * (n + 1) + j, b = a + 1, c = a + n + 1, d = c + 1;
-      m.faces.row(f++) << a, b, d;
-      m.faces.row(f++) << a, d, c;
-    }
-  return m;
-}
+// n x n grid over the unit square centred at the origin, normal +z.
+Mesh unit_square(int n) { return test::grid_mesh(n, 1.0 / n, Vec3(-0.5, -0.5, 0)); }
 
 Mesh rotated_about_x(Mesh m, double degrees) {
   const Eigen::Matrix3d r = Eigen::AngleAxisd(degrees * std::numbers::pi / 180, Vec3::UnitX()).toRotationMatrix();
@@ -43,7 +30,7 @@ TEST(NormalError, ZeroAgainstItself) {
 }
 
 TEST(NormalError, SquareTiltedByTenDegrees) {
-  const Mesh flat = square(8);
+  const Mesh flat = unit_square(8);
   const Mesh tilted = rotated_about_x(flat, 10.0);
   const auto nearest = normal_error(tilted, flat);
   EXPECT_NEAR(nearest.mean_deg, 10.0, 1e-9);
@@ -53,17 +40,17 @@ TEST(NormalError, SquareTiltedByTenDegrees) {
 
 TEST(NormalError, NearestFaceIgnoresConnectivity) {
   // Same flat plane, different triangulations: no normal error at all.
-  const auto e = normal_error(square(3), square(7));
+  const auto e = normal_error(unit_square(3), unit_square(7));
   EXPECT_LT(e.mean_deg, 1e-6);
   // Reversed orientation reads as 180°.
-  Mesh flipped = square(3);
+  Mesh flipped = unit_square(3);
   flipped.faces.col(1).swap(flipped.faces.col(2));
-  EXPECT_NEAR(normal_error(flipped, square(7)).mean_deg, 180.0, 1e-6);
+  EXPECT_NEAR(normal_error(flipped, unit_square(7)).mean_deg, 180.0, 1e-6);
 }
 
 TEST(NormalError, SameConnectivityNeedsEqualFaceCounts) {
   try {
-    normal_error_same_connectivity(square(3), square(4));
+    normal_error_same_connectivity(unit_square(3), unit_square(4));
     FAIL() << "expected InvalidArgument";
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);

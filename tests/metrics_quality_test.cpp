@@ -39,21 +39,6 @@ Mesh merged(const Mesh& a, const Mesh& b) {
   return m;
 }
 
-Mesh flat_grid(int n) {
-  Mesh m;
-  m.vertices.resize((n + 1) * (n + 1), 3);
-  for (int i = 0; i <= n; ++i)
-    for (int j = 0; j <= n; ++j) m.vertices.row(i * (n + 1) + j) << j, i, 0;
-  m.faces.resize(2 * n * n, 3);
-  int f = 0;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      const int a = i * (n + 1) + j, b = a + 1, c = a + n + 1, d = c + 1;
-      m.faces.row(f++) << a, b, d;
-      m.faces.row(f++) << a, d, c;
-    }
-  return m;
-}
 }  // namespace
 
 TEST(AspectRatio, KnownTriangles) {
@@ -73,7 +58,7 @@ TEST(AspectRatio, KnownTriangles) {
 
 TEST(AspectRatio, MeshHistogramAndShareBelowPointTwo) {
   // Grid of right isosceles triangles (q ≈ 0.83) plus one sliver (q ≈ 0).
-  Mesh m = flat_grid(2);
+  Mesh m = test::grid_mesh(2);
   m.vertices.conservativeResize(m.vertices.rows() + 3, 3);
   m.vertices.bottomRows(3) << 0, 0, 5, 1, 0, 5, 0.5, 0.01, 5;
   m.faces.conservativeResize(m.faces.rows() + 1, 3);
@@ -104,7 +89,7 @@ TEST(Volume, UnitCubeAndOrientation) {
 }
 
 TEST(FlippedFaces, CountsNormalsThatTurnedOver) {
-  const Mesh input = flat_grid(4);
+  const Mesh input = test::grid_mesh(4);
   EXPECT_EQ(count_flipped_faces(input, input), 0u);
   Mesh mirrored = input;
   mirrored.vertices.col(0) *= -1.0;  // a reflection flips every face
@@ -115,7 +100,7 @@ TEST(FlippedFaces, CountsNormalsThatTurnedOver) {
   EXPECT_GT(flipped, 0u);
   EXPECT_LE(flipped, 6u);  // only the ring of the moved vertex
   try {
-    count_flipped_faces(flat_grid(3), input);
+    count_flipped_faces(test::grid_mesh(3), input);
     FAIL() << "expected InvalidArgument";
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
@@ -149,7 +134,7 @@ TEST(Smoothness, SphereMeanCurvatureIsOneOverRadius) {
 }
 
 TEST(Smoothness, PlaneIsFlatAndBoundaryIsExcluded) {
-  const Mesh g = flat_grid(4);
+  const Mesh g = test::grid_mesh(4);
   const Eigen::VectorXd h = mean_curvature(g);
   EXPECT_TRUE(std::isnan(h(0)));       // corner, on the boundary
   EXPECT_NEAR(h(6), 0.0, 1e-12);      // interior vertex (1,1)

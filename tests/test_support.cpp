@@ -42,6 +42,22 @@ Mesh icosphere(double radius, int subdivisions, const Vec3& centre) {
   return m;
 }
 
+Mesh grid_mesh(int n, double cell, const Vec3& origin) {
+  Mesh m;
+  m.vertices.resize((n + 1) * (n + 1), 3);
+  for (int i = 0; i <= n; ++i)
+    for (int j = 0; j <= n; ++j) m.vertices.row(i * (n + 1) + j) = origin + cell * Vec3(j, i, 0);
+  m.faces.resize(2 * n * n, 3);
+  int f = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const int a = i * (n + 1) + j, b = a + 1, c = a + n + 1, d = c + 1;
+      m.faces.row(f++) << a, b, d;
+      m.faces.row(f++) << a, d, c;
+    }
+  return m;
+}
+
 void add_normal_noise(Mesh& mesh, double sigma, unsigned seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0.0, sigma);

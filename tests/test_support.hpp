@@ -10,6 +10,10 @@ namespace medmesh::test {
 // Icosphere of the given radius and subdivision level, centred at `centre`, outward CCW.
 Mesh icosphere(double radius, int subdivisions, const Vec3& centre = Vec3::Zero());
 
+// n x n grid of squares of side `cell` in the plane z = origin.z, starting at origin, normal +z;
+// vertex (i, j) is origin + cell * (j, i, 0).
+Mesh grid_mesh(int n, double cell = 1.0, const Vec3& origin = Vec3::Zero());
+
 // Adds Gaussian noise of sigma (mm) along each vertex normal; seeded, reproducible.
 void add_normal_noise(Mesh& mesh, double sigma, unsigned seed);
 
