@@ -9,9 +9,11 @@ BIN=${BUILD_DIR:-build}/cli/medmesh
 OUT=${OUT:-out}
 mkdir -p "$OUT"
 "$BIN" mc examples/blob_coarse_mask.nii.gz "$OUT/blob_mc.ply"
-"$BIN" smooth "$OUT/blob_mc.ply" "$OUT/blob_smoothed.drc" --method windowed-sinc
+"$BIN" smooth "$OUT/blob_mc.ply" "$OUT/blob_smoothed.ply" --method windowed-sinc
+# PLY keeps the face order, so eval can count flipped faces against the input; Draco reorders.
+"$BIN" convert "$OUT/blob_smoothed.ply" "$OUT/blob_smoothed.drc"
 echo "== raw Marching Cubes vs reference =="
 "$BIN" eval "$OUT/blob_mc.ply" examples/blob_reference.drc --no-self-intersections
 echo "== windowed-sinc smoothed vs reference =="
-"$BIN" eval "$OUT/blob_smoothed.drc" examples/blob_reference.drc --input "$OUT/blob_mc.ply"
+"$BIN" eval "$OUT/blob_smoothed.ply" examples/blob_reference.drc --input "$OUT/blob_mc.ply"
 echo "result: $OUT/blob_smoothed.drc"
