@@ -10,6 +10,7 @@ find_package(spdlog CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(OpenSSL REQUIRED)  # SHA-256 of model files
 find_package(Threads REQUIRED)
 
 # Debian's NIFTIConfig.cmake points at non-multiarch paths and fails; wrap the libraries ourselves.

@@ -6,7 +6,7 @@ export DEBIAN_FRONTEND=noninteractive
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git ca-certificates jq bc
   libeigen3-dev libopenmesh-dev libdraco-dev draco
-  libnifti2-dev libteem-dev zlib1g-dev
+  libnifti2-dev libteem-dev zlib1g-dev libssl-dev
   libcgal-dev libnanoflann-dev libtbb-dev
   libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev liblbfgspp-dev
   libcpp-httplib-dev

@@ -1,0 +1,54 @@
+#pragma once
+// A trained cascade (seed §4.3): every setting needed to run it, one regressor per stage, and its
+// provenance. The file format (JSON, versioned, SHA-256 checksummed) is proto/cascade-model.schema.json.
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "medmesh/cascade/ufnd_descriptor.hpp"
+#include "medmesh/filters/vertex_update.hpp"
+#include "medmesh/regression/normal_regressor.hpp"
+#include "medmesh/staircase/detect_staircases.hpp"
+#include "medmesh/staircase/staircase_laplacian.hpp"
+
+namespace medmesh::cascade {
+
+inline constexpr int kModelFormatVersion = 1;
+
+// Surface a mask input starts from before the cascade runs.
+enum class MaskStart { MarchingCubes, ShapeInterpolation };
+
+struct CascadeSettings {
+  staircase::StaircaseParams detection;
+  staircase::StaircaseLaplacianParams laplacian;
+  UfndParams descriptor;
+  filters::VertexUpdateParams vertex_update;  // 10 iterations [seed]
+  MaskStart mask_start = MaskStart::MarchingCubes;
+};
+
+struct CascadeModel {
+  std::string name;
+  std::string description;
+  CascadeSettings settings;
+  std::vector<regression::NormalRegressor> stages;
+  nlohmann::json provenance = nlohmann::json::object();  // training data, seed, command, metrics
+  std::string checksum;  // "sha256:<hex>" of the canonical body; filled by serialize/parse
+};
+
+// Canonical JSON text with format_version and checksum.
+std::string serialize_model(CascadeModel& model);
+// Throws InvalidInput (malformed, checksum mismatch, inconsistent shapes) or UnsupportedFormat
+// (other format_version) with a message naming the problem.
+CascadeModel parse_model(std::string_view text);
+
+void save_model_file(CascadeModel& model, const std::filesystem::path& path);
+CascadeModel load_model_file(const std::filesystem::path& path);
+
+// The model used when none is named: $MEDMESH_MODEL, else models/default.mmodel.json next to the
+// build tree or the installed share/medmesh/models, searched relative to the running executable.
+std::filesystem::path default_model_path();
+
+}  // namespace medmesh::cascade

@@ -1,0 +1,58 @@
+#pragma once
+// The runtime pipeline of seed §4.3: staircase detection once, then per cascade stage the
+// staircase-sensitive Laplacian → uFND → nearest cluster → network → rotate back → vertex update (eq. 14).
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "medmesh/cascade/cascade_model.hpp"
+#include "medmesh/mesh.hpp"
+#include "medmesh/progress.hpp"
+#include "medmesh/volume/mask_volume.hpp"
+
+namespace medmesh::cascade {
+
+struct OptimizeParams {
+  std::optional<int> stages;            // run the first N of the model's stages (default: all)
+  std::optional<Vec3> slice_direction;  // overrides Mesh::slice_direction and the estimate
+};
+
+struct StageReport {
+  double seconds = 0.0;
+  double volume_after = 0.0;           // mm³ (0 for open meshes)
+  std::size_t flips_prevented = 0;
+};
+
+struct OptimizeReport {
+  std::size_t vertices = 0;
+  std::size_t faces = 0;
+  double volume_before = 0.0;          // mm³ of the input surface (the MC surface for masks)
+  double volume_after = 0.0;
+  Vec3 slice_direction = Vec3::UnitZ();
+  bool slice_direction_estimated = false;
+  std::size_t staircase_vertices = 0;
+  double detection_seconds = 0.0;
+  double surface_seconds = 0.0;        // mask inputs: surface extraction
+  std::vector<StageReport> stages;
+  double seconds = 0.0;
+};
+
+// Optimises a mesh in place. The mesh must be cleaned (clean_mesh) and have faces; throws
+// Unusable otherwise, InvalidArgument for stages outside [0, model stages], Cancelled via progress.
+OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const OptimizeParams& params = {},
+                             const Progress& progress = {});
+
+struct MaskSurfaceParams {
+  std::optional<std::int32_t> label;  // nullopt: every non-zero voxel
+};
+
+// Mask input: the model's starting surface (settings.mask_start) from the voxels, then optimize_mesh.
+// The slice direction is the volume's largest-spacing axis unless params override it.
+Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, const CascadeModel& model,
+                   const OptimizeParams& params = {}, OptimizeReport* report = nullptr,
+                   const Progress& progress = {});
+
+}  // namespace medmesh::cascade
