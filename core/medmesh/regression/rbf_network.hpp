@@ -28,6 +28,19 @@ Samples evaluate(const RbfNetwork& network, const Samples& descriptors);
 double rbf_loss(const RbfNetwork& network, const Samples& standardised, const Samples& targets, double lambda,
                 Eigen::VectorXd* gradient = nullptr);
 
+// The loss above computes in float matrix products with double sums; Double is the all-double
+// reference (gradient checks, small problems). Same result up to float rounding.
+enum class LossPrecision { Float, Double };
+double rbf_loss(const RbfNetwork& network, const Samples& standardised, const Samples& targets, double lambda,
+                Eigen::VectorXd* gradient, LossPrecision precision);
+
+// (S − mean) ∘ scale per row: the network's input representation.
+Samples standardise(const RbfNetwork& network, const Samples& descriptors);
+
+// Sets the output layer a to the ridge least-squares solution of H a ≈ targets on standardised
+// rows, minimising (1/N)‖H a − n‖² + ridge ‖a‖² (notes §4.5 initialisation); W and b stay.
+void fit_output_weights(RbfNetwork& network, const Samples& standardised, const Samples& targets, double ridge);
+
 // Parameter vector ↔ network (same order as the gradient); mean/scale untouched.
 Eigen::VectorXd pack_parameters(const RbfNetwork& network);
 void unpack_parameters(const Eigen::VectorXd& parameters, RbfNetwork& network);

@@ -2,6 +2,7 @@
 // Training of one RBF network (seed eq. 12): all of W, b, a jointly by full-batch L-BFGS (LBFGS++,
 // m = 10), λ = 0.02, 20 % validation split, early stopping with patience 5, best parameters restored.
 #include <cstdint>
+#include <vector>
 
 #include "medmesh/progress.hpp"
 #include "medmesh/regression/rbf_network.hpp"
@@ -27,6 +28,14 @@ struct RbfTrainingReport {
   std::size_t train_samples = 0;
   std::size_t validation_samples = 0;
 };
+
+// The deterministic split train_rbf_network uses: round(fraction · samples) validation rows drawn
+// uniformly for the seed; both index lists ascending. Needs 0 < fraction < 1 and 2 or more samples.
+struct TrainValidationSplit {
+  std::vector<std::size_t> train;
+  std::vector<std::size_t> validation;
+};
+TrainValidationSplit split_train_validation(std::size_t samples, double validation_fraction, std::uint64_t seed);
 
 // descriptors: raw rows (this function fits mean/scale), targets: unit rows, same count.
 // Initialisation: w ~ N(0, 1/dims), b ~ U(−1, 1), a by one ridge solve (notes §4.5).
