@@ -20,7 +20,7 @@ endfunction()
 
 medmesh_module(base "." PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(medmesh_base PUBLIC MEDMESH_VERSION="${PROJECT_VERSION}")
-medmesh_module(topology topology PUBLIC medmesh_base)
+medmesh_module(topology topology PUBLIC medmesh_base PRIVATE OpenMeshCore)  # decimate.cpp: OpenMesh decimater
 medmesh_module(io io PUBLIC medmesh_topology PRIVATE OpenMeshCore draco::draco)
 medmesh_module(volume volume PUBLIC medmesh_base PRIVATE medmesh_nifti medmesh_teem ZLIB::ZLIB)
 medmesh_module(filters filters PUBLIC medmesh_topology)
@@ -34,6 +34,7 @@ medmesh_module(regression regression PUBLIC medmesh_base)
 # The learned cascade: uFND, training pairs, model files, runtime optimisation, training.
 medmesh_module(cascade cascade PUBLIC medmesh_staircase medmesh_regression medmesh_volume medmesh_metrics
   medmesh_io PRIVATE OpenSSL::Crypto)
+target_compile_definitions(medmesh_cascade PRIVATE MEDMESH_SOURCE_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")
 
 add_library(medmesh_core INTERFACE)
 add_library(medmesh::core ALIAS medmesh_core)

@@ -15,6 +15,11 @@
 
 namespace medmesh::cascade {
 
+// One stage's target normals: uFND of the current mesh → nearest cluster → network → rotate back
+// → normalise; facets whose network output vanished keep their current normal.
+Positions regressed_normals(const Mesh& mesh, const MeshTopology& topo, const regression::NormalRegressor& stage,
+                            const UfndParams& descriptor, const Vec3& slice_direction, const Progress& progress = {});
+
 struct OptimizeParams {
   std::optional<int> stages;            // run the first N of the model's stages (default: all)
   std::optional<Vec3> slice_direction;  // overrides Mesh::slice_direction and the estimate

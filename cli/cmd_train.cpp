@@ -1,0 +1,106 @@
+// `medmesh train --data DIR... --out FILE`: offline cascade training (core/medmesh/cascade/train_cascade.hpp)
+// on pair folders written by `medmesh synth`; progress per stage and L-BFGS iteration on stderr.
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "medmesh/cascade/train_cascade.hpp"
+#include "medmesh/error.hpp"
+
+namespace {
+
+struct TrainArgs {
+  std::vector<std::string> data;
+  std::string out, name = "default", description;
+  int stages = 3, hidden = 32, clusters = 4;
+  std::uint64_t seed = 1;
+  double lambda = 0.02;
+  std::size_t max_pairs = 2'500'000;
+  bool json = false;
+};
+
+// Every folder holding a meta.json, the given ones or one level below them (a synth output folder).
+std::vector<std::filesystem::path> pair_folders(const std::vector<std::string>& roots) {
+  std::vector<std::filesystem::path> out;
+  for (const auto& root : roots) {
+    if (std::filesystem::exists(std::filesystem::path(root) / "meta.json")) {
+      out.emplace_back(root);
+      continue;
+    }
+    if (!std::filesystem::is_directory(root))
+      throw medmesh::Error(medmesh::ErrorKind::InvalidArgument, "--data " + root + " is not a folder");
+    std::vector<std::filesystem::path> below;
+    for (const auto& entry : std::filesystem::directory_iterator(root))
+      if (entry.is_directory() && std::filesystem::exists(entry.path() / "meta.json")) below.push_back(entry.path());
+    if (below.empty())
+      throw medmesh::Error(medmesh::ErrorKind::InvalidArgument, "--data " + root + " holds no synth pair folders");
+    std::sort(below.begin(), below.end());
+    out.insert(out.end(), below.begin(), below.end());
+  }
+  return out;
+}
+
+void run(const TrainArgs& args) {
+  using namespace medmesh;
+  std::vector<cascade::TrainingCase> cases;
+  const auto folders = pair_folders(args.data);
+  for (std::size_t i = 0; i < folders.size(); ++i) {
+    cases.push_back(cascade::load_training_case(folders[i]));
+    cli::print_progress("load pairs", static_cast<double>(i + 1) / static_cast<double>(folders.size()));
+  }
+  cascade::CascadeTrainingParams params;
+  params.max_stages = args.stages;
+  params.seed = args.seed;
+  params.max_pairs = args.max_pairs;
+  params.regressor.network.hidden = args.hidden;
+  params.regressor.network.lambda = args.lambda;
+  params.regressor.clustering.clusters = args.clusters;
+  cascade::CascadeTrainingReport report;
+  cascade::CascadeModel model = cascade::train_cascade(std::move(cases), params, &report,
+                                                       Progress([](std::string_view stage, double fraction) {
+                                                         cli::print_progress(stage, fraction);
+                                                         return true;
+                                                       }));
+  model.name = args.name;
+  model.description = args.description;
+  std::vector<std::string> data;
+  for (const auto& f : folders) data.push_back(f.filename().string());
+  model.provenance["data"] = data;
+  model.provenance["medmesh_version"] = MEDMESH_VERSION;
+  cascade::save_model_file(model, args.out);
+  if (args.json) {
+    std::cout << nlohmann::json{{"out", args.out}, {"checksum", model.checksum}, {"stages", model.stages.size()},
+                                {"training", model.provenance["training"]}}
+                     .dump()
+              << "\n";
+    return;
+  }
+  std::cerr << args.out << ": " << model.stages.size() << " stages, validation distance "
+            << report.input_validation_distance_mm << " mm →";
+  for (const auto& s : report.stages)
+    std::cerr << " " << s.validation_distance_mm << (s.kept ? "" : " (dropped)");
+  std::cerr << " mm, " << report.seconds << " s\n";
+}
+
+const medmesh::cli::CommandRegistration registration{
+    "train", "Train a cascade model on `medmesh synth` pair folders",
+    [](CLI::App& app) {
+      auto args = std::make_shared<TrainArgs>();
+      app.add_option("--data", args->data, "pair folder or a folder of pair folders; repeatable")->required();
+      app.add_option("--out", args->out, "model file to write (*.mmodel.json)")->required();
+      app.add_option("--stages", args->stages, "most cascade stages (kept while validation improves)")
+          ->capture_default_str();
+      app.add_option("--hidden", args->hidden, "RBF hidden nodes per cluster")->capture_default_str();
+      app.add_option("--clusters", args->clusters, "k-means clusters per stage")->capture_default_str();
+      app.add_option("--lambda", args->lambda, "L2 regularisation")->capture_default_str();
+      app.add_option("--seed", args->seed, "seed: same data and seed, same model")->capture_default_str();
+      app.add_option("--max-pairs", args->max_pairs, "facet pairs per stage (evenly subsampled beyond)")
+          ->capture_default_str();
+      app.add_option("--name", args->name, "model name")->capture_default_str();
+      app.add_option("--description", args->description, "model description");
+      app.add_flag("--json", args->json, "print one JSON object on stdout");
+      return [args] { run(*args); };
+    }};
+
+}  // namespace

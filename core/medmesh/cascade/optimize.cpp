@@ -1,0 +1,99 @@
+#include "medmesh/cascade/optimize.hpp"
+
+#include "medmesh/error.hpp"
+#include "medmesh/filters/filter_progress.hpp"
+#include "medmesh/volume/marching_cubes.hpp"
+#include "medmesh/volume/shape_interpolation.hpp"
+
+namespace medmesh::cascade {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+}  // namespace
+
+Positions regressed_normals(const Mesh& mesh, const MeshTopology& topo, const regression::NormalRegressor& stage,
+                            const UfndParams& descriptor, const Vec3& slice_direction, const Progress& progress) {
+  const Positions input = face_normals(mesh);
+  const UfndDescriptors d = ufnd_descriptors(mesh, topo, input, descriptor, slice_direction, progress);
+  Positions out = from_frame(d.frames, regression::predict(stage, d.features));
+  for (Eigen::Index f = 0; f < out.rows(); ++f) {
+    const double len = out.row(f).norm();
+    // A vanished network output keeps the facet's input normal (notes §4.5 guard).
+    out.row(f) = len > 1e-9 ? Vec3(out.row(f) / len) : Vec3(input.row(f));
+  }
+  return out;
+}
+
+OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const OptimizeParams& params,
+                             const Progress& progress) {
+  const auto start = Clock::now();
+  if (mesh.empty()) throw Error(ErrorKind::Unusable, "the mesh has no faces");
+  const int available = static_cast<int>(model.stages.size());
+  const int stages = params.stages.value_or(available);
+  if (stages < 0 || stages > available)
+    throw Error(ErrorKind::InvalidArgument, "stages must lie in [0, " + std::to_string(available) + "] for model '" +
+                                                model.name + "', got " + std::to_string(stages));
+  const CascadeSettings& settings = model.settings;
+  OptimizeReport report;
+  report.vertices = mesh.num_vertices();
+  report.faces = mesh.num_faces();
+  report.volume_before = signed_volume(mesh);
+
+  const double detection_share = 1.0 / (1.0 + 3.0 * stages);
+  const MeshTopology topo = MeshTopology::build(mesh);
+  staircase::StaircaseParams detection_params = settings.detection;
+  if (params.slice_direction) detection_params.slice_direction = params.slice_direction;
+  const auto detection_start = Clock::now();
+  const staircase::StaircaseDetection detection =
+      staircase::detect_staircases(mesh, topo, detection_params, filters::sub_progress(progress, 0.0, detection_share));
+  report.detection_seconds = seconds_since(detection_start);
+  report.slice_direction = detection.slice_direction;
+  report.slice_direction_estimated = detection.estimated;
+  report.staircase_vertices = detection.staircase_count();
+
+  for (int s = 0; s < stages; ++s) {
+    const auto stage_start = Clock::now();
+    const double from = detection_share + (1.0 - detection_share) * s / stages;
+    const double span = (1.0 - detection_share) / stages;
+    staircase::staircase_laplacian(mesh, topo, settings.laplacian, detection.staircase,
+                                   filters::sub_progress(progress, from, from + span / 3));
+    const Positions targets =
+        regressed_normals(mesh, topo, model.stages[static_cast<std::size_t>(s)], settings.descriptor,
+                          detection.slice_direction, filters::sub_progress(progress, from + span / 3, from + 2 * span / 3));
+    const auto update = filters::vertex_update(mesh, topo, targets, settings.vertex_update,
+                                               filters::sub_progress(progress, from + 2 * span / 3, from + span));
+    report.stages.push_back({seconds_since(stage_start), signed_volume(mesh), update.flips_prevented});
+  }
+  report.volume_after = signed_volume(mesh);
+  report.seconds = seconds_since(start);
+  progress.report("done", 1.0);
+  return report;
+}
+
+Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, const CascadeModel& model,
+                   const OptimizeParams& params, OptimizeReport* report, const Progress& progress) {
+  const auto start = Clock::now();
+  Mesh mesh;
+  if (model.settings.mask_start == MaskStart::ShapeInterpolation) {
+    ShapeInterpolationParams interpolation;
+    interpolation.label = surface.label;
+    mesh = shape_interpolated_surface(volume, interpolation);
+  } else {
+    MarchingCubesParams mc;
+    mc.label = surface.label;
+    mesh = marching_cubes(volume, mc);
+  }
+  if (params.slice_direction) mesh.slice_direction = params.slice_direction->normalized();
+  const double surface_seconds = seconds_since(start);
+  OptimizeReport r = optimize_mesh(mesh, model, params, progress);
+  r.surface_seconds = surface_seconds;
+  r.seconds += surface_seconds;
+  if (report) *report = std::move(r);
+  return mesh;
+}
+
+}  // namespace medmesh::cascade
