@@ -59,6 +59,7 @@ void run(const StaircaseArgs& args) {
                       {"edge_vertices", det.count(staircase::VertexClass::Edge)},
                       {"corner_vertices", det.count(staircase::VertexClass::Corner)},
                       {"staircase_vertices", det.staircase_count()},
+                      {"crease_vertices", det.crease_count()},
                       {"real_feature_vertices", real}};
   if (det.estimated)
     j["estimate"] = {{"feature_faces", det.estimate.feature_faces},
@@ -74,7 +75,8 @@ void run(const StaircaseArgs& args) {
             << (det.estimated ? " (estimated, confidence " + std::to_string(det.confidence) + ")" : " (known)") << "\n"
             << "vertices          " << mesh.num_vertices() << ": " << j["face_vertices"] << " face, "
             << j["edge_vertices"] << " edge, " << j["corner_vertices"] << " corner\n"
-            << "staircase         " << det.staircase_count() << " vertices, real features " << real << "\n";
+            << "staircase         " << det.staircase_count() << " vertices, real features " << real << " ("
+            << det.crease_count() << " on creases across the slices)\n";
   if (!args.out.empty()) std::cout << "labelled PLY      " << args.out << " (red staircase, blue real feature)\n";
 }
 

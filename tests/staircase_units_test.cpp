@@ -1,12 +1,15 @@
 // Unit checks of the staircase module on meshes with known answers (issue 3): tensor voting on a
-// cube, the slice estimate on a terraced box and a sphere, decoupling, λ_v and the Laplacian guards.
+// cube, the slice estimate on a terraced box and a sphere, decoupling, creases across the slices on a
+// folded grid, λ_v and the Laplacian guards.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "medmesh/error.hpp"
 #include "medmesh/staircase/detect_staircases.hpp"
 #include "medmesh/staircase/labelled_ply.hpp"
+#include "medmesh/staircase/slice_crease_detection.hpp"
 #include "medmesh/staircase/staircase_laplacian.hpp"
 #include "test_support.hpp"
 
@@ -100,6 +103,43 @@ TEST(StaircaseUnits, CubeEdgesAcrossTheAxisAreStaircasesAlongItRealFeatures) {
   EXPECT_LT(estimate.confidence, 0.25);
   EXPECT_NEAR(estimate.direction.cwiseAbs().maxCoeff(), 1.0, 1e-9);  // one of the axes
   EXPECT_THROW(decouple_staircases(topo, normals, voting.classes, Vec3(0, 0, 2)), Error);
+}
+
+// A 20 x 20 grid folded by 70 deg about the line x = 10 (axis y): the fold is a crease along y. With
+// y as the slice axis it is a real crease; with x or z (the fold then lies in a slice plane, where
+// stair steps do) it is not; a flat grid has none, and skipped vertices stay 0.
+TEST(StaircaseUnits, SliceCreasesNeedAnEdgeAlongTheSliceAxis) {
+  Mesh folded = test::grid_mesh(20);
+  const Mesh flat = folded;
+  const double angle = 70.0 * 3.14159265358979323846 / 180.0;
+  for (Eigen::Index v = 0; v < folded.vertices.rows(); ++v) {
+    const double x = folded.vertices(v, 0) - 10.0;
+    if (x > 0) folded.vertices.row(v) = Vec3(10.0 + x * std::cos(angle), folded.vertices(v, 1), x * std::sin(angle));
+  }
+  const MeshTopology topo = MeshTopology::build(folded);
+  const Positions normals = face_normals(folded);
+  std::vector<std::uint8_t> near_fold(folded.num_vertices());
+  for (std::size_t v = 0; v < near_fold.size(); ++v)
+    near_fold[v] = std::abs(flat.vertices(static_cast<Eigen::Index>(v), 0) - 10.0) < 1.5 &&
+                   flat.vertices(static_cast<Eigen::Index>(v), 1) > 3 && flat.vertices(static_cast<Eigen::Index>(v), 1) < 17;
+  const auto along = detect_slice_creases(folded, topo, normals, Vec3::UnitY());
+  std::size_t found = 0, elsewhere = 0;
+  for (std::size_t v = 0; v < along.size(); ++v) {
+    found += along[v] && near_fold[v];
+    elsewhere += along[v] && std::abs(flat.vertices(static_cast<Eigen::Index>(v), 0) - 10.0) > 3.5;
+  }
+  EXPECT_EQ(found, static_cast<std::size_t>(std::count(near_fold.begin(), near_fold.end(), 1)));
+  EXPECT_EQ(elsewhere, 0u);
+  for (const Vec3& d : {Vec3(Vec3::UnitX()), Vec3(Vec3::UnitZ())}) {
+    const auto across = detect_slice_creases(folded, topo, normals, d);
+    EXPECT_EQ(std::count(across.begin(), across.end(), 1), 0);
+  }
+  const auto none = detect_slice_creases(flat, MeshTopology::build(flat), face_normals(flat), Vec3::UnitY());
+  EXPECT_EQ(std::count(none.begin(), none.end(), 1), 0);
+  const auto skipped = detect_slice_creases(folded, topo, normals, Vec3::UnitY(), near_fold);
+  for (std::size_t v = 0; v < skipped.size(); ++v) EXPECT_FALSE(skipped[v] && near_fold[v]);
+  EXPECT_THROW(detect_slice_creases(folded, topo, normals, Vec3(0, 2, 0)), Error);
+  EXPECT_THROW(detect_slice_creases(folded, topo, normals, Vec3::UnitY(), std::vector<std::uint8_t>(3)), Error);
 }
 
 TEST(StaircaseUnits, StepWeightsFollowEquation7) {

@@ -118,34 +118,58 @@ TEST(StairsDetection, PrecisionAndRecallOnFeaturelessPhantoms) {
 }
 
 // The bone's longitudinal creases (two cut planes meeting at 100-120 deg, plane/cylinder rims) run
-// across the slices. Where tensor voting sees them as features they must not be taken for stairs.
-// (At 1 mm the MC grid turns a 60-80 deg crease into 45 deg pixel steps that the unilateral filter,
-// T = 0.6 < cos 45 deg, blends, so most crease vertices come out as plain face vertices.)
+// across the slices and must come out as real features, not stairs, as read and turned by a random
+// rotation. The seed's 1-ring tensor finds few of them: at 1 mm the MC grid turns a 60-80 deg crease
+// into 45 deg pixel steps that the unilateral filter (T = 0.6 < cos 45 deg) blends, so most crease
+// vertices look like plain face vertices; the wider crease tensor (slice_crease_detection) finds them.
 TEST(StairsDetection, RealRidgesStayFeatures) {
-  std::size_t total = 0, features = 0, real = 0, stairs = 0;
+  std::size_t total = 0, features = 0, creases = 0, real = 0, stairs = 0;
+  synth::Rng rng(31);
   for (std::uint64_t seed : {1u, 2u, 3u})
     for (int k : {3, 5}) {
       auto phantom = synth::make_phantom(synth::PhantomKind::Bone, seed);
       const auto pair = test::small_pair(*phantom, k);
-      const auto det = detect_staircases(pair.coarse, MeshTopology::build(pair.coarse), estimating());
       const auto ridge = test::ridge_truth(pair.coarse, *phantom, *pair.coarse.slice_direction);
-      std::size_t n = 0, f = 0, r = 0, s = 0;
-      for (std::size_t v = 0; v < ridge.size(); ++v) {
-        if (!ridge[v]) continue;
-        ++n;
-        f += staircase::is_feature(det.voting.classes[v]);
-        r += det.label(v) == staircase::VertexLabel::RealFeature;
-        s += det.staircase[v];
+      for (int turned = 0; turned < 2; ++turned) {
+        const Mesh mesh = turned ? test::rotated(pair.coarse, rng.rotation()) : pair.coarse;
+        const auto det = detect_staircases(mesh, MeshTopology::build(mesh), estimating());
+        std::size_t n = 0, f = 0, c = 0, r = 0, s = 0;
+        for (std::size_t v = 0; v < ridge.size(); ++v) {
+          if (!ridge[v]) continue;
+          ++n;
+          f += staircase::is_feature(det.voting.classes[v]);
+          c += det.crease[v];
+          r += det.label(v) == staircase::VertexLabel::RealFeature;
+          s += det.staircase[v];
+        }
+        std::printf("bone seed %llu k=%d%s: %zu ridge vertices: %zu seed features, %zu creases; %zu real, %zu staircase\n",
+                    static_cast<unsigned long long>(seed), k, turned ? " turned" : "", n, f, c, r, s);
+        EXPECT_GT(n, 20u);
+        total += n, features += f, creases += c, real += r, stairs += s;
       }
-      std::printf("bone seed %llu k=%d: %zu ridge vertices: %zu features (%zu real, %zu staircase)\n",
-                  static_cast<unsigned long long>(seed), k, n, f, r, s);
-      EXPECT_GT(n, 20u);
-      total += n, features += f, real += r, stairs += s;
     }
-  std::printf("ridge vertices: %zu, feature %.1f %%, real feature among features %.1f %%, staircase %.1f %%\n", total,
-              100.0 * double(features) / double(total), 100.0 * double(real) / double(std::max<std::size_t>(1, features)),
-              100.0 * double(stairs) / double(total));
+  std::printf("ridge vertices: %zu, seed features %.1f %%, creases %.1f %%, real features %.1f %%, staircase %.1f %%\n",
+              total, 100.0 * double(features) / double(total), 100.0 * double(creases) / double(total),
+              100.0 * double(real) / double(total), 100.0 * double(stairs) / double(total));
+  EXPECT_GE(double(real), 0.9 * double(total));
   EXPECT_LE(double(stairs), 0.1 * double(total));
+}
+
+// The crease test must not invent features on smooth stair-stepped shapes: an edge along the slice
+// axis is rare there, and the stairs' own edges lie in the slice planes.
+TEST(StairsDetection, NoCreasesOnFeaturelessPhantoms) {
+  synth::Rng rng(17);
+  for (auto kind : {synth::PhantomKind::Blob, synth::PhantomKind::Torus, synth::PhantomKind::Sphere})
+    for (int k : {3, 5}) {
+      auto phantom = synth::make_phantom(kind, 4);
+      const auto pair = test::small_pair(*phantom, k);
+      const Mesh mesh = test::rotated(pair.coarse, rng.rotation());
+      const auto det = detect_staircases(mesh, MeshTopology::build(mesh), estimating());
+      const double share = double(det.crease_count()) / double(mesh.num_vertices());
+      std::printf("%-7s k=%d turned: %zu of %zu vertices on creases (%.2f %%)\n", synth::to_string(kind), k,
+                  det.crease_count(), mesh.num_vertices(), 100.0 * share);
+      EXPECT_LE(share, 0.01) << synth::to_string(kind) << " k=" << k;
+    }
 }
 
 // Real HR masks: the coarse mesh of every 4th slice, direction estimated and compared with the

@@ -15,9 +15,13 @@ std::size_t StaircaseDetection::staircase_count() const {
   return static_cast<std::size_t>(std::count(staircase.begin(), staircase.end(), 1));
 }
 
+std::size_t StaircaseDetection::crease_count() const {
+  return static_cast<std::size_t>(std::count(crease.begin(), crease.end(), 1));
+}
+
 VertexLabel StaircaseDetection::label(std::size_t v) const {
   if (staircase[v]) return VertexLabel::Staircase;
-  return is_feature(voting.classes[v]) ? VertexLabel::RealFeature : VertexLabel::Other;
+  return is_feature(voting.classes[v]) || (v < crease.size() && crease[v]) ? VertexLabel::RealFeature : VertexLabel::Other;
 }
 
 StaircaseDetection detect_staircases(const Mesh& mesh, const MeshTopology& topo, const StaircaseParams& params,
@@ -48,7 +52,10 @@ StaircaseDetection detect_staircases(const Mesh& mesh, const MeshTopology& topo,
   progress.report("staircase: decoupling", 0.9);
   out.staircase = decouple_staircases(topo, out.filtered_normals, out.voting.classes, out.slice_direction,
                                       params.decoupling);
-  progress.report("staircase: decoupling", 1.0);
+  progress.report("staircase: creases", 0.95);
+  out.crease = detect_slice_creases(mesh, topo, out.filtered_normals, out.slice_direction, out.staircase,
+                                   params.creases);
+  progress.report("staircase: creases", 1.0);
   return out;
 }
 

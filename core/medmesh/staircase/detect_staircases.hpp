@@ -1,6 +1,6 @@
 #pragma once
-// Staircase-vertex identification, the whole of seed §4.1: unilateral normal filter (T = 0.6, 6 its),
-// tensor voting + k-means, slice direction (known axis preferred, else estimated), decoupling.
+// Staircase-vertex identification, seed §4.1: unilateral normal filter (T = 0.6, 6 its), tensor voting + k-means,
+// slice direction (known axis preferred, else estimated), decoupling; added (not seed): creases across the slices.
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -10,6 +10,7 @@
 #include "medmesh/mesh.hpp"
 #include "medmesh/progress.hpp"
 #include "medmesh/staircase/normal_tensor_voting.hpp"
+#include "medmesh/staircase/slice_crease_detection.hpp"
 #include "medmesh/staircase/slice_direction_estimation.hpp"
 #include "medmesh/staircase/staircase_decoupling.hpp"
 
@@ -20,6 +21,7 @@ struct StaircaseParams {
   TensorVotingParams voting;
   SliceDirectionParams direction;
   DecouplingParams decoupling;
+  SliceCreaseParams creases;  // not in the seed: real features the 1-ring tensor misses
   // The axis to use (the user's); else Mesh::slice_direction; else the estimate.
   std::optional<Vec3> slice_direction;
   bool force_estimate = false;  // estimate even when an axis is known
@@ -31,6 +33,7 @@ struct StaircaseDetection {
   Positions filtered_normals;           // per face, unit
   TensorVoting voting;
   std::vector<std::uint8_t> staircase;  // 1 per staircase vertex
+  std::vector<std::uint8_t> crease;     // 1 per vertex on a crease across the slices (slice_crease_detection)
   Vec3 slice_direction = Vec3::UnitZ(); // unit, world
   bool estimated = false;               // false when a known axis was used
   double confidence = 1.0;              // estimate's confidence; 1 for a known axis
@@ -38,6 +41,8 @@ struct StaircaseDetection {
 
   std::size_t count(VertexClass c) const;
   std::size_t staircase_count() const;
+  std::size_t crease_count() const;
+  // Staircase wins; else a feature of the seed's tensor voting or a crease is a real feature.
   VertexLabel label(std::size_t v) const;
 };
 
