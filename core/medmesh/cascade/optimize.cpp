@@ -28,6 +28,16 @@ Positions regressed_normals(const Mesh& mesh, const MeshTopology& topo, const re
   return out;
 }
 
+filters::VertexUpdateReport update_to_regressed_normals(Mesh& mesh, const MeshTopology& topo,
+                                                        const regression::NormalRegressor& stage,
+                                                        const CascadeSettings& settings, const Vec3& slice_direction,
+                                                        const Positions& orientation_guard, const Progress& progress) {
+  const Positions targets = regressed_normals(mesh, topo, stage, settings.descriptor, slice_direction,
+                                              filters::sub_progress(progress, 0.0, 0.5));
+  return filters::vertex_update(mesh, topo, targets, settings.vertex_update, filters::sub_progress(progress, 0.5, 1.0),
+                                "vertex update", &orientation_guard);
+}
+
 OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const OptimizeParams& params,
                              const Progress& progress) {
   const auto start = Clock::now();
@@ -45,6 +55,7 @@ OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const Optimi
 
   const double detection_share = 1.0 / (1.0 + 3.0 * stages);
   const MeshTopology topo = MeshTopology::build(mesh);
+  const Positions input_normals = face_normals(mesh);  // no stage may turn a face against these
   staircase::StaircaseParams detection_params = settings.detection;
   if (params.slice_direction) detection_params.slice_direction = params.slice_direction;
   const auto detection_start = Clock::now();
@@ -61,11 +72,9 @@ OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const Optimi
     const double span = (1.0 - detection_share) / stages;
     staircase::staircase_laplacian(mesh, topo, settings.laplacian, detection.staircase,
                                    filters::sub_progress(progress, from, from + span / 3));
-    const Positions targets =
-        regressed_normals(mesh, topo, model.stages[static_cast<std::size_t>(s)], settings.descriptor,
-                          detection.slice_direction, filters::sub_progress(progress, from + span / 3, from + 2 * span / 3));
-    const auto update = filters::vertex_update(mesh, topo, targets, settings.vertex_update,
-                                               filters::sub_progress(progress, from + 2 * span / 3, from + span));
+    const auto update = update_to_regressed_normals(mesh, topo, model.stages[static_cast<std::size_t>(s)], settings,
+                                                    detection.slice_direction, input_normals,
+                                                    filters::sub_progress(progress, from + span / 3, from + span));
     report.stages.push_back({seconds_since(stage_start), signed_volume(mesh), update.flips_prevented});
   }
   report.volume_after = signed_volume(mesh);

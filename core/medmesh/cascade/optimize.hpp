@@ -20,6 +20,14 @@ namespace medmesh::cascade {
 Positions regressed_normals(const Mesh& mesh, const MeshTopology& topo, const regression::NormalRegressor& stage,
                             const UfndParams& descriptor, const Vec3& slice_direction, const Progress& progress = {});
 
+// The second half of a stage: regressed_normals, then the vertex update (eq. 14) towards them,
+// never turning a face against `orientation_guard` (the cascade's input normals).
+filters::VertexUpdateReport update_to_regressed_normals(Mesh& mesh, const MeshTopology& topo,
+                                                        const regression::NormalRegressor& stage,
+                                                        const CascadeSettings& settings, const Vec3& slice_direction,
+                                                        const Positions& orientation_guard,
+                                                        const Progress& progress = {});
+
 struct OptimizeParams {
   std::optional<int> stages;            // run the first N of the model's stages (default: all)
   std::optional<Vec3> slice_direction;  // overrides Mesh::slice_direction and the estimate

@@ -24,6 +24,7 @@ struct CaseState {
   MeshTopology topo;
   staircase::StaircaseDetection detection;
   ReferenceSurface reference;
+  Positions input_normals;  // the orientation guard of every stage
 };
 
 double angle_deg(const Vec3& a, const Vec3& b) {
@@ -106,8 +107,9 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
       throw Error(ErrorKind::Unusable, "training case " + c.name + " has an empty mesh");
     MeshTopology topo = MeshTopology::build(c.coarse);
     auto detection = staircase::detect_staircases(c.coarse, topo, settings.detection);
+    Positions input_normals = face_normals(c.coarse);
     CaseState state{c.name, std::move(c.coarse), std::move(topo), std::move(detection),
-                    ReferenceSurface(std::move(c.reference))};
+                    ReferenceSurface(std::move(c.reference)), std::move(input_normals)};
     (i < held_out ? validation : train).push_back(std::move(state));
     (i < held_out ? report.validation_cases : report.train_cases).push_back(cases[order[i]].name);
     progress.report("prepare cases", static_cast<double>(i + 1) / static_cast<double>(order.size()));
@@ -180,8 +182,7 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
     for (auto& v : validation) {
       before.push_back(v.mesh);
       staircase::staircase_laplacian(v.mesh, v.topo, settings.laplacian, v.detection.staircase);
-      const Positions t = regressed_normals(v.mesh, v.topo, regressor, settings.descriptor, v.detection.slice_direction);
-      filters::vertex_update(v.mesh, v.topo, t, settings.vertex_update);
+      update_to_regressed_normals(v.mesh, v.topo, regressor, settings, v.detection.slice_direction, v.input_normals);
     }
     validation_scores(stage.validation_distance_mm, stage.validation_normal_deg);
     stage.kept = stage.validation_distance_mm < best_distance * (1.0 - params.min_relative_gain);
@@ -195,8 +196,7 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
     best_distance = stage.validation_distance_mm;
     // The next stage trains on this stage's output.
     for (auto& c : train) {
-      const Positions t = regressed_normals(c.mesh, c.topo, regressor, settings.descriptor, c.detection.slice_direction);
-      filters::vertex_update(c.mesh, c.topo, t, settings.vertex_update);
+      update_to_regressed_normals(c.mesh, c.topo, regressor, settings, c.detection.slice_direction, c.input_normals);
     }
     model.stages.push_back(std::move(regressor));
   }

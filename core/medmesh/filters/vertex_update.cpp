@@ -23,22 +23,26 @@ double oriented_dot(const Positions& x, const Triangles& faces, std::size_t f, c
 
 VertexUpdateReport vertex_update(Mesh& mesh, const MeshTopology& topo,
                                  const Positions& target_normals, const VertexUpdateParams& params,
-                                 const Progress& progress, std::string_view stage) {
+                                 const Progress& progress, std::string_view stage,
+                                 const Positions* orientation_guard) {
   const std::size_t nv = mesh.num_vertices(), nf = mesh.num_faces();
   if (static_cast<std::size_t>(target_normals.rows()) != nf)
     throw Error(ErrorKind::InvalidArgument,
                 "vertex update: " + std::to_string(target_normals.rows()) +
                     " target normals for " + std::to_string(nf) + " faces");
+  if (orientation_guard && static_cast<std::size_t>(orientation_guard->rows()) != nf)
+    throw Error(ErrorKind::InvalidArgument, "vertex update: one guard normal per face is needed");
   const Triangles& faces = mesh.faces;
   Positions& x = mesh.vertices;
   Positions step(nv, 3), trial(nv, 3);
   std::vector<double> scale(nv);
-  std::vector<std::uint8_t> was_oriented(nf), flagged(nf);
+  std::vector<std::uint8_t> was_oriented(nf), was_guarded(nf, 0), flagged(nf);
   VertexUpdateReport report;
   for (int it = 0; it < params.iterations; ++it) {
     const Positions centroids = face_centroids(mesh);
     parallel_for(nf, [&](std::size_t f) {
       was_oriented[f] = oriented_dot(x, faces, f, target_normals.row(f)) >= 0.0;
+      if (orientation_guard) was_guarded[f] = oriented_dot(x, faces, f, orientation_guard->row(f)) >= 0.0;
     });
     parallel_for(nv, [&](std::size_t v) {
       const auto ring = topo.vertex_faces.row(v);
@@ -60,7 +64,8 @@ VertexUpdateReport vertex_update(Mesh& mesh, const MeshTopology& topo,
       parallel_for(nv, [&](std::size_t v) { trial.row(v) = x.row(v) + scale[v] * step.row(v); });
       std::atomic<std::size_t> flips{0};
       parallel_for(nf, [&](std::size_t f) {
-        flagged[f] = was_oriented[f] && oriented_dot(trial, faces, f, target_normals.row(f)) < 0.0;
+        flagged[f] = (was_oriented[f] && oriented_dot(trial, faces, f, target_normals.row(f)) < 0.0) ||
+                     (was_guarded[f] && oriented_dot(trial, faces, f, orientation_guard->row(f)) < 0.0);
         if (flagged[f]) flips.fetch_add(1, std::memory_order_relaxed);
       });
       if (round == 0) report.flips_prevented += flips.load();
