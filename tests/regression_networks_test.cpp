@@ -2,12 +2,14 @@
 // regressor, on synthetic data with known structure.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <map>
 #include <numbers>
 #include <random>
 #include <set>
+#include <string>
 
 #include <tbb/global_control.h>
 
@@ -225,14 +227,21 @@ TEST(TrainRbfNetwork, LearnsSmoothTargetWellBelowTrivialPredictor) {
   const double trivial_deg = mean_angle_deg(trivial, val_t);
   const double trained_deg = mean_angle_deg(evaluate(net, rows_of(x, split.validation)), val_t);
   EXPECT_NEAR(trained_deg, report.validation_angle_deg, 1e-6);
-  // Measured: trivial ≈ ?°, trained ≈ ?°.
-  EXPECT_GT(trivial_deg, 30.0);
+  // Measured: trivial 44.7°, trained 8.7° (early stop at iteration 36, best 31).
+  EXPECT_GT(trivial_deg, 35.0);
   EXPECT_LT(trained_deg, 0.4 * trivial_deg);
-  EXPECT_LT(report.validation_loss, report.train_loss + 0.05);
-  RecordProperty("trivial_deg", std::to_string(trivial_deg));
-  RecordProperty("trained_deg", std::to_string(trained_deg));
-  std::printf("trivial %.2f deg, trained %.2f deg, iterations %d (best %d)\n", trivial_deg, trained_deg,
-              report.iterations, report.best_iteration);
+  EXPECT_LT(report.validation_loss, report.train_loss + 0.05);  // no overfitting at 4800 rows
+}
+
+TEST(TrainRbfNetwork, IndependentOfThreadCount) {
+  std::mt19937_64 rng(22);
+  const Samples x = gaussian_rows(5000, kDims, rng);  // several row blocks
+  const Samples t = smooth_targets(x);
+  RbfTrainingParams p;
+  p.max_iterations = 5;
+  const Eigen::VectorXd parallel = pack_parameters(train_rbf_network(x, t, p));
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  EXPECT_EQ(pack_parameters(train_rbf_network(x, t, p)), parallel);
 }
 
 TEST(TrainRbfNetwork, EarlyStoppingRestoresBestValidationParameters) {
@@ -253,6 +262,7 @@ TEST(TrainRbfNetwork, EarlyStoppingRestoresBestValidationParameters) {
   RbfTrainingReport report;
   const RbfNetwork net = train_rbf_network(x, t, p, &report, progress);
   ASSERT_LT(report.iterations, p.max_iterations);
+  EXPECT_GE(report.best_iteration, 1);  // measured: best 1, stopped at 4
   EXPECT_EQ(report.iterations, report.best_iteration + p.patience);
   EXPECT_GE(fractions.size(), static_cast<std::size_t>(report.iterations));
   EXPECT_EQ(fractions.back(), 1.0);

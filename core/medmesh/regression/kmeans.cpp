@@ -87,10 +87,9 @@ void update_centres(const Samples& x, Assignment& a, Centres& centres) {
   }
 }
 
-// Rows used for the Lloyd iterations: all, or a uniform subsample in ascending row order.
-Samples fitting_rows(const Samples& samples, std::size_t limit, std::uint64_t seed) {
+// A uniform subsample of `limit` rows, kept in ascending row order.
+Samples subsample_rows(const Samples& samples, std::size_t limit, std::uint64_t seed) {
   const auto n = static_cast<std::size_t>(samples.rows());
-  if (n <= limit) return samples;
   std::vector<std::size_t> index(n);
   std::iota(index.begin(), index.end(), std::size_t{0});
   std::mt19937_64 rng(seed);
@@ -109,7 +108,7 @@ Samples fitting_rows(const Samples& samples, std::size_t limit, std::uint64_t se
 KMeansResult kmeans(const Samples& samples, const KMeansParams& params, const Progress& progress) {
   if (params.clusters < 1) throw Error(ErrorKind::InvalidArgument, "k-means: clusters must be at least 1");
   if (params.restarts < 1 || params.max_iterations < 1 || params.max_fit_samples < 1 || !(params.tolerance >= 0.0))
-    throw Error(ErrorKind::InvalidArgument, "k-means: restarts, max_iterations and max_fit_samples must be positive");
+    throw Error(ErrorKind::InvalidArgument, "k-means: restarts, max_iterations and max_fit_samples must be positive, tolerance non-negative");
   if (samples.cols() < 1) throw Error(ErrorKind::InvalidArgument, "k-means: samples have no dimensions");
   if (samples.rows() < params.clusters)
     throw Error(ErrorKind::InvalidArgument, "k-means: " + std::to_string(samples.rows()) + " samples for " +
@@ -117,7 +116,9 @@ KMeansResult kmeans(const Samples& samples, const KMeansParams& params, const Pr
   if (!samples.allFinite()) throw Error(ErrorKind::InvalidArgument, "k-means: samples contain NaN or infinity");
 
   const std::size_t fit_limit = std::max(params.max_fit_samples, static_cast<std::size_t>(params.clusters));
-  const Samples fit = fitting_rows(samples, fit_limit, params.seed);
+  Samples subsample;
+  if (static_cast<std::size_t>(samples.rows()) > fit_limit) subsample = subsample_rows(samples, fit_limit, params.seed);
+  const Samples& fit = subsample.rows() > 0 ? subsample : samples;
   Centres best;
   double best_inertia = 0.0;
   Assignment a;
