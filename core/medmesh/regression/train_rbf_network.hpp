@@ -14,7 +14,7 @@ struct RbfTrainingParams {
   double lambda = 0.02;              // [seed], with the mean-over-samples data term (notes §4.5)
   double validation_fraction = 0.2;  // [seed]
   int max_iterations = 200;          // L-BFGS iterations
-  int patience = 5;                  // consecutive validation increases that stop training
+  int patience = 5;                  // consecutive iterations without a new best validation loss that stop training
   int lbfgs_memory = 10;
   std::uint64_t seed = 1;
 };
