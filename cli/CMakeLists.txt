@@ -3,3 +3,5 @@ file(GLOB MEDMESH_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cp
 add_executable(medmesh ${MEDMESH_CLI_SOURCES})
 target_link_libraries(medmesh PRIVATE medmesh::core CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS medmesh RUNTIME DESTINATION bin)
+# The shipped default model, found by cascade::default_model_path() after `cmake --install`.
+install(FILES ${CMAKE_SOURCE_DIR}/models/default.mmodel.json DESTINATION share/medmesh/models OPTIONAL)

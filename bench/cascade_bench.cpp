@@ -1,0 +1,81 @@
+// The full default cascade (models/default.mmodel.json or $MEDMESH_MODEL) on a ~1M-face staircase MC
+// mesh, one thread and all cores, beside the windowed-sinc filter on the same mesh (issue 4 runtime).
+#include <benchmark/benchmark.h>
+
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+
+#include "medmesh/cascade/optimize.hpp"
+#include "medmesh/smoothing/smoothing_registry.hpp"
+#include "medmesh/volume/marching_cubes.hpp"
+
+namespace {
+
+using namespace medmesh;
+
+// MC of an ellipsoid sampled at 0.5 × 0.5 × 2 mm: ~1M faces with real staircases along z.
+const Mesh& staircase_mesh() {
+  static const Mesh mesh = [] {
+    MaskVolume v;
+    v.dims = {330, 330, 84};
+    v.voxel_to_world.diagonal() << 0.5, 0.5, 2.0, 1.0;
+    v.labels.assign(v.num_voxels(), 0);
+    for (std::int64_t k = 0; k < v.dims[2]; ++k)
+      for (std::int64_t j = 0; j < v.dims[1]; ++j)
+        for (std::int64_t i = 0; i < v.dims[0]; ++i) {
+          const double x = (i - 165) * 0.5 / 80.0, y = (j - 165) * 0.5 / 70.0, z = (k - 42) * 2.0 / 78.0;
+          v.labels[v.index(i, j, k)] = x * x + y * y + z * z < 1.0;
+        }
+    return marching_cubes(v);
+  }();
+  return mesh;
+}
+
+const cascade::CascadeModel* default_model() {
+  static const auto model = []() -> std::optional<cascade::CascadeModel> {
+    try {
+      return cascade::load_model_file(cascade::default_model_path());
+    } catch (const Error&) {
+      return std::nullopt;
+    }
+  }();
+  return model ? &*model : nullptr;
+}
+
+int threads_of(const benchmark::State& state) {
+  return state.range(0) == 0 ? tbb::info::default_concurrency() : static_cast<int>(state.range(0));
+}
+
+void BM_DefaultCascade(benchmark::State& state) {
+  const auto* model = default_model();
+  if (!model) return state.SkipWithError("no default model (models/default.mmodel.json or $MEDMESH_MODEL)");
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads_of(state));
+  for (auto _ : state) {
+    state.PauseTiming();
+    Mesh mesh = staircase_mesh();
+    state.ResumeTiming();
+    cascade::optimize_mesh(mesh, *model);
+    benchmark::DoNotOptimize(mesh.vertices.data());
+  }
+  state.counters["faces"] = static_cast<double>(staircase_mesh().num_faces());
+  state.counters["stages"] = static_cast<double>(model->stages.size());
+}
+
+void BM_WindowedSincSameMesh(benchmark::State& state) {
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads_of(state));
+  for (auto _ : state) {
+    state.PauseTiming();
+    Mesh mesh = staircase_mesh();
+    state.ResumeTiming();
+    smoothing::apply_filter(mesh, "windowed-sinc");
+    benchmark::DoNotOptimize(mesh.vertices.data());
+  }
+  state.counters["faces"] = static_cast<double>(staircase_mesh().num_faces());
+}
+
+BENCHMARK(BM_DefaultCascade)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)
+    ->ReportAggregatesOnly(true)->UseRealTime();
+BENCHMARK(BM_WindowedSincSameMesh)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)
+    ->ReportAggregatesOnly(true)->UseRealTime();
+
+}  // namespace
