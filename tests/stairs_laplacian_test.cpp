@@ -15,6 +15,7 @@
 #include "medmesh/metrics/volume_ratio.hpp"
 #include "medmesh/staircase/detect_staircases.hpp"
 #include "medmesh/staircase/staircase_laplacian.hpp"
+#include "medmesh/synth/random.hpp"
 #include "stairs_support.hpp"
 #include "test_support.hpp"
 
@@ -39,7 +40,8 @@ Row score(const Mesh& m, const synth::SynthPair& pair, const metrics::TriangleIn
   return {metrics::normal_error(m, pair.reference, index).mean_deg / e0, metrics::volume_ratio(m, pair.reference).ratio};
 }
 
-// paper: λ_v of eq. 7 alone (restore_volume off); default: StaircaseLaplacianParams{} (volume restored).
+// paper: the seed's own configuration, eq. 7 alone in world-frame cotangents (slice_stretch 1, restore_volume
+// off); default: StaircaseLaplacianParams{} (voxel-frame cotangents, volume restored).
 void compare(synth::PhantomKind kind, int k, double hr_spacing, bool assert_paper, bool assert_default) {
   const int iterations = StaircaseLaplacianParams{}.iterations;
   {
@@ -54,6 +56,7 @@ void compare(synth::PhantomKind kind, int k, double hr_spacing, bool assert_pape
       Mesh stairs = pair.coarse, cot = pair.coarse, uniform = pair.coarse, taubin = pair.coarse;
       StaircaseLaplacianParams params;
       params.restore_volume = false;
+      params.slice_stretch = 1.0;
       const auto report = staircase_laplacian(stairs, topo, params, det.staircase);
       Mesh restored = pair.coarse;
       const auto restored_report = staircase_laplacian(restored, topo, {}, det.staircase);
@@ -104,6 +107,26 @@ void compare(synth::PhantomKind kind, int k, double hr_spacing, bool assert_pape
   }
 }
 
+// The voxel frame of the cotangents: h/s read off the MC lattice, as made and turned at random; 1 for
+// meshes without a lattice (smoothed, or not from MC).
+TEST(StairsLaplacian, SliceStretchFromTheMarchingCubesLattice) {
+  synth::Rng rng(8);
+  for (int k : {1, 4}) {
+    auto phantom = synth::make_phantom(synth::PhantomKind::Sphere, 5);
+    const auto pair = test::small_pair(*phantom, k);
+    const MeshTopology topo = MeshTopology::build(pair.coarse);
+    EXPECT_NEAR(estimate_slice_stretch(pair.coarse, topo, *pair.coarse.slice_direction), 1.0 / k, 1e-6);
+    const Mesh turned = test::rotated(pair.coarse, rng.rotation());
+    EXPECT_NEAR(estimate_slice_stretch(turned, topo, *turned.slice_direction), 1.0 / k, 1e-6);
+    Mesh smoothed = pair.coarse;
+    filters::laplacian_smoothing(smoothed, topo, {.iterations = 1, .lambda = 0.5,
+                                                  .weighting = filters::LaplacianWeighting::Uniform, .cot = {}});
+    EXPECT_EQ(estimate_slice_stretch(smoothed, topo, *pair.coarse.slice_direction), 1.0);
+  }
+  const Mesh sphere = test::icosphere(10.0, 3);
+  EXPECT_EQ(estimate_slice_stretch(sphere, MeshTopology::build(sphere), Vec3::UnitZ()), 1.0);
+}
+
 // Organ-like phantoms at 0.5 mm (slices 1.5 and 2.5 mm apart): both variants meet issue 3's targets.
 TEST(StairsLaplacian, TargetsAtHalfMillimetre) {
   for (auto kind : {synth::PhantomKind::Blob, synth::PhantomKind::Sphere, synth::PhantomKind::Bone})
@@ -144,10 +167,11 @@ TEST(StairsLaplacian, RealMasks) {
     Mesh paper = pair.coarse, restored = pair.coarse;
     StaircaseLaplacianParams eq7;
     eq7.restore_volume = false;
+    eq7.slice_stretch = 1.0;  // the seed's configuration
     staircase_laplacian(paper, topo, eq7, det.staircase);
     staircase_laplacian(restored, topo, {}, det.staircase);
     const Row a = score(paper, pair, index, e0), b = score(restored, pair, index, e0);
-    std::printf("%-32s %6zu faces, input %.2f deg %.4f: eq. 7 %.2f / %.4f, default %.2f / %.4f\n",
+    std::printf("%-32s %6zu faces, input %.2f deg %.4f: seed %.2f / %.4f, default %.2f / %.4f\n",
                 entry.path().filename().c_str(), pair.coarse.num_faces(), e0,
                 metrics::volume_ratio(pair.coarse, pair.reference).ratio, a.error_ratio, a.volume, b.error_ratio,
                 b.volume);
@@ -160,12 +184,13 @@ TEST(StairsLaplacian, RealMasks) {
     std::sort(v.begin(), v.end());
     return v.empty() ? 0.0 : v[v.size() / 2];
   };
-  std::printf("real masks (%zu): median error ratio / volume ratio: eq. 7 %.2f / %.4f, default %.2f / %.4f\n",
+  std::printf("real masks (%zu): median error ratio / volume ratio: seed %.2f / %.4f, default %.2f / %.4f\n",
               paper_error.size(), median(paper_error), median(paper_volume), median(default_error),
               median(default_volume));
-  // 0.6x holds on the 0.5 mm atlases (2 mm slices) but not on the frog masks (6 mm slices), where
-  // five iterations cannot flatten the steps: the median is about 0.67.
-  EXPECT_LE(median(default_error), 0.75);
+  // 0.6x holds on the 0.5 mm atlases (2 mm slices) but not on the frog masks (6 mm slices, hand-traced):
+  // their walls keep 22-25 deg of error (thalamus: 9 deg), slice-to-slice tracing noise no smoothing of
+  // the coarse mesh recovers. World-frame cotangents (the seed) give a median of 0.72, voxel-frame 0.65.
+  EXPECT_LE(median(default_error), 0.7);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "medmesh/staircase/staircase_laplacian.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "medmesh/error.hpp"
 #include "medmesh/filters/laplacian_smoothing.hpp"
@@ -42,7 +43,48 @@ std::vector<double> staircase_step_weights(const Positions& vertices, std::span<
   return lambda;
 }
 
+double estimate_slice_stretch(const Mesh& mesh, const MeshTopology& topo, const Vec3& direction) {
+  if (!(std::abs(direction.norm() - 1.0) < 1e-6))
+    throw Error(ErrorKind::InvalidArgument, "slice direction must be a unit vector");
+  const std::size_t n = mesh.num_vertices();
+  if (n < 8) return 1.0;
+  std::vector<double> t(n);
+  for (std::size_t v = 0; v < n; ++v) t[v] = mesh.vertices.row(static_cast<Eigen::Index>(v)).dot(direction);
+  std::vector<double> sorted = t;
+  std::sort(sorted.begin(), sorted.end());
+  const double extent = sorted.back() - sorted.front();
+  if (!(extent > 0.0)) return 1.0;
+  const double tol = 1e-6 * extent;  // MC places vertices at exact edge midpoints, up to round-off
+  std::vector<double> gaps;
+  for (std::size_t i = 1; i < n; ++i)
+    if (sorted[i] - sorted[i - 1] > tol) gaps.push_back(sorted[i] - sorted[i - 1]);
+  // A lattice has many vertices per level; a smoothed mesh has about one.
+  if (gaps.empty() || gaps.size() + 1 > n / 8) return 1.0;
+  std::vector<double> by_size = gaps;
+  std::nth_element(by_size.begin(), by_size.begin() + static_cast<std::ptrdiff_t>(by_size.size() / 2), by_size.end());
+  const double half_step = by_size[by_size.size() / 2];
+  for (const double g : gaps)  // every gap a whole number of half steps (an empty level doubles one)
+    if (std::abs(g / half_step - std::round(g / half_step)) > 1e-3) return 1.0;
+  std::vector<double> in_level;
+  for (std::size_t v = 0; v < n; ++v)
+    for (const auto u : topo.vertex_vertices.row(v))
+      if (static_cast<std::size_t>(u) > v && std::abs(t[static_cast<std::size_t>(u)] - t[v]) <= tol)
+        in_level.push_back((mesh.vertices.row(u) - mesh.vertices.row(static_cast<Eigen::Index>(v))).norm());
+  if (in_level.empty()) return 1.0;
+  std::nth_element(in_level.begin(), in_level.begin() + static_cast<std::ptrdiff_t>(in_level.size() / 2),
+                   in_level.end());
+  const double stretch = in_level[in_level.size() / 2] / (2.0 * half_step);
+  return stretch > 0.0 && stretch < 0.9 ? stretch : 1.0;
+}
+
 namespace {
+
+// Positions with the component along `axis` scaled by `stretch` (the frame of the cotangents).
+void squeeze(const Positions& x, const Vec3& axis, double stretch, Positions& out) {
+  out = x;
+  const Eigen::VectorXd along = x * axis;
+  out.noalias() += (stretch - 1.0) * along * axis.transpose();
+}
 
 // Undoes the step at every corner of a face whose normal turned by more than 90°, repeating
 // until no face flips (reverting can flip a neighbour). Returns how many vertices were reverted.
@@ -95,12 +137,14 @@ Positions volume_gradient(const Mesh& mesh, const MeshTopology& topo) {
 // Newton steps on δ for V(x + δ λ_v n_v) = target; returns the total offset.
 double restore_volume(Mesh& mesh, const MeshTopology& topo, const std::vector<double>& lambda, double target) {
   double total = 0.0;
-  for (int it = 0; it < 3; ++it) {
+  for (int it = 0; it < 8; ++it) {  // thin tubes need more than 3 Newton steps to reach 1e-9
+    const double missing = target - signed_volume(mesh);
+    if (std::abs(missing) <= 1e-9 * std::abs(target)) break;
     const Positions g = volume_gradient(mesh, topo);
     double slope = 0.0;
     for (std::size_t v = 0; v < lambda.size(); ++v) slope += lambda[v] * g.row(static_cast<Eigen::Index>(v)).norm();
     if (!(slope > 0.0)) break;
-    const double delta = (target - signed_volume(mesh)) / slope;
+    const double delta = missing / slope;
     for (std::size_t v = 0; v < lambda.size(); ++v) {
       const double norm = g.row(static_cast<Eigen::Index>(v)).norm();
       if (norm > 0.0)
@@ -126,11 +170,20 @@ StaircaseLaplacianReport staircase_laplacian(Mesh& mesh, const MeshTopology& top
   const std::span<const std::uint8_t> fixed =
       params.fix_boundary ? std::span<const std::uint8_t>(topo.boundary_vertex) : std::span<const std::uint8_t>();
   const double input_volume = signed_volume(mesh);
+  // A plain flag and vector: GCC 12 misreports an optional<Vec3> copy as maybe-uninitialised.
+  const bool has_axis = params.slice_direction || mesh.slice_direction;
+  Vec3 axis = has_axis ? (params.slice_direction ? *params.slice_direction : *mesh.slice_direction) : Vec3::UnitZ();
+  if (!(axis.norm() > 1e-12)) throw Error(ErrorKind::InvalidArgument, "slice direction must be a non-zero vector");
+  axis.normalize();
+  if (!(params.slice_stretch >= 0.0)) throw Error(ErrorKind::InvalidArgument, "slice_stretch must be >= 0");
+  if (has_axis && params.weighting == filters::LaplacianWeighting::Cotangent)
+    report.slice_stretch = params.slice_stretch > 0.0 ? params.slice_stretch : estimate_slice_stretch(mesh, topo, axis);
   std::vector<double> weights;
-  Positions next;
+  Positions next, frame;
   for (int it = 0; it < params.iterations; ++it) {
-    report.uniform_fallback_rows +=
-        filters::laplacian_weights(mesh.vertices, mesh.faces, topo, params.weighting, params.cot, weights);
+    if (report.slice_stretch != 1.0) squeeze(mesh.vertices, axis, report.slice_stretch, frame);
+    report.uniform_fallback_rows += filters::laplacian_weights(report.slice_stretch != 1.0 ? frame : mesh.vertices,
+                                                               mesh.faces, topo, params.weighting, params.cot, weights);
     filters::laplacian_step(mesh.vertices, topo, weights, 1.0, lambda, fixed, next);
     if (params.guard_flips) report.reverted_vertices += revert_flips(mesh.vertices, mesh.faces, face_normals(mesh), next);
     mesh.vertices.swap(next);

@@ -1,8 +1,9 @@
 #pragma once
-// Staircase-sensitive Laplacian (seed eq. 4–7): v' = v + λ_v Σ ω_uv (u − v) / Σ ω_uv, cotangent ω (eq. 6), λ_v =
-// 1 − d_v/d_max (eq. 7, kd-tree d_v), 5 iterations; by default the input volume is restored (not in the seed).
+// Staircase-sensitive Laplacian (seed eq. 4–7): v' = v + λ_v Σ ω_uv (u − v) / Σ ω_uv, cotangent ω (eq. 6), λ_v = 1 − d_v/d_max
+// (eq. 7, kd-tree d_v), 5 iterations; not in the seed: ω in the voxel frame (slice axis squeezed), volume restored.
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -32,6 +33,15 @@ struct StaircaseLaplacianParams {
   // On by default: eq. 7 alone loses 2-3 % of an organ phantom's volume at 1 mm / 4 mm slices
   // (tests/stairs_laplacian_test.cpp), outside the [0.98, 1.02] target; normals are unaffected.
   bool restore_volume = true;
+  // Not in the seed: the cotangents of eq. 6 are taken with the mesh squeezed along the slice axis by
+  // h/s (in-plane over slice spacing), the frame where an MC voxel is a cube. In world space a wall
+  // between slices s = 6 mm apart is made of 1 × 6 mm slivers whose cotangents weight a vertex's
+  // in-plane neighbours some 60 times above those across the step, so the step hardly moves (real
+  // 1 × 1 × 6 mm masks kept 0.71× of their normal error). 0: h/s from the input's MC lattice
+  // (estimate_slice_stretch; 1 where it shows none); 1: world frame, as in the seed; else the factor.
+  double slice_stretch = 0.0;
+  // The axis for slice_stretch; else Mesh::slice_direction; with neither the world frame is used.
+  std::optional<Vec3> slice_direction;
 };
 
 struct StaircaseLaplacianReport {
@@ -40,7 +50,14 @@ struct StaircaseLaplacianReport {
   std::size_t uniform_fallback_rows = 0;  // summed over iterations
   std::size_t reverted_vertices = 0;      // by the flip guard, summed over iterations
   double volume_offset_mm = 0.0;          // δ of restore_volume (0 when off or the mesh is open)
+  double slice_stretch = 1.0;             // the factor the cotangents were taken with
 };
+
+// h/s of an MC mesh of a mask with in-plane spacing h and slice spacing s along the unit `direction`:
+// MC puts every vertex on a slice plane or half-way between two, so the vertices' levels along the
+// axis form a lattice of step s/2, and edges within a level are h/√2 or h long (h is taken as their
+// median). Returns 1 when the levels form no such lattice (a smoothed or non-MC mesh) or h/s ≥ 0.9.
+double estimate_slice_stretch(const Mesh& mesh, const MeshTopology& topo, const Vec3& direction);
 
 // λ_v per vertex (1 at staircase vertices); all zeros when there is no staircase vertex.
 std::vector<double> staircase_step_weights(const Positions& vertices, std::span<const std::uint8_t> staircase,
