@@ -20,7 +20,7 @@ endfunction()
 
 medmesh_module(base "." PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(medmesh_base PUBLIC MEDMESH_VERSION="${PROJECT_VERSION}")
-medmesh_module(topology topology PUBLIC medmesh_base PRIVATE OpenMeshCore)  # decimate.cpp: OpenMesh decimater
+medmesh_module(topology topology PUBLIC medmesh_base PRIVATE OpenMeshCore OpenMeshTools)  # decimate.cpp
 medmesh_module(io io PUBLIC medmesh_topology PRIVATE OpenMeshCore draco::draco)
 medmesh_module(volume volume PUBLIC medmesh_base PRIVATE medmesh_nifti medmesh_teem ZLIB::ZLIB)
 medmesh_module(filters filters PUBLIC medmesh_topology)

@@ -1,8 +1,9 @@
-// Draco .drc through libdraco 1.5.5 (ecosystem-notes §2): positions only, Edgebreaker set
-// explicitly (speed 10 would silently pick sequential), quantization 16 bits by default.
+// Draco .drc through libdraco 1.5.5 (ecosystem-notes §2): positions (plus optional per-vertex
+// labels), Edgebreaker set explicitly (speed 10 would silently pick sequential), 16-bit positions.
 #include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
 #include <draco/mesh/mesh.h>
+#include <draco/metadata/geometry_metadata.h>
 
 #include <new>
 
@@ -85,6 +86,18 @@ std::vector<std::uint8_t> encode_draco(const Mesh& mesh, const MeshWriteOptions&
                           static_cast<float>(mesh.vertices(i, 1)),
                           static_cast<float>(mesh.vertices(i, 2))};
     pos->SetAttributeValue(draco::AttributeValueIndex(i), xyz);
+  }
+  if (!options.vertex_labels.empty()) {
+    draco::GeometryAttribute la;
+    la.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_INT32, false, sizeof(std::int32_t), 0);
+    const int label_att = dm.AddAttribute(la, /*identity_mapping=*/true, nv);
+    draco::PointAttribute* labels = dm.attribute(label_att);
+    for (std::uint32_t i = 0; i < nv; ++i)
+      labels->SetAttributeValue(draco::AttributeValueIndex(i), &options.vertex_labels[i]);
+    // Readers find the attribute by this name (three.js: attributeIDs by unique id or metadata).
+    auto metadata = std::make_unique<draco::AttributeMetadata>();
+    metadata->AddEntryString("name", "label");
+    dm.AddAttributeMetadata(label_att, std::move(metadata));
   }
   dm.SetNumFaces(mesh.num_faces());
   for (std::size_t f = 0; f < mesh.num_faces(); ++f) {

@@ -60,6 +60,8 @@ std::vector<std::uint8_t> write_mesh(const Mesh& mesh, MeshFormat format,
   if (mesh.faces.minCoeff() < 0 || mesh.faces.maxCoeff() >= nv)
     throw Error(ErrorKind::InvalidArgument, "mesh has face indices outside [0, " +
                                                 std::to_string(nv) + ")");
+  if (!options.vertex_labels.empty() && (format != MeshFormat::Draco || options.vertex_labels.size() != mesh.num_vertices()))
+    throw Error(ErrorKind::InvalidArgument, "vertex labels need the Draco format and one label per vertex");
   return format == MeshFormat::Draco ? detail::encode_draco(mesh, options)
                                      : detail::encode_openmesh(mesh, format, options);
 }

@@ -29,6 +29,9 @@ struct MeshWriteOptions {
   int draco_encoding_speed = 5;      // 0 = smallest, 10 = fastest
   int draco_decoding_speed = 5;
   std::string comment;               // written where the format has comments (frame, provenance)
+  // Draco only, optional: one value per vertex, stored as a generic int32 attribute whose
+  // attribute metadata has name = "label" (several label surfaces in one mesh).
+  std::vector<std::int32_t> vertex_labels;
 };
 
 struct DecodeOptions {

@@ -1,0 +1,41 @@
+# server/: medmeshd, the HTTP service over medmesh::core (design.md §5–§6).
+# cpp-httplib is Debian's split build: link it through pkg-config so every TU that sees httplib.h
+# gets the same CPPHTTPLIB_* defines as the .so (ecosystem-notes §1.1). Only http_server.cpp
+# includes it, because <resolv.h> breaks Eigen headers that follow it.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# libyaml: the integration tests read proto/openapi.yaml to check responses against it.
+pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
+
+# The OpenAPI contract is compiled into the binary so GET /openapi.yaml serves exactly the file
+# CI lints; CMAKE_CONFIGURE_DEPENDS re-runs the embedding when the file changes.
+set(MEDMESH_OPENAPI_FILE ${CMAKE_SOURCE_DIR}/proto/openapi.yaml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${MEDMESH_OPENAPI_FILE})
+file(READ ${MEDMESH_OPENAPI_FILE} MEDMESH_OPENAPI_TEXT)
+string(FIND "${MEDMESH_OPENAPI_TEXT}" ")openapi\"" MEDMESH_OPENAPI_DELIM)
+if(NOT MEDMESH_OPENAPI_DELIM EQUAL -1)
+  message(FATAL_ERROR "proto/openapi.yaml contains the raw-string delimiter )openapi\"")
+endif()
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/openapi_embedded.cpp CONTENT
+  "// Generated from proto/openapi.yaml by server/CMakeLists.txt.\n#include \"openapi_spec.hpp\"\nnamespace medmesh::server {\nstd::string_view openapi_yaml() noexcept {\n  static constexpr char text[] = R\"openapi(@MEDMESH_OPENAPI_TEXT@)openapi\";\n  return {text, sizeof text - 1};\n}\n}  // namespace medmesh::server\n"
+  @ONLY)
+
+file(GLOB MEDMESH_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM MEDMESH_SERVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_library(medmesh_server_lib STATIC ${MEDMESH_SERVER_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/openapi_embedded.cpp)
+target_include_directories(medmesh_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(medmesh_server_lib PUBLIC medmesh::core CLI11::CLI11 nlohmann_json::nlohmann_json
+  spdlog::spdlog TBB::tbb Threads::Threads PRIVATE PkgConfig::HTTPLIB)
+
+add_executable(medmeshd main.cpp)
+target_link_libraries(medmeshd PRIVATE medmesh_server_lib)
+install(TARGETS medmeshd RUNTIME DESTINATION bin)
+
+# What tests/server_*_test.cpp link (tests/CMakeLists.txt picks medmesh_<module>): the library,
+# an httplib client, Draco to read label attributes, libyaml for the contract, and the two binaries
+# they start.
+add_library(medmesh_server INTERFACE)
+target_link_libraries(medmesh_server INTERFACE medmesh_server_lib PkgConfig::HTTPLIB draco::draco PkgConfig::YAML)
+add_dependencies(medmesh_server medmeshd medmesh)
+target_compile_definitions(medmesh_server INTERFACE
+  MEDMESH_SERVER_PATH="$<TARGET_FILE:medmeshd>"
+  MEDMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

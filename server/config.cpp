@@ -1,0 +1,126 @@
+// Flags and environment (CLI11 envname), and the compute budget: workers × threads per job never
+// exceeds the cores given to the process (design.md §6), counted from the affinity mask and the
+// cgroup quota because hardware_concurrency() sees the whole node (ecosystem-notes §1.2).
+#include "config.hpp"
+
+#include <sched.h>
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+
+#include "medmesh/error.hpp"
+
+namespace medmesh::server {
+
+InputLimits ServerConfig::input_limits() const {
+  InputLimits limits;
+  limits.max_input_bytes = max_body_bytes();
+  limits.max_faces = max_faces;
+  // A closed triangle mesh has about half as many vertices as faces; leave room for open ones.
+  limits.max_vertices = max_faces;
+  limits.max_voxels = max_voxels;
+  // Labels are decoded as int32; a gzip body may not inflate beyond what those voxels need.
+  limits.max_decompressed_bytes = std::max<std::uint64_t>(max_voxels * 8, 1ull << 20);
+  limits.max_decode_memory_bytes = static_cast<std::uint64_t>(max_decode_mb * 1024 * 1024);
+  limits.decode_timeout_seconds = deadline_s;
+  return limits;
+}
+
+int available_cores() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  int cores = sched_getaffinity(0, sizeof set, &set) == 0 ? CPU_COUNT(&set) : 1;
+  // cgroup v2: "max 100000" (no quota) or "<quota> <period>".
+  std::ifstream in("/sys/fs/cgroup/cpu.max");
+  std::string quota;
+  double period = 0;
+  if (in >> quota >> period && quota != "max" && period > 0) {
+    const double q = std::stod(quota) / period;
+    cores = std::min(cores, std::max(1, static_cast<int>(std::floor(q))));
+  }
+  return std::max(cores, 1);
+}
+
+void resolve_compute_budget(ServerConfig& c) {
+  if (c.cores <= 0) c.cores = available_cores();
+  if (c.workers < 0 || c.threads_per_job < 0)
+    throw Error(ErrorKind::InvalidArgument, "--workers and --threads-per-job must be positive");
+  if (c.workers == 0 && c.threads_per_job == 0) {
+    c.workers = std::max(1, c.cores / 2);  // two jobs at once on most machines, each parallel
+    c.threads_per_job = std::max(1, c.cores / c.workers);
+  } else if (c.workers == 0) {
+    c.workers = std::max(1, c.cores / c.threads_per_job);
+  } else if (c.threads_per_job == 0) {
+    c.threads_per_job = std::max(1, c.cores / c.workers);
+  }
+  if (c.workers * c.threads_per_job > c.cores)
+    throw Error(ErrorKind::InvalidArgument,
+                "--workers " + std::to_string(c.workers) + " × --threads-per-job " + std::to_string(c.threads_per_job) +
+                    " = " + std::to_string(c.workers * c.threads_per_job) + " compute threads exceed the " +
+                    std::to_string(c.cores) + " cores available (set --cores to override)");
+  // Every queued or running synchronous request holds an HTTP thread while it waits.
+  const int holders = c.workers + c.queue;
+  if (c.http_threads == 0) c.http_threads = holders + 8;
+  if (c.http_threads < holders + 2)
+    throw Error(ErrorKind::InvalidArgument, "--http-threads " + std::to_string(c.http_threads) +
+                                                " must be at least workers + queue + 2 = " + std::to_string(holders + 2) +
+                                                " so that health checks answer while the queue is full");
+}
+
+std::optional<ServerConfig> parse_config(int argc, char** argv) {
+  ServerConfig c;
+  CLI::App app{"medmeshd: HTTP service that turns staircase Marching Cubes surfaces into smooth meshes"};
+  app.set_version_flag("--version", std::string("medmeshd ") + MEDMESH_VERSION);
+  std::string models_dir, port_file;
+  const auto env = [](const std::string& flag) {
+    std::string name = "MEDMESHD_";
+    for (char ch : flag) name += ch == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    return name;
+  };
+  const auto opt = [&](const std::string& flag, auto& value, const std::string& help) {
+    return app.add_option("--" + flag, value, help)->envname(env(flag))->capture_default_str();
+  };
+  opt("host", c.host, "address to listen on");
+  opt("port", c.port, "TCP port (0: any free port)")->check(CLI::Range(0, 65535));
+  opt("port-file", port_file, "write the bound port here once listening");
+  opt("models", models_dir, "folder of *.mmodel.json models (default: the default model file)");
+  opt("workers", c.workers, "compute workers (0: cores / threads-per-job)")->check(CLI::NonNegativeNumber);
+  opt("threads-per-job", c.threads_per_job, "TBB threads per job (0: cores / workers)")->check(CLI::NonNegativeNumber);
+  opt("cores", c.cores, "cores the compute budget may use (0: detect)")->check(CLI::NonNegativeNumber);
+  opt("queue", c.queue, "jobs waiting for a worker before 503")->check(CLI::Range(1, 100000));
+  opt("http-threads", c.http_threads, "connections served at once (0: workers + queue + 8)")->check(CLI::Range(0, 4096));
+  opt("max-body-mb", c.max_body_mb, "largest upload in MiB")->check(CLI::PositiveNumber);
+  opt("max-voxels", c.max_voxels, "largest mask volume in voxels")->check(CLI::PositiveNumber);
+  opt("max-faces", c.max_faces, "largest mesh in faces (input and output)")->check(CLI::PositiveNumber);
+  opt("max-decode-mb", c.max_decode_mb, "memory cap of a sandboxed mesh decode in MiB")->check(CLI::PositiveNumber);
+  opt("deadline-s", c.deadline_s, "per-request deadline in seconds")->check(CLI::PositiveNumber);
+  opt("job-ttl-s", c.job_ttl_s, "seconds finished jobs are kept")->check(CLI::PositiveNumber);
+  opt("grace-s", c.grace_s, "SIGTERM grace period in seconds")->check(CLI::NonNegativeNumber);
+  opt("read-timeout-s", c.read_timeout_s, "total time allowed to upload a body")->check(CLI::PositiveNumber);
+  opt("cors-origin", c.cors_origins, "allowed browser origin(s), comma separated; * for any")->delimiter(',');
+  opt("token", c.token, "bearer token required on /v1/* (empty: none)");
+  opt("log-level", c.log_level, "trace|debug|info|warn|error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::Success& e) {
+    app.exit(e);
+    return std::nullopt;
+  } catch (const CLI::ParseError& e) {
+    std::ostringstream err;
+    app.exit(e, err, err);
+    std::string msg = err.str();
+    while (!msg.empty() && msg.back() == '\n') msg.pop_back();
+    throw Error(ErrorKind::InvalidArgument, msg);
+  }
+  if (!models_dir.empty()) c.models_dir = models_dir;
+  if (!port_file.empty()) c.port_file = port_file;
+  resolve_compute_budget(c);
+  return c;
+}
+
+}  // namespace medmesh::server

@@ -1,0 +1,53 @@
+#pragma once
+// medmeshd's configuration: every flag also settable by an environment variable MEDMESHD_<FLAG>
+// (e.g. --max-body-mb ↔ MEDMESHD_MAX_BODY_MB); a flag on the command line wins.
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "medmesh/limits.hpp"
+
+namespace medmesh::server {
+
+struct ServerConfig {
+  std::string host = "127.0.0.1";
+  int port = 8080;                   // 0: any free port (tests; see port_file)
+  std::optional<std::filesystem::path> port_file;  // written with the bound port once listening
+  std::optional<std::filesystem::path> models_dir; // unset: the default model file alone
+  int workers = 0;                   // 0: cores / threads_per_job
+  int threads_per_job = 0;           // 0: cores / workers (at least 1)
+  int cores = 0;                     // 0: CPUs this process may use (affinity and cgroup quota)
+  int queue = 16;                    // jobs waiting for a worker before 503
+  int http_threads = 0;              // connections served at once; 0: workers + queue + 8, so that
+                                     // waiting synchronous requests never starve /healthz
+  double max_body_mb = 256;          // encoded upload bytes, refused before the body is read
+  std::uint64_t max_voxels = 256ull * 512 * 512;  // mask inputs: 67 M voxels, 256 MiB of labels
+  std::uint64_t max_faces = 5'000'000;
+  double max_decode_mb = 2048;       // address-space cap of a sandboxed mesh decode
+  double deadline_s = 120;           // per request/job, from its arrival; past it: 504, work cancelled
+  double job_ttl_s = 3600;           // finished jobs (and their results) are kept this long
+  double grace_s = 30;               // SIGTERM: in-flight work gets this long to finish
+  double read_timeout_s = 10;        // an upload must arrive within this total time
+  std::vector<std::string> cors_origins;  // empty: no CORS headers; "*" any origin
+  std::string token;                 // non-empty: /v1/* need "Authorization: Bearer <token>"
+  std::string log_level = "info";
+
+  std::uint64_t max_body_bytes() const { return static_cast<std::uint64_t>(max_body_mb * 1024 * 1024); }
+  // Limits handed to core's decoders (decode timeout shortened per request to its deadline).
+  InputLimits input_limits() const;
+};
+
+// Parses argv and the environment; throws Error(InvalidArgument) with a clear message for bad
+// values or a compute budget (workers × threads_per_job) above the cores. Returns nullopt when
+// --help or --version was printed.
+std::optional<ServerConfig> parse_config(int argc, char** argv);
+
+// CPUs usable by this process: the affinity mask, further bounded by a cgroup v2 cpu.max quota.
+int available_cores();
+
+// Fills workers/threads_per_job/cores defaults and checks the budget; throws InvalidArgument.
+void resolve_compute_budget(ServerConfig& config);
+
+}  // namespace medmesh::server

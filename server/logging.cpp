@@ -1,0 +1,58 @@
+// Async spdlog with a bounded queue that drops the oldest records rather than block a request.
+#include "logging.hpp"
+
+#include <chrono>
+#include <ctime>
+
+#include <spdlog/async.h>
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+
+namespace medmesh::server {
+namespace {
+
+std::shared_ptr<spdlog::logger>& logger() {
+  static std::shared_ptr<spdlog::logger> instance;
+  return instance;
+}
+
+std::string iso_time() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t t = std::chrono::system_clock::to_time_t(now);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday,
+                tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms));
+  return buf;
+}
+
+}  // namespace
+
+void init_logging(const std::string& level) {
+  spdlog::init_thread_pool(8192, 1);
+  auto log = spdlog::create_async_nb<spdlog::sinks::stderr_sink_mt>("medmeshd");
+  log->set_pattern("%v");
+  log->set_level(spdlog::level::from_str(level));
+  log->flush_on(spdlog::level::warn);
+  logger() = log;
+}
+
+void log_event(const std::string& level, nlohmann::json record) {
+  const auto& log = logger();
+  if (!log) return;
+  const auto lvl = spdlog::level::from_str(level);
+  if (!log->should_log(lvl)) return;
+  nlohmann::json line = {{"ts", iso_time()}, {"level", level}};
+  line.update(record);
+  log->log(lvl, "{}", line.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
+}
+
+void flush_logs() {
+  // Drains the async queue and stops its thread; only at exit.
+  logger().reset();
+  spdlog::shutdown();
+}
+
+}  // namespace medmesh::server

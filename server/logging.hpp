@@ -1,0 +1,17 @@
+#pragma once
+// JSON-lines logs on stderr through an asynchronous spdlog logger (pattern %v: we build and escape
+// the record ourselves, ecosystem-notes §7.4). Records carry ids and timings, never mesh or
+// volume contents, file names or DICOM identifiers.
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace medmesh::server {
+
+void init_logging(const std::string& level);
+// Adds "ts" and "level" and writes one line.
+void log_event(const std::string& level, nlohmann::json record);
+// Writes what is queued and stops logging; call once, at exit.
+void flush_logs();
+
+}  // namespace medmesh::server

@@ -1,0 +1,113 @@
+// medmeshd: load models (fail fast), start the worker pool and the HTTP server; SIGTERM/SIGINT:
+// readiness off, no new work, in-flight work gets --grace-s, then the listener closes and exit 0.
+// Signals are blocked before any thread starts and taken by one sigwait thread (ecosystem-notes
+// §7.6): a thread with them unblocked would take the default action and kill the process.
+#include <signal.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <thread>
+
+#include <tbb/global_control.h>
+
+#include "config.hpp"
+#include "http_server.hpp"
+#include "logging.hpp"
+#include "medmesh/error.hpp"
+#include "model_registry.hpp"
+#include "service.hpp"
+
+namespace {
+
+void write_port_file(const std::filesystem::path& path, int port) {
+  const auto tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << port << '\n';
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace medmesh::server;
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  std::optional<ServerConfig> config;
+  try {
+    config = parse_config(argc, argv);
+  } catch (const medmesh::Error& e) {
+    std::cerr << "medmeshd: " << e.what() << '\n';
+    return 2;
+  }
+  if (!config) return 0;
+  init_logging(config->log_level);
+
+  std::vector<std::string> problems;
+  std::optional<ModelRegistry> models;
+  try {
+    models = ModelRegistry::load(config->models_dir, problems);
+  } catch (const medmesh::Error& e) {
+    for (const auto& p : problems) log_event("error", {{"msg", "model rejected"}, {"detail", p}});
+    log_event("error", {{"msg", "no usable model; exiting"}, {"detail", e.what()}});
+    flush_logs();
+    std::cerr << "medmeshd: " << e.what() << '\n';
+    for (const auto& p : problems) std::cerr << "  " << p << '\n';
+    return 3;
+  }
+  for (const auto& p : problems) log_event("warn", {{"msg", "model rejected"}, {"detail", p}});
+
+  // Compute threads of all jobs together stay within the budget even if an arena were misused.
+  tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism,
+                                  static_cast<std::size_t>(config->workers * config->threads_per_job));
+  Service service(*config, std::move(*models));
+  Router router;
+  register_optimize_routes(router, service);
+  register_job_routes(router, service);
+  register_model_routes(router, service);
+  register_ops_routes(router, service);
+  HttpServer server(service, std::move(router));
+  int port = 0;
+  try {
+    port = server.bind();
+  } catch (const medmesh::Error& e) {
+    std::cerr << "medmeshd: " << e.what() << '\n';
+    return 4;
+  }
+  nlohmann::json started = {{"msg", "listening"},
+                            {"host", config->host},
+                            {"port", port},
+                            {"version", MEDMESH_VERSION},
+                            {"workers", config->workers},
+                            {"threads_per_job", config->threads_per_job},
+                            {"http_threads", config->http_threads},
+                            {"queue", config->queue},
+                            {"default_model", service.models.default_name()},
+                            {"models", service.models.size()}};
+  log_event("info", started);
+  if (config->port_file) write_port_file(*config->port_file, port);
+
+  std::thread signal_thread([&] {
+    int sig = 0;
+    sigwait(&signals, &sig);
+    log_event("info", {{"msg", "draining"}, {"signal", sig == SIGTERM ? "SIGTERM" : "SIGINT"},
+                       {"grace_s", config->grace_s}});
+    service.draining = true;
+    service.pool.drain(std::chrono::duration<double>(config->grace_s));
+    server.stop();
+  });
+  server.serve();
+  if (!service.draining) kill(getpid(), SIGTERM);  // the listener failed: let the drain path run
+  signal_thread.join();
+  log_event("info", {{"msg", "stopped"}});
+  flush_logs();
+  return 0;
+}

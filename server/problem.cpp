@@ -1,0 +1,90 @@
+// Problem details per RFC 9457: `type` is a URI under the service's problem namespace, `title`
+// fixed per status, `detail` specific to the request, plus `request_id` and `instance`.
+#include "problem.hpp"
+
+namespace medmesh::server {
+namespace {
+
+constexpr const char* kTypeBase = "https://medmesh.dev/problems/";
+
+struct StatusInfo {
+  int status;
+  const char* slug;
+  const char* title;
+};
+
+constexpr StatusInfo kStatuses[] = {
+    {400, "bad-request", "Malformed request"},
+    {401, "unauthorized", "Missing or wrong bearer token"},
+    {404, "not-found", "Not found"},
+    {405, "method-not-allowed", "Method not allowed"},
+    {408, "request-timeout", "Upload too slow"},
+    {409, "conflict", "Not in the state the request needs"},
+    {411, "length-required", "Content-Length required"},
+    {413, "payload-too-large", "Input too large"},
+    {415, "unsupported-media-type", "Unsupported media type"},
+    {422, "unprocessable", "Valid input that cannot be processed"},
+    {499, "cancelled", "Cancelled"},
+    {500, "internal", "Internal error"},
+    {503, "unavailable", "Service saturated or shutting down"},
+    {504, "deadline-exceeded", "Deadline exceeded"},
+};
+
+const StatusInfo& info(int status) {
+  for (const StatusInfo& s : kStatuses)
+    if (s.status == status) return s;
+  static const StatusInfo internal{500, "internal", "Internal error"};
+  return internal;
+}
+
+}  // namespace
+
+int http_status(ErrorKind kind) noexcept {
+  switch (kind) {
+    case ErrorKind::InvalidInput:
+    case ErrorKind::InvalidArgument: return 400;
+    case ErrorKind::TooLarge: return 413;
+    case ErrorKind::UnsupportedFormat: return 415;
+    case ErrorKind::Unusable: return 422;
+    case ErrorKind::Cancelled: return 504;
+    case ErrorKind::Internal: return 500;
+  }
+  return 500;
+}
+
+Problem make_problem(int status, std::string detail) {
+  const StatusInfo& s = info(status);
+  Problem p;
+  p.status = status;
+  p.slug = s.slug;
+  p.title = s.title;
+  p.detail = std::move(detail);
+  return p;
+}
+
+Problem problem_from_error(const Error& error) {
+  // Internal errors carry environment details (paths, errno text) that are not the client's business.
+  if (error.kind() == ErrorKind::Internal) return make_problem(500, "internal error; see the service log");
+  return make_problem(http_status(error.kind()), error.what());
+}
+
+nlohmann::json problem_json(const Problem& problem, const std::string& request_id, const std::string& instance) {
+  nlohmann::json j = problem.extra.is_object() ? problem.extra : nlohmann::json::object();
+  j["type"] = std::string(kTypeBase) + problem.slug;
+  j["title"] = problem.title;
+  j["status"] = problem.status;
+  j["detail"] = problem.detail;
+  j["request_id"] = request_id;
+  if (!instance.empty()) j["instance"] = instance;
+  return j;
+}
+
+void write_problem(HttpResponse& response, const Problem& problem, const std::string& request_id,
+                   const std::string& instance) {
+  response.status = problem.status;
+  response.content_type = "application/problem+json";
+  response.body = problem_json(problem, request_id, instance).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  if (problem.retry_after_s > 0) response.set_header("Retry-After", std::to_string(problem.retry_after_s));
+}
+
+}  // namespace medmesh::server

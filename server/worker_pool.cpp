@@ -1,0 +1,74 @@
+// Bounded queue + fixed workers; each job in a task_arena sized threads_per_job, so TBB loops in
+// core (medmesh::parallel_for) stay inside the job's share of the cores.
+#include "worker_pool.hpp"
+
+#include <algorithm>
+
+#include <tbb/task_arena.h>
+
+namespace medmesh::server {
+
+WorkerPool::WorkerPool(int workers, int threads_per_job, std::size_t queue_capacity)
+    : threads_per_job_(std::max(1, threads_per_job)), capacity_(std::max<std::size_t>(1, queue_capacity)) {
+  for (int i = 0; i < std::max(1, workers); ++i) threads_.emplace_back([this] { loop(); });
+}
+
+WorkerPool::~WorkerPool() { drain(std::chrono::seconds(0)); }
+
+WorkerPool::Admission WorkerPool::submit(std::shared_ptr<Job> job) {
+  {
+    std::lock_guard lock(mutex_);
+    if (draining_ || stop_) return Admission::Draining;
+    if (queue_.size() >= capacity_) return Admission::QueueFull;
+    queue_.push_back(std::move(job));
+  }
+  wake_.notify_one();
+  return Admission::Accepted;
+}
+
+std::size_t WorkerPool::queue_depth() const {
+  std::lock_guard lock(mutex_);
+  return queue_.size();
+}
+
+void WorkerPool::loop() {
+  // One arena per worker, reused for each of its jobs: threads_per_job slots, the worker itself
+  // taking one of them, so a job never runs on more threads than its share.
+  tbb::task_arena arena(threads_per_job_, 1);
+  for (;;) {
+    std::shared_ptr<Job> job;
+    {
+      std::unique_lock lock(mutex_);
+      wake_.wait(lock, [this] { return stop_ || !queue_.empty(); });
+      if (queue_.empty()) return;  // stop_ and nothing left
+      job = std::move(queue_.front());
+      queue_.pop_front();
+      running_.push_back(job);
+      ++busy_;
+    }
+    if (job->start()) arena.execute([&] { job->run(); });
+    {
+      std::lock_guard lock(mutex_);
+      running_.erase(std::find(running_.begin(), running_.end(), job));
+      --busy_;
+    }
+    idle_.notify_all();
+  }
+}
+
+void WorkerPool::drain(std::chrono::duration<double> grace) {
+  std::unique_lock lock(mutex_);
+  if (threads_.empty()) return;
+  draining_ = true;
+  const auto until = Clock::now() + std::chrono::duration_cast<Clock::duration>(grace);
+  idle_.wait_until(lock, until, [this] { return queue_.empty() && running_.empty(); });
+  for (auto& job : queue_) job->cancel();
+  for (auto& job : running_) job->cancel();
+  stop_ = true;
+  lock.unlock();
+  wake_.notify_all();
+  for (auto& t : threads_) t.join();
+  threads_.clear();
+}
+
+}  // namespace medmesh::server
