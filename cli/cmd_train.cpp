@@ -1,6 +1,7 @@
 // `medmesh train --data DIR... --out FILE`: offline cascade training (core/medmesh/cascade/train_cascade.hpp)
 // on pair folders written by `medmesh synth`; progress per stage and L-BFGS iteration on stderr.
 #include <iostream>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -17,6 +18,11 @@ struct TrainArgs {
   std::uint64_t seed = 1;
   double lambda = 0.02;
   std::size_t max_pairs = 2'500'000;
+  std::string frame = "slice-aware";
+  std::optional<double> laplacian_floor;
+  std::optional<int> laplacian_iterations, vertex_iterations, descriptor_iterations;
+  std::vector<double> thresholds;
+  bool laplacian_first_stage_only = false;
   bool json = false;
 };
 
@@ -56,6 +62,18 @@ void run(const TrainArgs& args) {
   params.regressor.network.hidden = args.hidden;
   params.regressor.network.lambda = args.lambda;
   params.regressor.clustering.clusters = args.clusters;
+  auto& settings = params.settings;
+  settings.descriptor.frame =
+      args.frame == "tensor" ? cascade::DescriptorFrame::NeighbourhoodTensor : cascade::DescriptorFrame::SliceAware;
+  if (!args.thresholds.empty()) settings.descriptor.thresholds = args.thresholds;
+  if (args.descriptor_iterations) settings.descriptor.iterations = *args.descriptor_iterations;
+  if (args.laplacian_floor) {  // notes §3's local falloff: every vertex smoothed at least this much
+    settings.laplacian.falloff = staircase::StaircaseFalloff::Local;
+    settings.laplacian.local_floor = *args.laplacian_floor;
+  }
+  if (args.laplacian_iterations) settings.laplacian.iterations = *args.laplacian_iterations;
+  settings.laplacian_every_stage = !args.laplacian_first_stage_only;
+  if (args.vertex_iterations) settings.vertex_update.iterations = *args.vertex_iterations;
   cascade::CascadeTrainingReport report;
   cascade::CascadeModel model = cascade::train_cascade(std::move(cases), params, &report,
                                                        Progress([](std::string_view stage, double fraction) {
@@ -97,6 +115,20 @@ const medmesh::cli::CommandRegistration registration{
       app.add_option("--seed", args->seed, "seed: same data and seed, same model")->capture_default_str();
       app.add_option("--max-pairs", args->max_pairs, "facet pairs per stage (evenly subsampled beyond)")
           ->capture_default_str();
+      app.add_option("--frame", args->frame, "uFND frame: slice-aware | tensor")
+          ->check(CLI::IsMember({"slice-aware", "tensor"}))
+          ->capture_default_str();
+      app.add_option("--thresholds", args->thresholds, "uFND thresholds T_j (default 0.2 … 0.9)")->delimiter(',');
+      app.add_option("--descriptor-iterations", args->descriptor_iterations, "unilateral iterations per T_j")
+          ->check(CLI::Range(1, 100));
+      app.add_option("--laplacian-floor", args->laplacian_floor,
+                     "staircase Laplacian local falloff with this floor b (default: the seed's global falloff)")
+          ->check(CLI::Range(0.0, 1.0));
+      app.add_option("--laplacian-iterations", args->laplacian_iterations)->check(CLI::Range(0, 100));
+      app.add_flag("--laplacian-first-stage-only", args->laplacian_first_stage_only,
+                   "run the staircase Laplacian in stage 1 only (the seed runs it in every stage)");
+      app.add_option("--vertex-iterations", args->vertex_iterations, "vertex update iterations (seed: 10)")
+          ->check(CLI::Range(1, 200));
       app.add_option("--name", args->name, "model name")->capture_default_str();
       app.add_option("--description", args->description, "model description");
       app.add_flag("--json", args->json, "print one JSON object on stdout");

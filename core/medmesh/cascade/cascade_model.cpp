@@ -89,7 +89,8 @@ json settings_to_json(const CascadeSettings& s) {
         {"falloff", to_string(s.laplacian.falloff)},
         {"local_radius_mm", s.laplacian.local_radius_mm},
         {"local_floor", s.laplacian.local_floor},
-        {"restore_volume", s.laplacian.restore_volume}}},
+        {"restore_volume", s.laplacian.restore_volume},
+        {"every_stage", s.laplacian_every_stage}}},
       {"descriptor",
        {{"thresholds", s.descriptor.thresholds},
         {"iterations", s.descriptor.iterations},
@@ -99,6 +100,7 @@ json settings_to_json(const CascadeSettings& s) {
       {"vertex_update",
        {{"iterations", s.vertex_update.iterations}, {"max_step_halvings", s.vertex_update.max_step_halvings}}},
       {"mask_start", to_string(s.mask_start)},
+      {"restore_volume", s.restore_volume},
   };
 }
 
@@ -136,6 +138,7 @@ CascadeSettings settings_from_json(const json& j) {
   s.laplacian.local_radius_mm = get<double>(lap, "local_radius_mm", "settings.laplacian");
   s.laplacian.local_floor = get<double>(lap, "local_floor", "settings.laplacian");
   s.laplacian.restore_volume = get<bool>(lap, "restore_volume", "settings.laplacian");
+  s.laplacian_every_stage = get<bool>(lap, "every_stage", "settings.laplacian");
   const json& desc = j.at("descriptor");
   s.descriptor.thresholds = get<std::vector<double>>(desc, "thresholds", "settings.descriptor");
   s.descriptor.iterations = get<int>(desc, "iterations", "settings.descriptor");
@@ -150,6 +153,7 @@ CascadeSettings settings_from_json(const json& j) {
   s.mask_start = get_enum<MaskStart>(
       j, "mask_start", "settings",
       {{"marching-cubes", MaskStart::MarchingCubes}, {"shape-interpolation", MaskStart::ShapeInterpolation}});
+  s.restore_volume = get<bool>(j, "restore_volume", "settings");
   if (s.laplacian.iterations < 0 || s.laplacian.iterations > 1000 || s.vertex_update.iterations < 0 ||
       s.vertex_update.iterations > 1000 || s.descriptor.iterations < 1 || s.descriptor.iterations > 1000 ||
       s.descriptor.thresholds.size() > 64 || s.detection.normal_filter.iterations < 0 ||

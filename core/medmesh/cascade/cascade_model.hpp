@@ -24,9 +24,13 @@ enum class MaskStart { MarchingCubes, ShapeInterpolation };
 struct CascadeSettings {
   staircase::StaircaseParams detection;
   staircase::StaircaseLaplacianParams laplacian;
+  bool laplacian_every_stage = true;  // seed §4.3: B → C → D per stage; false: the Laplacian in stage 1 only
   UfndParams descriptor;
   filters::VertexUpdateParams vertex_update;  // 10 iterations [seed]
   MaskStart mask_start = MaskStart::MarchingCubes;
+  // Not in the seed: after the last stage, a uniform normal offset restores the input's enclosed
+  // volume (the vertex update and Laplacian shrink thin tubes by 5-6 % otherwise).
+  bool restore_volume = true;
 };
 
 struct CascadeModel {

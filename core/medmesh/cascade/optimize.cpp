@@ -1,5 +1,6 @@
 #include "medmesh/cascade/optimize.hpp"
 
+#include "medmesh/cascade/surface_guards.hpp"
 #include "medmesh/error.hpp"
 #include "medmesh/filters/filter_progress.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
@@ -68,14 +69,22 @@ OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const Optimi
 
   for (int s = 0; s < stages; ++s) {
     const auto stage_start = Clock::now();
+    const Positions before = mesh.vertices;
     const double from = detection_share + (1.0 - detection_share) * s / stages;
     const double span = (1.0 - detection_share) / stages;
-    staircase::staircase_laplacian(mesh, topo, settings.laplacian, detection.staircase,
-                                   filters::sub_progress(progress, from, from + span / 3));
+    if (s == 0 || settings.laplacian_every_stage)
+      staircase::staircase_laplacian(mesh, topo, settings.laplacian, detection.staircase,
+                                     filters::sub_progress(progress, from, from + span / 3));
     const auto update = update_to_regressed_normals(mesh, topo, model.stages[static_cast<std::size_t>(s)], settings,
                                                     detection.slice_direction, input_normals,
                                                     filters::sub_progress(progress, from + span / 3, from + span));
-    report.stages.push_back({seconds_since(stage_start), signed_volume(mesh), update.flips_prevented});
+    const std::size_t reverted = revert_flipped_faces(mesh, before, input_normals);
+    report.stages.push_back({seconds_since(stage_start), signed_volume(mesh), update.flips_prevented, reverted});
+  }
+  if (settings.restore_volume && stages > 0) {
+    const Positions before = mesh.vertices;
+    report.volume_offset_mm = restore_volume(mesh, topo, report.volume_before);
+    revert_flipped_faces(mesh, before, input_normals);
   }
   report.volume_after = signed_volume(mesh);
   report.seconds = seconds_since(start);

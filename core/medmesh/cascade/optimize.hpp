@@ -37,6 +37,7 @@ struct StageReport {
   double seconds = 0.0;
   double volume_after = 0.0;           // mm³ (0 for open meshes)
   std::size_t flips_prevented = 0;
+  std::size_t vertices_reverted = 0;   // corners of faces that ended flipped, moved back
 };
 
 struct OptimizeReport {
@@ -49,6 +50,7 @@ struct OptimizeReport {
   std::size_t staircase_vertices = 0;
   double detection_seconds = 0.0;
   double surface_seconds = 0.0;        // mask inputs: surface extraction
+  double volume_offset_mm = 0.0;       // δ of the final volume restore
   std::vector<StageReport> stages;
   double seconds = 0.0;
 };

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "medmesh/cascade/optimize.hpp"
+#include "medmesh/cascade/surface_guards.hpp"
 #include "medmesh/error.hpp"
 #include "medmesh/filters/filter_progress.hpp"
 #include "medmesh/io/mesh_io.hpp"
@@ -137,8 +138,11 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
     StageTrainingReport stage;
     // Descriptors and correspondences on this stage's input (after its staircase Laplacian).
     std::vector<regression::Samples> features, targets;
+    std::vector<Positions> train_before;
     for (auto& c : train) {
-      staircase::staircase_laplacian(c.mesh, c.topo, settings.laplacian, c.detection.staircase);
+      train_before.push_back(c.mesh.vertices);
+      if (s == 0 || settings.laplacian_every_stage)
+        staircase::staircase_laplacian(c.mesh, c.topo, settings.laplacian, c.detection.staircase);
       const UfndDescriptors d =
           ufnd_descriptors(c.mesh, c.topo, face_normals(c.mesh), settings.descriptor, c.detection.slice_direction);
       const FacetPairs pairs = match_reference_normals(c.mesh, c.reference, params.pairs);
@@ -181,8 +185,11 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
     std::vector<Mesh> before;
     for (auto& v : validation) {
       before.push_back(v.mesh);
-      staircase::staircase_laplacian(v.mesh, v.topo, settings.laplacian, v.detection.staircase);
+      const Positions start = v.mesh.vertices;
+      if (s == 0 || settings.laplacian_every_stage)
+        staircase::staircase_laplacian(v.mesh, v.topo, settings.laplacian, v.detection.staircase);
       update_to_regressed_normals(v.mesh, v.topo, regressor, settings, v.detection.slice_direction, v.input_normals);
+      revert_flipped_faces(v.mesh, start, v.input_normals);
     }
     validation_scores(stage.validation_distance_mm, stage.validation_normal_deg);
     stage.kept = stage.validation_distance_mm < best_distance * (1.0 - params.min_relative_gain);
@@ -195,8 +202,10 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
     }
     best_distance = stage.validation_distance_mm;
     // The next stage trains on this stage's output.
-    for (auto& c : train) {
+    for (std::size_t i = 0; i < train.size(); ++i) {
+      auto& c = train[i];
       update_to_regressed_normals(c.mesh, c.topo, regressor, settings, c.detection.slice_direction, c.input_normals);
+      revert_flipped_faces(c.mesh, train_before[i], c.input_normals);
     }
     model.stages.push_back(std::move(regressor));
   }
