@@ -284,7 +284,8 @@ paths:
       description: |
         Series: `medmesh_requests_total{route,method,code}`, `medmesh_request_duration_seconds{route}`
         (histogram), `medmesh_request_bytes_total`, `medmesh_response_bytes_total`,
-        `medmesh_stage_duration_seconds{stage}` (histogram), `medmesh_jobs_total`,
+        `medmesh_stage_duration_seconds{stage}` (histogram), `medmesh_jobs_total{state}`,
+        `medmesh_job_duration_seconds{state}` (histogram),
         `medmesh_rejected_total{reason}`, `medmesh_queue_depth`, `medmesh_queue_capacity`,
         `medmesh_workers_busy`, `medmesh_workers`, `medmesh_threads_per_job`,
         `medmesh_jobs_stored`, `medmesh_models_loaded`, `medmesh_draining`.

@@ -17,8 +17,12 @@ const char* to_string(JobState state) noexcept {
   return "unknown";
 }
 
-Job::Job(std::string id, std::string request_id, Clock::time_point deadline, Work work)
-    : id_(std::move(id)), request_id_(std::move(request_id)), deadline_(deadline), work_(std::move(work)) {}
+Job::Job(std::string id, std::string request_id, Clock::time_point deadline, Work work, OnFinish on_finish)
+    : id_(std::move(id)),
+      request_id_(std::move(request_id)),
+      deadline_(deadline),
+      work_(std::move(work)),
+      on_finish_(std::move(on_finish)) {}
 
 bool Job::start() {
   if (cancel_requested_) {
@@ -75,6 +79,7 @@ void Job::finish(JobState state, std::shared_ptr<const JobResult> result, std::o
     if (state == JobState::Succeeded) fraction_ = 1.0;
     work_ = nullptr;  // releases the upload
   }
+  if (on_finish_) on_finish_(state, std::chrono::duration<double>(Clock::now() - created_).count());
   done_.notify_all();
 }
 

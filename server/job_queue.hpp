@@ -37,7 +37,8 @@ struct JobResult {
 class Job {
  public:
   using Work = std::function<JobResult(const Progress&)>;
-  Job(std::string id, std::string request_id, Clock::time_point deadline, Work work);
+  using OnFinish = std::function<void(JobState, double seconds)>;  // metrics; called once
+  Job(std::string id, std::string request_id, Clock::time_point deadline, Work work, OnFinish on_finish = {});
 
   const std::string& id() const { return id_; }
   const std::string& request_id() const { return request_id_; }
@@ -79,6 +80,7 @@ class Job {
   const Clock::time_point deadline_;
   std::atomic<bool> cancel_requested_{false};
   Work work_;
+  OnFinish on_finish_;
 
   mutable std::mutex mutex_;
   mutable std::condition_variable done_;

@@ -52,6 +52,7 @@ Metrics::Metrics() {
   declare("medmesh_response_bytes_total", "counter", "Response body bytes sent");
   declare("medmesh_stage_duration_seconds", "histogram", "Time per pipeline stage of a job", latency);
   declare("medmesh_jobs_total", "counter", "Jobs finished, by outcome");
+  declare("medmesh_job_duration_seconds", "histogram", "Time from a job's arrival to its end, by outcome", latency);
   declare("medmesh_rejected_total", "counter", "Work refused before it was queued, by reason");
   declare("medmesh_queue_depth", "gauge", "Jobs waiting for a worker");
   declare("medmesh_queue_capacity", "gauge", "Jobs that may wait before 503");

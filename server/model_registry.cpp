@@ -62,7 +62,8 @@ ModelRegistry ModelRegistry::load(const std::optional<std::filesystem::path>& di
       }
       registry.models_[loaded->name] = std::move(loaded);
     } catch (const std::exception& e) {
-      problems.push_back(path.string() + ": " + e.what());
+      const std::string what = e.what();  // load_model_file names the file itself
+      problems.push_back(what.find(path.string()) == std::string::npos ? path.string() + ": " + what : what);
     }
   }
   if (registry.models_.empty())

@@ -40,6 +40,10 @@ std::shared_ptr<Job> make_optimize_job(const HttpRequest& request, Service& serv
                                  for (const auto& [stage, s] : r.stage_seconds)
                                    svc->metrics.observe("medmesh_stage_duration_seconds", {{"stage", stage}}, s);
                                  return r;
+                               },
+                               [svc](JobState state, double seconds) {
+                                 svc->metrics.add_counter("medmesh_jobs_total", {{"state", to_string(state)}});
+                                 svc->metrics.observe("medmesh_job_duration_seconds", {{"state", to_string(state)}}, seconds);
                                });
 }
 

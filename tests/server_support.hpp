@@ -16,7 +16,9 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <future>
 #include <regex>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -77,11 +79,14 @@ inline std::span<const std::uint8_t> as_bytes(const std::string& s) {
   return {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()};
 }
 
-// A sphere mask on an anisotropic grid (1 × 1 × 2.5 mm slices): a staircase surface with known volume.
-inline MaskVolume sphere_mask(double radius_mm, std::int32_t label = 1, Vec3 centre = Vec3(20, 20, 20)) {
+// A sphere mask on an anisotropic grid (1 × 1 × 2.5 mm slices) covering [0, extent) mm: a staircase
+// surface with known volume.
+inline MaskVolume sphere_mask(double radius_mm, std::int32_t label = 1, Vec3 centre = Vec3(20, 20, 20),
+                              double extent_mm = 40) {
   MaskVolume v;
   const Vec3 spacing(1.0, 1.0, 2.5);
-  v.dims = {40, 40, 16};
+  v.dims = {static_cast<std::int64_t>(extent_mm), static_cast<std::int64_t>(extent_mm),
+            static_cast<std::int64_t>(extent_mm / 2.5)};
   v.voxel_to_world = Eigen::Matrix4d::Identity();
   v.voxel_to_world.diagonal().head<3>() = spacing;
   v.frame = WorldFrame::RAS;
@@ -102,7 +107,10 @@ inline std::string nifti_bytes(const MaskVolume& v, const std::string& name = "m
 }
 
 // The staircase Marching Cubes surface of a sphere mask, as a mesh input.
-inline Mesh staircase_sphere(double radius_mm) { return marching_cubes(sphere_mask(radius_mm)); }
+inline Mesh staircase_sphere(double radius_mm) {
+  const double c = std::max(20.0, radius_mm + 4);
+  return marching_cubes(sphere_mask(radius_mm, 1, Vec3(c, c, c), 2 * c));
+}
 
 inline Mesh decode_any(const std::string& body) {
   io::DecodeOptions in_process;

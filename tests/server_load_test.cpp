@@ -1,0 +1,142 @@
+// medmeshd under load over loopback: concurrent clients each get their own result, a full queue
+// answers 503 + Retry-After, health and metrics answer while every worker is busy, the deadline
+// answers 504 and frees the worker, and SIGTERM lets in-flight work finish before exit 0.
+#include <future>
+
+#include "server_support.hpp"
+
+namespace medmesh::test {
+namespace {
+
+std::filesystem::path models_dir() {
+  static const auto dir = [] {
+    const auto d = temp_dir() / "load-models";
+    write_tiny_model(d);
+    return d;
+  }();
+  return dir;
+}
+
+const std::string& big_input() {
+  static const std::string ply = as_string(io::write_mesh(staircase_sphere(45.0), io::MeshFormat::Ply));
+  return ply;
+}
+
+httplib::Result post(const Medmeshd& server, const std::string& body, const std::string& request_id = "") {
+  httplib::Headers h;
+  if (!request_id.empty()) h.emplace("X-Request-Id", request_id);
+  return server.client().Post("/v1/optimize", h, body, "application/x-ply");
+}
+
+// Waits until the service reports `busy` busy workers and `queued` waiting jobs.
+bool wait_for_load(const Medmeshd& server, int busy, int queued, double timeout_s = 20) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < until) {
+    const auto r = server.client().Get("/readyz");
+    if (r) {
+      const json j = json::parse(r->body, nullptr, false);
+      if (j.value("workers_busy", -1) == busy && j.value("queue_depth", -1) == queued) return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return false;
+}
+
+TEST(ServerLoad, EightClientsOnTwoWorkersEachGetTheirOwnResult) {
+  Medmeshd server({"--models", models_dir().string(), "--workers", "2", "--threads-per-job", "1", "--queue", "8"});
+  Contract contract;
+  std::vector<std::future<void>> clients;
+  for (int i = 0; i < 8; ++i)
+    clients.push_back(std::async(std::launch::async, [&, i] {
+      const Mesh input = staircase_sphere(5.0 + 1.5 * i);  // a different size per client
+      const auto res = post(server, as_string(io::write_mesh(input, io::MeshFormat::Ply)), "client-" + std::to_string(i));
+      ASSERT_TRUE(res) << i;
+      ASSERT_EQ(res->status, 200) << i << ": " << res->body;
+      contract.check("POST", "/v1/optimize", res);
+      EXPECT_EQ(res->get_header_value("X-Request-Id"), "client-" + std::to_string(i));
+      const double before = std::stod(res->get_header_value("X-Medmesh-Volume-Before"));
+      EXPECT_NEAR(before, signed_volume(input), 1e-6 * signed_volume(input)) << i;  // its own input
+      const Mesh out = decode_any(res->body);
+      EXPECT_NEAR(signed_volume(out), std::stod(res->get_header_value("X-Medmesh-Volume-After")), 1e-3 * before) << i;
+      const double r = 5.0 + 1.5 * i;
+      EXPECT_NEAR(std::cbrt(signed_volume(out) * 3 / (4 * M_PI)), r, 0.15 * r) << i;
+    }));
+  for (auto& c : clients) c.get();
+  const auto metrics = server.client().Get("/metrics");
+  EXPECT_NE(metrics->body.find("medmesh_requests_total{route=\"/v1/optimize\",method=\"POST\",code=\"200\"} 8"),
+            std::string::npos)
+      << metrics->body;
+  EXPECT_NE(metrics->body.find("medmesh_jobs_total{state=\"succeeded\"} 8"), std::string::npos);
+}
+
+TEST(ServerLoad, FullQueueAnswers503AndHealthStaysResponsive) {
+  Medmeshd server({"--models", models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--queue", "1"});
+  Contract contract;
+  auto running = std::async(std::launch::async, [&] { return post(server, big_input()); });
+  ASSERT_TRUE(wait_for_load(server, 1, 0));
+  auto queued = std::async(std::launch::async, [&] { return post(server, big_input()); });
+  ASSERT_TRUE(wait_for_load(server, 1, 1));
+
+  const auto refused = post(server, big_input());
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 503) << refused->body;
+  EXPECT_EQ(refused->get_header_value("Retry-After"), "2");
+  contract.check("POST", "/v1/optimize", refused);
+  const auto job_refused = server.client().Post("/v1/jobs", big_input(), "application/x-ply");
+  EXPECT_EQ(job_refused->status, 503);
+  contract.check("POST", "/v1/jobs", job_refused);
+
+  // Every worker busy and the queue full: probes still answer, quickly.
+  for (const char* path : {"/healthz", "/metrics", "/v1/models", "/readyz"}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto r = server.client().Get(path);
+    ASSERT_TRUE(r) << path;
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.5) << path;
+    EXPECT_EQ(r->status, std::string(path) == "/readyz" ? 503 : 200) << path;
+    contract.check("GET", path, r);
+  }
+  const auto metrics = server.client().Get("/metrics")->body;
+  EXPECT_NE(metrics.find("medmesh_workers_busy 1"), std::string::npos);
+  EXPECT_NE(metrics.find("medmesh_queue_depth 1"), std::string::npos);
+  EXPECT_NE(metrics.find("medmesh_rejected_total{reason=\"queue_full\"} 2"), std::string::npos);
+
+  EXPECT_EQ(running.get()->status, 200);
+  EXPECT_EQ(queued.get()->status, 200);
+  EXPECT_EQ(server.client().Get("/readyz")->status, 200);
+}
+
+TEST(ServerLoad, DeadlineAnswers504AndCancelsTheWork) {
+  Medmeshd server({"--models", models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--deadline-s", "0.3"});
+  Contract contract;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto late = post(server, big_input());
+  ASSERT_TRUE(late);
+  EXPECT_EQ(late->status, 504) << late->body;
+  contract.check("POST", "/v1/optimize", late);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.5);
+  // The cancelled work stops at its next stage boundary, freeing the worker for the next request.
+  ASSERT_TRUE(wait_for_load(server, 0, 0, 5));
+  const auto small = post(server, as_string(io::write_mesh(staircase_sphere(4.0), io::MeshFormat::Ply)));
+  EXPECT_EQ(small->status, 200) << small->body;
+}
+
+TEST(ServerLoad, SigtermDrainsInFlightWork) {
+  Medmeshd server({"--models", models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--grace-s", "30"});
+  auto in_flight = std::async(std::launch::async, [&] { return post(server, big_input()); });
+  ASSERT_TRUE(wait_for_load(server, 1, 0));
+  server.signal(SIGTERM);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const auto during = server.client().Get("/readyz");
+  if (during) EXPECT_EQ(during->status, 503);  // draining (or already closed)
+  const auto refused = post(server, big_input());
+  if (refused) EXPECT_EQ(refused->status, 503);
+  const auto res = in_flight.get();
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_GT(decode_any(res->body).num_faces(), 10000u);
+  EXPECT_EQ(server.wait_exit(30), 0) << server.log();
+  EXPECT_NE(server.log().find("\"msg\":\"stopped\""), std::string::npos);
+}
+
+}  // namespace
+}  // namespace medmesh::test
