@@ -1,5 +1,6 @@
 // Staircase detection (seed §4.1) plus the staircase-sensitive Laplacian (eq. 4–7) on a ~1M-face MC
-// mesh of a thick-slice ellipsoid mask, on one thread and on all cores (tbb::global_control).
+// mesh of a thick-slice ellipsoid mask, on one thread and on all cores (tbb::global_control); the
+// crease test of detection (slice_crease_detection, not in the seed) alone.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -8,6 +9,7 @@
 #include <tbb/global_control.h>
 
 #include "medmesh/staircase/detect_staircases.hpp"
+#include "medmesh/staircase/slice_crease_detection.hpp"
 #include "medmesh/staircase/staircase_laplacian.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 
@@ -74,6 +76,23 @@ void BM_StaircaseDetectOnly(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(medmesh::staircase::detect_staircases(mesh, topo, params));
 }
 BENCHMARK(BM_StaircaseDetectOnly)
+    ->Arg(1)
+    ->Arg(all_cores())
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+
+void BM_SliceCreases(benchmark::State& state) {
+  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(state.range(0)));
+  const medmesh::Mesh& mesh = staircase_mesh();
+  const medmesh::MeshTopology topo = medmesh::MeshTopology::build(mesh);
+  const medmesh::Positions normals = medmesh::face_normals(mesh);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(medmesh::staircase::detect_slice_creases(mesh, topo, normals, Eigen::Vector3d::UnitZ()));
+}
+BENCHMARK(BM_SliceCreases)
     ->Arg(1)
     ->Arg(all_cores())
     ->Unit(benchmark::kMillisecond)
