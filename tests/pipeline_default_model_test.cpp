@@ -1,0 +1,47 @@
+// The shipped default model (models/default.mmodel.json): it loads, and on the bundled example (a
+// blob phantom at 2.5 mm slices, never trained on) it beats the MC input on distance and normals.
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "medmesh/cascade/optimize.hpp"
+#include "medmesh/io/mesh_io.hpp"
+#include "medmesh/metrics/evaluate.hpp"
+#include "medmesh/metrics/flipped_faces.hpp"
+#include "medmesh/volume/marching_cubes.hpp"
+#include "medmesh/volume/volume_io.hpp"
+
+namespace medmesh {
+namespace {
+
+const std::filesystem::path kExamples = std::filesystem::path(MEDMESH_TEST_FIXTURES_DIR) / ".." / ".." / "examples";
+
+TEST(DefaultModel, LoadsWithItsProvenance) {
+  const auto model = cascade::load_model_file(cascade::default_model_path());
+  EXPECT_GE(model.stages.size(), 1u);
+  EXPECT_EQ(model.checksum.rfind("sha256:", 0), 0u);
+  EXPECT_TRUE(model.provenance.contains("training"));
+  EXPECT_TRUE(model.provenance.contains("data"));
+}
+
+TEST(DefaultModel, ImprovesTheBundledExample) {
+  const auto model = cascade::load_model_file(cascade::default_model_path());
+  const MaskVolume mask = io::read_volume_file(kExamples / "blob_coarse_mask.nii.gz");
+  const Mesh reference = io::read_mesh_file(kExamples / "blob_reference.drc");
+  const Mesh input = marching_cubes(mask);
+  cascade::OptimizeReport report;
+  const Mesh result = cascade::optimize_mask(mask, {}, model, {}, &report);
+  metrics::EvalParams eval;
+  eval.self_intersections = false;
+  const auto before = metrics::evaluate(input, reference, eval);
+  const auto after = metrics::evaluate(result, reference, eval);
+  EXPECT_LT(after.distance.symmetric.mean, 0.9 * before.distance.symmetric.mean);
+  EXPECT_LT(after.normals.mean_deg, 0.6 * before.normals.mean_deg);
+  EXPECT_NEAR(after.volume.ratio, 1.0, 0.02);
+  EXPECT_EQ(metrics::count_flipped_faces(result, input), 0u);
+  EXPECT_FALSE(report.slice_direction_estimated);  // from the NIfTI affine
+  EXPECT_NEAR(report.slice_direction.z(), 1.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace medmesh
