@@ -39,3 +39,11 @@ add_dependencies(medmesh_server medmeshd medmesh)
 target_compile_definitions(medmesh_server INTERFACE
   MEDMESH_SERVER_PATH="$<TARGET_FILE:medmeshd>"
   MEDMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# The contract is linted like code (npm @redocly/cli); skipped with a message without node/npm.
+# (enable_testing here too: the top level enables testing only after adding this directory.)
+if(MEDMESH_BUILD_TESTS)
+  enable_testing()
+  add_test(NAME proto_openapi_lint COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint_openapi.sh)
+  set_tests_properties(proto_openapi_lint PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
