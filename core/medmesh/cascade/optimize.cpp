@@ -66,6 +66,8 @@ OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const Optimi
   report.slice_direction = detection.slice_direction;
   report.slice_direction_estimated = detection.estimated;
   report.staircase_vertices = detection.staircase_count();
+  staircase::StaircaseLaplacianParams laplacian = settings.laplacian;
+  laplacian.slice_direction = detection.slice_direction;  // the voxel-frame cotangents use it
 
   for (int s = 0; s < stages; ++s) {
     const auto stage_start = Clock::now();
@@ -73,7 +75,7 @@ OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const Optimi
     const double from = detection_share + (1.0 - detection_share) * s / stages;
     const double span = (1.0 - detection_share) / stages;
     if (s == 0 || settings.laplacian_every_stage)
-      staircase::staircase_laplacian(mesh, topo, settings.laplacian, detection.staircase,
+      staircase::staircase_laplacian(mesh, topo, laplacian, detection.staircase,
                                      filters::sub_progress(progress, from, from + span / 3));
     const auto update = update_to_regressed_normals(mesh, topo, model.stages[static_cast<std::size_t>(s)], settings,
                                                     detection.slice_direction, input_normals,

@@ -26,6 +26,7 @@ struct CaseState {
   staircase::StaircaseDetection detection;
   ReferenceSurface reference;
   Positions input_normals;  // the orientation guard of every stage
+  staircase::StaircaseLaplacianParams laplacian;  // the model's, on this case's slice direction
 };
 
 double angle_deg(const Vec3& a, const Vec3& b) {
@@ -109,8 +110,10 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
     MeshTopology topo = MeshTopology::build(c.coarse);
     auto detection = staircase::detect_staircases(c.coarse, topo, settings.detection);
     Positions input_normals = face_normals(c.coarse);
-    CaseState state{c.name, std::move(c.coarse), std::move(topo), std::move(detection),
-                    ReferenceSurface(std::move(c.reference)), std::move(input_normals)};
+    staircase::StaircaseLaplacianParams laplacian = settings.laplacian;
+    laplacian.slice_direction = detection.slice_direction;
+    CaseState state{c.name,          std::move(c.coarse),          std::move(topo), std::move(detection),
+                    ReferenceSurface(std::move(c.reference)), std::move(input_normals), laplacian};
     (i < held_out ? validation : train).push_back(std::move(state));
     (i < held_out ? report.validation_cases : report.train_cases).push_back(cases[order[i]].name);
     progress.report("prepare cases", static_cast<double>(i + 1) / static_cast<double>(order.size()));
@@ -142,7 +145,7 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
     for (auto& c : train) {
       train_before.push_back(c.mesh.vertices);
       if (s == 0 || settings.laplacian_every_stage)
-        staircase::staircase_laplacian(c.mesh, c.topo, settings.laplacian, c.detection.staircase);
+        staircase::staircase_laplacian(c.mesh, c.topo, c.laplacian, c.detection.staircase);
       const UfndDescriptors d =
           ufnd_descriptors(c.mesh, c.topo, face_normals(c.mesh), settings.descriptor, c.detection.slice_direction);
       const FacetPairs pairs = match_reference_normals(c.mesh, c.reference, params.pairs);
@@ -187,7 +190,7 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
       before.push_back(v.mesh);
       const Positions start = v.mesh.vertices;
       if (s == 0 || settings.laplacian_every_stage)
-        staircase::staircase_laplacian(v.mesh, v.topo, settings.laplacian, v.detection.staircase);
+        staircase::staircase_laplacian(v.mesh, v.topo, v.laplacian, v.detection.staircase);
       update_to_regressed_normals(v.mesh, v.topo, regressor, settings, v.detection.slice_direction, v.input_normals);
       revert_flipped_faces(v.mesh, start, v.input_normals);
     }
