@@ -2,7 +2,8 @@
 # medmeshd under wrk: requests/s and p50/p95/p99 latency of POST /v1/optimize with a ~100k-face
 # Draco upload at 1, 2, 4 and 8 connections, and the service's overhead against `medmesh optimize`
 # on the same input and model (same thread count: --workers 1 --threads-per-job = all cores).
-#   bench/server_wrk.sh [BUILD_DIR] [SECONDS_PER_RUN]
+#   bench/server_wrk.sh [BUILD_DIR] [SECONDS_PER_RUN]     (BENCH_WORKERS=2: two workers of nproc/2 threads)
+# wrk counts only requests that finish within the run, so runs should last many request latencies.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="$(cd "${1:-$root/build}" && pwd)"
@@ -31,7 +32,9 @@ echo "medmesh optimize: median ${cli_median} s over 5 runs"
 
 models="$work/models"
 mkdir -p "$models" && cp "$model" "$models/"
-"$server" --port 0 --port-file "$work/port" --models "$models" --workers 1 --threads-per-job "$(nproc)" \
+workers="${BENCH_WORKERS:-1}"
+echo "medmeshd: --workers $workers --threads-per-job $(($(nproc) / workers))"
+"$server" --port 0 --port-file "$work/port" --models "$models" --workers "$workers" --threads-per-job "$(($(nproc) / workers))" \
   --queue 16 --log-level warn 2>"$work/server.log" &
 pid=$!
 for _ in $(seq 200); do [[ -s "$work/port" ]] && break; sleep 0.05; done

@@ -138,6 +138,8 @@ paths:
           $ref: '#/components/responses/Problem'
         '401':
           $ref: '#/components/responses/Problem'
+        '408':
+          $ref: '#/components/responses/Problem'
         '411':
           $ref: '#/components/responses/Problem'
         '413':

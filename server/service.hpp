@@ -26,7 +26,6 @@ struct Service {
 
   // Queued at or above this depth /readyz answers 503 (load balancers move traffic elsewhere).
   bool saturated() const { return pool.queue_depth() >= pool.queue_capacity(); }
-  bool ready() const { return !draining && models.size() > 0 && !saturated(); }
   void refresh_gauges();  // live values for /metrics
 };
 
