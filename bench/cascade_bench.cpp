@@ -13,17 +13,17 @@ namespace {
 
 using namespace medmesh;
 
-// MC of an ellipsoid sampled at 0.5 × 0.5 × 2 mm: ~1M faces with real staircases along z.
+// MC of an ellipsoid (radii 120, 105, 117 mm) sampled at 0.5 × 0.5 × 2 mm: ~1M faces, staircases along z.
 const Mesh& staircase_mesh() {
   static const Mesh mesh = [] {
     MaskVolume v;
-    v.dims = {330, 330, 84};
+    v.dims = {500, 500, 126};
     v.voxel_to_world.diagonal() << 0.5, 0.5, 2.0, 1.0;
     v.labels.assign(v.num_voxels(), 0);
     for (std::int64_t k = 0; k < v.dims[2]; ++k)
       for (std::int64_t j = 0; j < v.dims[1]; ++j)
         for (std::int64_t i = 0; i < v.dims[0]; ++i) {
-          const double x = (i - 165) * 0.5 / 80.0, y = (j - 165) * 0.5 / 70.0, z = (k - 42) * 2.0 / 78.0;
+          const double x = (i - 250) * 0.5 / 120.0, y = (j - 250) * 0.5 / 105.0, z = (k - 63) * 2.0 / 117.0;
           v.labels[v.index(i, j, k)] = x * x + y * y + z * z < 1.0;
         }
     return marching_cubes(v);

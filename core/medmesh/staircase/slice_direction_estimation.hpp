@@ -18,7 +18,7 @@ struct SliceDirectionParams {
   double density_radius = 0.1;     // r, Euclidean on the unit sphere [seed]
   double density_fraction = 0.1;   // samples below this share of the largest density are dropped
   double epsilon = kPerpendicularEpsilon;
-  std::size_t max_samples = 20000;  // deterministic stride subsample for density and clustering
+  std::size_t max_samples = 5000;   // deterministic stride subsample for density and clustering (cost ∝ samples²)
   int refinement_iterations = 3;    // principal axis of the perpendicular facets, re-selected each time
   // Confidence = separation × support. Separation: the best axis must beat every candidate more
   // than min_separation_deg away. Support: share of all facets that are perpendicular feature facets
