@@ -40,6 +40,12 @@ const medmesh::Mesh& staircase_mesh() {
 
 int all_cores() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
+// Median of 3 single runs on one thread and on all cores.
+void one_thread_and_all_cores(benchmark::internal::Benchmark* b) {
+  b->Arg(1)->Arg(all_cores())->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)
+      ->ReportAggregatesOnly(true);
+}
+
 void BM_StaircaseDetectAndFilter(benchmark::State& state) {
   const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(state.range(0)));
   const medmesh::Mesh& mesh = staircase_mesh();
@@ -58,14 +64,7 @@ void BM_StaircaseDetectAndFilter(benchmark::State& state) {
   state.counters["staircase_vertices"] = static_cast<double>(stairs);
   state.counters["threads"] = static_cast<double>(state.range(0));
 }
-BENCHMARK(BM_StaircaseDetectAndFilter)
-    ->Arg(1)
-    ->Arg(all_cores())
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime()
-    ->Iterations(1)
-    ->Repetitions(3)
-    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_StaircaseDetectAndFilter)->Apply(one_thread_and_all_cores);
 
 void BM_StaircaseDetectOnly(benchmark::State& state) {
   const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(state.range(0)));
@@ -75,14 +74,7 @@ void BM_StaircaseDetectOnly(benchmark::State& state) {
   params.force_estimate = true;
   for (auto _ : state) benchmark::DoNotOptimize(medmesh::staircase::detect_staircases(mesh, topo, params));
 }
-BENCHMARK(BM_StaircaseDetectOnly)
-    ->Arg(1)
-    ->Arg(all_cores())
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime()
-    ->Iterations(1)
-    ->Repetitions(3)
-    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_StaircaseDetectOnly)->Apply(one_thread_and_all_cores);
 
 void BM_SliceCreases(benchmark::State& state) {
   const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(state.range(0)));
@@ -92,13 +84,6 @@ void BM_SliceCreases(benchmark::State& state) {
   for (auto _ : state)
     benchmark::DoNotOptimize(medmesh::staircase::detect_slice_creases(mesh, topo, normals, Eigen::Vector3d::UnitZ()));
 }
-BENCHMARK(BM_SliceCreases)
-    ->Arg(1)
-    ->Arg(all_cores())
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime()
-    ->Iterations(1)
-    ->Repetitions(3)
-    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_SliceCreases)->Apply(one_thread_and_all_cores);
 
 }  // namespace
