@@ -2,6 +2,7 @@
 # medmeshd under wrk: requests/s and p50/p95/p99 latency of POST /v1/optimize with a ~100k-face
 # Draco upload at 1, 2, 4 and 8 connections, and the service's overhead against `medmesh optimize`
 # on the same input and model (same thread count: --workers 1 --threads-per-job = all cores).
+# Set BENCH_CONNECTIONS="" to measure only the overhead.
 #   bench/server_wrk.sh [BUILD_DIR] [SECONDS_PER_RUN]     (BENCH_WORKERS=2: two workers of nproc/2 threads)
 # wrk counts only requests that finish within the run, so runs should last many request latencies.
 set -euo pipefail
@@ -21,14 +22,6 @@ trap 'kill "$pid" 2>/dev/null || true; rm -rf "$work"' EXIT
 "$cli" convert "$work/synth/synth_blob_000/coarse.ply" "$work/in.drc" >/dev/null 2>&1
 faces=$("$cli" inspect --json "$work/in.drc" 2>/dev/null | jq -r '.faces // empty' || true)
 echo "input: $(stat -c %s "$work/in.drc") bytes of Draco${faces:+, $faces faces}; model $(basename "$model"); $(nproc) cores"
-
-# Baseline: the CLI on the same file (median of 5 total_seconds, which includes decode and encode).
-cli_times=()
-for _ in 1 2 3 4 5; do
-  cli_times+=("$("$cli" optimize "$work/in.drc" "$work/cli.drc" --model "$model" --json 2>/dev/null | jq -r .total_seconds)")
-done
-cli_median=$(printf '%s\n' "${cli_times[@]}" | sort -g | sed -n 3p)
-echo "medmesh optimize: median ${cli_median} s over 5 runs"
 
 models="$work/models"
 mkdir -p "$models" && cp "$model" "$models/"
@@ -53,13 +46,27 @@ function done(summary, latency, requests)
     summary.errors.status, summary.errors.connect + summary.errors.read + summary.errors.write + summary.errors.timeout))
 end
 LUA
-curl -fsS -o /dev/null -H 'Content-Type: application/x-draco' --data-binary @"$work/in.drc" "http://127.0.0.1:$port/v1/optimize"
+post() {
+  curl -fsS -o /dev/null -w '%{time_total}' -H 'Content-Type: application/x-draco' --data-binary @"$work/in.drc" \
+    "http://127.0.0.1:$port/v1/optimize"
+}
+post >/dev/null  # warm-up
+
+# Overhead: the CLI (its total_seconds: model load, decode, optimise, encode) and one request to the
+# service (curl's total), alternated so that both see the same background load; medians of 7.
+cli_times=() server_times=()
+for _ in 1 2 3 4 5 6 7; do
+  cli_times+=("$("$cli" optimize "$work/in.drc" "$work/cli.drc" --model "$model" --json 2>/dev/null | jq -r .total_seconds)")
+  server_times+=("$(post)")
+done
+cli_median=$(printf '%s\n' "${cli_times[@]}" | sort -g | sed -n 4p)
+server_median=$(printf '%s\n' "${server_times[@]}" | sort -g | sed -n 4p)
+echo "medmesh optimize median ${cli_median} s; POST /v1/optimize median ${server_median} s ->" \
+  "overhead $(echo "scale=2; 100 * ($server_median - $cli_median) / $cli_median" | bc) %"
 
 printf '%-12s %9s %8s %9s %9s %9s %s\n' connections requests req/s p50_s p95_s p99_s errors
-for c in 1 2 4 8; do
+for c in ${BENCH_CONNECTIONS-1 2 4 8}; do
   line=$(wrk -t1 -c"$c" -d"${seconds}s" --timeout 120s -s "$work/post.lua" "http://127.0.0.1:$port/v1/optimize" | grep '^RESULT')
   read -r _ n rps p50 p95 p99 status_err sock_err <<<"$line"
   printf '%-12s %9s %8s %9s %9s %9s %s\n' "$c" "$n" "$rps" "$p50" "$p95" "$p99" "status=$status_err socket=$sock_err"
-  [[ $c == 1 ]] && p50_one=$p50
 done
-echo "overhead at 1 connection: p50 ${p50_one} s vs CLI ${cli_median} s -> $(echo "scale=2; 100 * ($p50_one - $cli_median) / $cli_median" | bc) %"
