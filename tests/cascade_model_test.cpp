@@ -122,12 +122,16 @@ TEST(CascadeModel, LoadsFromFileAndNamesTheMissingOne) {
 TEST(CascadeModel, OptimizeChecksStageCountAndEmptyMeshes) {
   CascadeModel m = sample_model();
   Mesh sphere = test::icosphere(10.0, 3);
-  EXPECT_THROW(optimize_mesh(sphere, m, {.stages = 3, .slice_direction = {}}), Error);
+  OptimizeParams too_many;
+  too_many.stages = 3;
+  EXPECT_THROW(optimize_mesh(sphere, m, too_many), Error);
   Mesh empty;
   EXPECT_THROW(optimize_mesh(empty, m), Error);
   // Zero stages: detection only, the mesh does not move.
   const Positions before = sphere.vertices;
-  const auto report = optimize_mesh(sphere, m, {.stages = 0, .slice_direction = {}});
+  OptimizeParams none;
+  none.stages = 0;
+  const auto report = optimize_mesh(sphere, m, none);
   EXPECT_EQ((sphere.vertices - before).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ(report.faces, sphere.num_faces());
 }

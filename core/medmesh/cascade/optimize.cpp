@@ -85,7 +85,7 @@ OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const Optimi
   }
   if (settings.restore_volume && stages > 0) {
     const Positions before = mesh.vertices;
-    report.volume_offset_mm = restore_volume(mesh, topo, report.volume_before);
+    report.volume_offset_mm = restore_volume(mesh, topo, params.target_volume.value_or(report.volume_before));
     revert_flipped_faces(mesh, before, input_normals);
   }
   report.volume_after = signed_volume(mesh);
@@ -109,7 +109,14 @@ Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, c
   }
   if (params.slice_direction) mesh.slice_direction = params.slice_direction->normalized();
   const double surface_seconds = seconds_since(start);
-  OptimizeReport r = optimize_mesh(mesh, model, params, progress);
+  OptimizeParams with_volume = params;
+  if (!with_volume.target_volume) {
+    std::size_t inside = 0;
+    for (const auto label : volume.labels) inside += surface.label ? label == *surface.label : label != 0;
+    const double voxel_volume = std::abs(volume.voxel_to_world.topLeftCorner<3, 3>().determinant());
+    with_volume.target_volume = static_cast<double>(inside) * voxel_volume;
+  }
+  OptimizeReport r = optimize_mesh(mesh, model, with_volume, progress);
   r.surface_seconds = surface_seconds;
   r.seconds += surface_seconds;
   if (report) *report = std::move(r);

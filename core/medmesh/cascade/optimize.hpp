@@ -31,6 +31,10 @@ filters::VertexUpdateReport update_to_regressed_normals(Mesh& mesh, const MeshTo
 struct OptimizeParams {
   std::optional<int> stages;            // run the first N of the model's stages (default: all)
   std::optional<Vec3> slice_direction;  // overrides Mesh::slice_direction and the estimate
+  // Volume (mm³) the final restore aims at (settings.restore_volume); default: the input surface's.
+  // optimize_mask sets the mask's own, voxel count × voxel volume: MC at 0.5 loses 5-6 % on thin
+  // tubes that the voxels still hold (phantom vessels at 2-3 mm slices).
+  std::optional<double> target_volume;
 };
 
 struct StageReport {
@@ -64,8 +68,9 @@ struct MaskSurfaceParams {
   std::optional<std::int32_t> label;  // nullopt: every non-zero voxel
 };
 
-// Mask input: the model's starting surface (settings.mask_start) from the voxels, then optimize_mesh.
-// The slice direction is the volume's largest-spacing axis unless params override it.
+// Mask input: the model's starting surface (settings.mask_start) from the voxels, then optimize_mesh
+// restoring the mask's voxel volume. The slice direction is the volume's largest-spacing axis unless
+// params override it.
 Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, const CascadeModel& model,
                    const OptimizeParams& params = {}, OptimizeReport* report = nullptr,
                    const Progress& progress = {});
