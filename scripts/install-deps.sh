@@ -4,7 +4,7 @@
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
 PACKAGES=(
-  build-essential cmake ninja-build pkg-config git ca-certificates jq bc
+  build-essential cmake ninja-build pkg-config git ca-certificates jq bc python3-jsonschema
   libeigen3-dev libopenmesh-dev libdraco-dev draco
   libnifti2-dev libteem-dev zlib1g-dev libssl-dev
   libcgal-dev libnanoflann-dev libtbb-dev

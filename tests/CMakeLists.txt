@@ -24,3 +24,9 @@ foreach(source ${test_sources})
   target_link_libraries(${name} PRIVATE medmesh_test_support GTest::gtest_main)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endforeach()
+
+# The shipped model against its documented format (JSON Schema and checksum rule), checked by an
+# implementation independent of the C++ reader (python3-jsonschema from Debian).
+add_test(NAME model_file_matches_schema
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_model_schema.py
+          ${CMAKE_SOURCE_DIR}/proto/cascade-model.schema.json ${CMAKE_SOURCE_DIR}/models/default.mmodel.json)
