@@ -2,6 +2,7 @@
 // multipart bodies agree, query options act as documented, every error status comes back as
 // problem+json listed in proto/openapi.yaml, and bad requests leave the service healthy.
 #include <cstdlib>
+#include <cstring>
 
 #include "server_support.hpp"
 
@@ -243,6 +244,13 @@ TEST_F(ServerApi, ErrorStatusesAreProblems) {
                                "property float z\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n"
                                "0 0 0\n1 0 0\n0 1 0\n";
   expect_problem(post("/v1/optimize", no_faces, "application/x-ply"), 422, "/v1/optimize", "POST");
+  // A NIfTI header claiming 2000³ voxels: refused from the header, before any voxel is allocated.
+  std::string huge = nifti_bytes(sphere_mask(5.0), "huge.nii");
+  for (int axis = 1; axis <= 3; ++axis) {
+    const std::int16_t n = 2000;
+    std::memcpy(huge.data() + 40 + 2 * axis, &n, 2);  // dim[axis] of the NIfTI-1 header
+  }
+  expect_problem(post("/v1/optimize", huge, "application/x-nifti"), 413, "/v1/optimize", "POST");
   // After all of that the service still answers and still optimises.
   EXPECT_EQ(c.Get("/healthz")->status, 200);
   EXPECT_EQ(post("/v1/optimize", ply, "application/x-ply")->status, 200);
