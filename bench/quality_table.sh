@@ -18,7 +18,7 @@ OPTIMIZE_FLAGS=("$@")
 read -r -a FILTERS <<< "${QUALITY_FILTERS:-taubin hc windowed-sinc bilateral laplacian-cot laplacian unilateral hc-cot staircase-laplacian}"
 mkdir -p "$WORK"
 results="$WORK/results.jsonl"
-: > "$results"
+[[ ${QUALITY_TABLE_ONLY:-0} == 1 ]] || : > "$results"
 
 now() { date +%s.%N; }
 record() {  # modes method case seconds eval.json  (modes: comma-separated)
@@ -26,18 +26,23 @@ record() {  # modes method case seconds eval.json  (modes: comma-separated)
   for mode in ${1//,/ }; do
     jq -c --arg mode "$mode" --arg m "$2" --arg c "$3" --argjson t "$4" '{mode:$mode, method:$m, case:$c, seconds:$t,
        mean:.distance.mean, p95:.distance.p95, hausdorff:.distance.hausdorff,
-       volume_ratio:.volume.ratio, normal_deg:.normals.mean_deg, flips:(.flipped_faces // 0),
+       volume_ratio:.volume.ratio, normal_deg:.normals.mean_deg, flips:.flipped_faces,
        aspect_below_02:.aspect.share_below_0_2}' "$5" >> "$results"
   done
 }
 run_eval() {  # modes method case seconds result [input]
   local out="$WORK/$3/eval-${2// /_}-${1//,/_}.json" extra=()
   [[ -n ${6:-} ]] && extra=(--input "$6")
-  "$BIN" eval "$5" "$WORK/$3/reference.ply" --json --no-self-intersections --samples "${EVAL_SAMPLES:-30000}" "${extra[@]}" > "$out" 2>/dev/null
+  # Flips need the input's face array; where the result's differs (optimize cleaned the input: merged
+  # or dropped faces), they are not counted (null) rather than the whole row lost.
+  "$BIN" eval "$5" "$WORK/$3/reference.ply" --json --no-self-intersections --samples "${EVAL_SAMPLES:-30000}" "${extra[@]}" > "$out" 2>/dev/null ||
+    "$BIN" eval "$5" "$WORK/$3/reference.ply" --json --no-self-intersections --samples "${EVAL_SAMPLES:-30000}" > "$out" 2>/dev/null
   record "$1" "$2" "$3" "$4" "$out"
 }
 
 dirs=()
+# QUALITY_TABLE_ONLY=1: print the tables of an existing WORKDIR/results.jsonl (e.g. merged runs).
+[[ ${QUALITY_TABLE_ONLY:-0} == 1 ]] && PAIR_ROOTS=()
 for root in "${PAIR_ROOTS[@]}"; do
   if [[ -f $root/meta.json ]]; then dirs+=("$root"); else for d in "$root"/*/; do dirs+=("${d%/}"); done; fi
 done
@@ -63,7 +68,7 @@ for dir in "${dirs[@]}"; do
   run_eval mask medmesh "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/medmesh-mask.ply"
 done
 
-echo "pairs: ${#dirs[@]} from ${PAIR_ROOTS[*]}; work dir $WORK"
+echo "pairs: $(jq -rs 'map(.case) | unique | length' "$results"); work dir $WORK"
 for mode in mesh mask; do
   echo
   echo "### $mode mode"
@@ -72,9 +77,9 @@ for mode in mesh mask; do
   echo "|---|---|---|---|---|---|---|---|---|"
   jq -rs --arg mode "$mode" 'map(select(.mode == $mode)) | group_by(.method) | map({m: .[0].method,
       mean: (map(.mean)|add/length), p95: (map(.p95)|add/length), h: (map(.hausdorff)|add/length),
-      v: (map(.volume_ratio)|add/length), deg: (map(.normal_deg)|add/length), flips: (map(.flips)|add),
+      v: (map(.volume_ratio)|add/length), deg: (map(.normal_deg)|add/length), flips: (map(.flips // 0)|add), unchecked: (map(select(.flips == null))|length),
       q: (map(.aspect_below_02 // 0)|add/length), t: (map(.seconds)|add/length)}) | sort_by(.mean) | .[] |
-    "| \(.m) | \(.mean*1000|round/1000) | \(.p95*1000|round/1000) | \(.h*1000|round/1000) | \(.v*10000|round/10000) | \(.deg*100|round/100) | \(.flips) | \(.q*1000|round/1000) | \(.t*100|round/100) |"' "$results"
+    "| \(.m) | \(.mean*1000|round/1000) | \(.p95*1000|round/1000) | \(.h*1000|round/1000) | \(.v*10000|round/10000) | \(.deg*100|round/100) | \(.flips)\(if .unchecked > 0 then " (\(.unchecked) unchecked)" else "" end) | \(.q*1000|round/1000) | \(.t*100|round/100) |"' "$results"
   echo
   echo "per case: medmesh mean / best other mean (method), medmesh normal / best other normal, medmesh volume ratio"
   jq -rs --arg mode "$mode" 'map(select(.mode == $mode and .method != "input (MC)")) | group_by(.case) | .[] |
