@@ -127,9 +127,13 @@ TEST(ServerLoad, SigtermDrainsInFlightWork) {
   server.signal(SIGTERM);
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   const auto during = server.client().Get("/readyz");
-  if (during) EXPECT_EQ(during->status, 503);  // draining (or already closed)
+  if (during) {
+    EXPECT_EQ(during->status, 503);  // draining (or already closed)
+  }
   const auto refused = post(server, big_input());
-  if (refused) EXPECT_EQ(refused->status, 503);
+  if (refused) {
+    EXPECT_EQ(refused->status, 503);
+  }
   const auto res = in_flight.get();
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 200);
