@@ -93,15 +93,15 @@ TEST_F(ServerJobs, LifecycleWithProgress) {
   const auto result = server_->client().Get(("/v1/jobs/" + id + "/result").c_str());
   ASSERT_EQ(result->status, 200);
   contract_->check("GET", "/v1/jobs/{id}/result", result);
-  const auto sync = server_->client().Post("/v1/optimize", big_input(), "application/x-ply");
-  ASSERT_EQ(sync->status, 200);
-  EXPECT_EQ(result->body, sync->body);  // same work, same bytes
-  EXPECT_EQ(result->get_header_value("X-Medmesh-Faces"), sync->get_header_value("X-Medmesh-Faces"));
-
+  // Forget it (before --job-ttl-s 2 would), then compare with the synchronous answer.
   const auto forget = server_->client().Delete(("/v1/jobs/" + id).c_str());
   ASSERT_EQ(forget->status, 204);
   contract_->check("DELETE", "/v1/jobs/{id}", forget);
   EXPECT_EQ(server_->client().Get(("/v1/jobs/" + id).c_str())->status, 404);
+  const auto sync = server_->client().Post("/v1/optimize", big_input(), "application/x-ply");
+  ASSERT_EQ(sync->status, 200);
+  EXPECT_EQ(result->body, sync->body);  // same work, same bytes
+  EXPECT_EQ(result->get_header_value("X-Medmesh-Faces"), sync->get_header_value("X-Medmesh-Faces"));
 }
 
 TEST_F(ServerJobs, CancelRunningAndQueued) {
