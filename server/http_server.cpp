@@ -33,6 +33,10 @@ struct RequestContext {
   Clock::time_point start;
   std::string route = "unmatched";
   std::size_t bytes_in = 0;
+  // A 415 decided from the headers of an upload within the size limit: answered once the body has
+  // been read and discarded, because closing on an unread body resets the connection and the
+  // client never sees the problem.
+  std::optional<Problem> after_body;
 };
 thread_local RequestContext current;
 
@@ -144,7 +148,7 @@ struct HttpServer::Impl {
   }
 
   httplib::Server::HandlerResponse pre_routing(const httplib::Request& req, httplib::Response& res) {
-    current = RequestContext{true, Clock::now(), "unmatched", 0};
+    current = RequestContext{true, Clock::now(), "unmatched", 0, std::nullopt};
     std::string id = req.get_header_value("X-Request-Id");
     if (!std::regex_match(id, request_id_pattern())) id = random_id();
     res.set_header("X-Request-Id", id);
@@ -157,6 +161,10 @@ struct HttpServer::Impl {
     const Router::Match m = match(req);
     if (m.route) current.route = m.route->path;
     if (const auto p = admission_checks(req, m)) {
+      if (p->status == 415 && m.route && m.route->reads_body && req.method == "POST") {
+        current.after_body = *p;
+        return httplib::Server::HandlerResponse::Unhandled;
+      }
       if (p->status == 405) {
         std::string allow;
         for (const auto& a : m.allowed) allow += (allow.empty() ? "" : ", ") + a;
@@ -249,6 +257,13 @@ struct HttpServer::Impl {
       };
     };
     bool ok;
+    if (current.after_body) {
+      ok = req.is_multipart_form_data() ? reader([](const httplib::MultipartFormData&) { return true; },
+                                                 receive_into(nullptr))
+                                        : reader(receive_into(nullptr));
+      current.bytes_in = total;
+      return problem(res, req, failure ? *failure : *current.after_body);
+    }
     if (req.is_multipart_form_data()) {
       upload.multipart = true;
       int files = 0;
