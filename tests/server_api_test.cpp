@@ -41,7 +41,8 @@ class ServerApi : public ::testing::Test {
   }
 
   static void expect_problem(const httplib::Result& res, int status, const std::string& route, const std::string& method) {
-    ASSERT_TRUE(res);
+    ASSERT_TRUE(res) << "no response where " << status << " was expected (" << method << " " << route
+                     << "): " << httplib::to_string(res.error());
     EXPECT_EQ(res->status, status) << res->body;
     EXPECT_EQ(res->get_header_value("Content-Type"), "application/problem+json");
     const json body = json::parse(res->body, nullptr, false);
@@ -213,16 +214,12 @@ TEST_F(ServerApi, ErrorStatusesAreProblems) {
   expect_problem(wrong, 405, "", "");
   EXPECT_EQ(wrong->get_header_value("Allow"), "POST");
   expect_problem(c.Put("/v1/models", "x", "text/plain"), 405, "", "");
-  // 411: a chunked upload (no Content-Length).
-  const auto chunked = c.Post(
-      "/v1/optimize",
-      [&](size_t offset, httplib::DataSink& sink) {
-        if (offset < ply.size()) sink.write(ply.data() + offset, ply.size() - offset);
-        else sink.done();
-        return true;
-      },
-      "application/x-ply");
-  expect_problem(chunked, 411, "/v1/optimize", "POST");
+  // 411: a chunked upload (no Content-Length), refused from the headers: like the 413 below, the body
+  // is not sent, since a client still streaming it when the server closes sees a write error instead.
+  const RawResponse chunked = raw_exchange(server_->port(), "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: "
+                                                            "application/x-ply\r\nTransfer-Encoding: chunked\r\n\r\n");
+  EXPECT_EQ(chunked.status, 411) << chunked.head;
+  EXPECT_EQ(json::parse(chunked.body, nullptr, false).value("status", 0), 411) << chunked.body;
   // 413: over --max-body-mb 4, answered from the headers alone (the body is never sent).
   const RawResponse big = raw_exchange(server_->port(), "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: "
                                                         "application/x-ply\r\nContent-Length: 5000000\r\n\r\n");
