@@ -188,11 +188,10 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
     std::vector<Mesh> before;
     for (auto& v : validation) {
       before.push_back(v.mesh);
-      const Positions start = v.mesh.vertices;
       if (s == 0 || settings.laplacian_every_stage)
         staircase::staircase_laplacian(v.mesh, v.topo, v.laplacian, v.detection.staircase);
       update_to_regressed_normals(v.mesh, v.topo, regressor, settings, v.detection.slice_direction, v.input_normals);
-      revert_flipped_faces(v.mesh, start, v.input_normals);
+      revert_flipped_faces(v.mesh, before.back().vertices, v.input_normals);
     }
     validation_scores(stage.validation_distance_mm, stage.validation_normal_deg);
     stage.kept = stage.validation_distance_mm < best_distance * (1.0 - params.min_relative_gain);
