@@ -12,7 +12,11 @@ PACKAGES=(
   libcpp-httplib-dev libyaml-dev wrk
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev
+  libdcmtk-dev dcmtk python3-pydicom
+  chromium orthanc orthanc-python
 )
+# The viewer's browser test and the OpenAPI lint run node packages (web/, proto/ lock files).
+command -v npm >/dev/null || PACKAGES+=(nodejs npm)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -21,6 +25,15 @@ if ((${#missing[@]})); then
   SUDO=""
   [[ $(id -u) -ne 0 ]] && SUDO="sudo"
   $SUDO apt-get update -qq
+  # Orthanc's package starts a system service on install; the PACS test starts its own on loopback,
+  # so service starts are refused during the install (the usual container policy-rc.d guard).
+  guard=""
+  if [[ ! -e /usr/sbin/policy-rc.d ]]; then
+    guard=/usr/sbin/policy-rc.d
+    printf '#!/bin/sh\nexit 101\n' | $SUDO tee "$guard" >/dev/null
+    $SUDO chmod +x "$guard"
+  fi
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  if [[ -n $guard ]]; then $SUDO rm -f "$guard"; fi
 fi
 echo "install-deps: all ${#PACKAGES[@]} packages present"
