@@ -12,7 +12,7 @@ PACKAGES=(
   libcpp-httplib-dev libyaml-dev wrk
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev
-  libdcmtk-dev dcmtk python3-pydicom
+  libdcmtk-dev dcmtk python3-pydicom python3-numpy
   chromium orthanc orthanc-python
 )
 # The viewer's browser test and the OpenAPI lint run node packages (web/, proto/ lock files).

@@ -30,3 +30,9 @@ endforeach()
 add_test(NAME model_file_matches_schema
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_model_schema.py
           ${CMAKE_SOURCE_DIR}/proto/cascade-model.schema.json ${CMAKE_SOURCE_DIR}/models/default.mmodel.json)
+
+# The PACS hook end to end: Orthanc on loopback with pacs/orthanc/medmesh_hook.py and a real medmeshd.
+if(TARGET medmeshd)
+  add_test(NAME pacs_orthanc_hook COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pacs/orthanc_hook_test.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(pacs_orthanc_hook PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 400)
+endif()
