@@ -55,6 +55,10 @@ tags:
     description: The loaded models.
   - name: operations
     description: Health, readiness, metrics and this document.
+  - name: viewer
+    description: |
+      The web viewer page and the files it loads, served by medmeshd itself (nothing from the
+      internet). Not protected by the token: the page asks for it and sends it on /v1/* calls.
 paths:
   /v1/optimize:
     post:
@@ -314,6 +318,106 @@ paths:
             application/yaml:
               schema:
                 type: string
+  /:
+    get:
+      operationId: viewerPage
+      tags: [viewer]
+      summary: The web viewer (web/index.html).
+      description: |
+        Served with `Content-Security-Policy: default-src 'self'; script-src 'self'
+        'wasm-unsafe-eval' 'sha256-<hash of the inline import map>'; worker-src blob:; connect-src
+        'self' <--web-api-origin …>; img-src 'self' blob: data:; style-src 'self'; object-src 'none';
+        base-uri 'none'; form-action 'none'; frame-ancestors 'none'` (three.js's Draco decoder compiles
+        WebAssembly in a Blob-URL worker). `?api=<origin>` makes the page call another medmeshd, which
+        must list the page's origin in `--cors-origin` and be listed in this server's `--web-api-origin`.
+      security:
+        - {}
+      responses:
+        '200':
+          description: The page.
+          headers:
+            Content-Security-Policy:
+              schema:
+                type: string
+            ETag:
+              schema:
+                type: string
+          content:
+            text/html:
+              schema:
+                type: string
+        '304':
+          description: Unchanged (`If-None-Match` matched the ETag).
+        '503':
+          description: |
+            The viewer is not installed: no web root (`--web-root`, `MEDMESHD_WEB_ROOT`, else
+            `share/medmesh/web` or the source tree's `web/` beside the executable), or three.js missing
+            from its `node_modules` (`npm ci --prefix web`). The detail says which.
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /web/{file}:
+    get:
+      operationId: viewerFile
+      tags: [viewer]
+      summary: The page's own files (app.js, style.css) from the web root.
+      security:
+        - {}
+      parameters:
+        - name: file
+          in: path
+          required: true
+          schema:
+            type: string
+            pattern: '^[A-Za-z0-9_-][A-Za-z0-9._-]*$'
+      responses:
+        '200':
+          description: |
+            The file, with its type from an allow-list of extensions (`.html`, `.js`, `.mjs`, `.css`,
+            `.wasm` as `application/wasm`, `.json`), an `ETag` and `Cache-Control: no-cache`.
+          content:
+            text/javascript:
+              schema:
+                type: string
+            text/css:
+              schema:
+                type: string
+        '304':
+          description: Unchanged.
+        '404':
+          $ref: '#/components/responses/Problem'
+  /vendor/three/{path}:
+    get:
+      operationId: viewerThree
+      tags: [viewer]
+      summary: three.js from the web root's node_modules/three (build/ and examples/jsm/ only).
+      description: |
+        `path` spans up to six segments (e.g. `examples/jsm/libs/draco/draco_decoder.wasm`). Paths are
+        resolved, symbolic links included, and must stay inside node_modules/three; dot segments,
+        other folders and other extensions answer 404.
+      security:
+        - {}
+      parameters:
+        - name: path
+          in: path
+          required: true
+          schema:
+            type: string
+      responses:
+        '200':
+          description: The file (types as for /web/{file}).
+          content:
+            text/javascript:
+              schema:
+                type: string
+            application/wasm:
+              schema:
+                type: string
+        '304':
+          description: Unchanged.
+        '404':
+          $ref: '#/components/responses/Problem'
 components:
   securitySchemes:
     bearer:
@@ -549,6 +653,14 @@ components:
             type: string
         Content-Disposition:
           description: '`attachment; filename="result.<ext>"`.'
+          schema:
+            type: string
+        ETag:
+          description: Strong tag of the result bytes (first 128 bits of their SHA-256).
+          schema:
+            type: string
+        Cache-Control:
+          description: '`private, no-store` (patient data), as on every /v1/ response.'
           schema:
             type: string
       content:

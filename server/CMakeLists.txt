@@ -24,17 +24,33 @@ list(REMOVE_ITEM MEDMESH_SERVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(medmesh_server_lib STATIC ${MEDMESH_SERVER_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/openapi_embedded.cpp)
 target_include_directories(medmesh_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(medmesh_server_lib PUBLIC medmesh::core CLI11::CLI11 nlohmann_json::nlohmann_json
-  spdlog::spdlog TBB::tbb Threads::Threads PRIVATE PkgConfig::HTTPLIB)
+  spdlog::spdlog TBB::tbb Threads::Threads PRIVATE PkgConfig::HTTPLIB OpenSSL::Crypto)
+# The viewer's files in the source tree: the last place default_web_root() looks.
+target_compile_definitions(medmesh_server_lib PRIVATE MEDMESH_SOURCE_WEB_DIR="${CMAKE_SOURCE_DIR}/web")
 
 add_executable(medmeshd main.cpp)
 target_link_libraries(medmeshd PRIVATE medmesh_server_lib)
 install(TARGETS medmeshd RUNTIME DESTINATION bin)
+# The viewer page and the parts of three.js (from `npm ci --prefix web`, MIT licence included) that
+# medmeshd serves under /vendor/three/; without node_modules GET / explains how to install it.
+install(FILES ${CMAKE_SOURCE_DIR}/web/index.html ${CMAKE_SOURCE_DIR}/web/app.js ${CMAKE_SOURCE_DIR}/web/style.css
+  DESTINATION share/medmesh/web)
+if(EXISTS ${CMAKE_SOURCE_DIR}/web/node_modules/three/build/three.module.js)
+  set(MEDMESH_THREE_DIR ${CMAKE_SOURCE_DIR}/web/node_modules/three)
+  install(FILES ${MEDMESH_THREE_DIR}/LICENSE ${MEDMESH_THREE_DIR}/package.json
+    DESTINATION share/medmesh/web/node_modules/three)
+  install(DIRECTORY ${MEDMESH_THREE_DIR}/build DESTINATION share/medmesh/web/node_modules/three
+    FILES_MATCHING PATTERN "three.module.js" PATTERN "three.core.js")
+  install(DIRECTORY ${MEDMESH_THREE_DIR}/examples/jsm DESTINATION share/medmesh/web/node_modules/three/examples
+    FILES_MATCHING PATTERN "*.js" PATTERN "*.wasm")
+endif()
 
 # What tests/server_*_test.cpp link (tests/CMakeLists.txt picks medmesh_<module>): the library,
 # an httplib client, Draco to read label attributes, libyaml for the contract, and the two binaries
 # they start.
 add_library(medmesh_server INTERFACE)
-target_link_libraries(medmesh_server INTERFACE medmesh_server_lib PkgConfig::HTTPLIB draco::draco PkgConfig::YAML)
+target_link_libraries(medmesh_server INTERFACE medmesh_server_lib PkgConfig::HTTPLIB draco::draco PkgConfig::YAML
+  OpenSSL::Crypto)
 add_dependencies(medmesh_server medmeshd medmesh)
 target_compile_definitions(medmesh_server INTERFACE
   MEDMESH_SERVER_PATH="$<TARGET_FILE:medmeshd>"

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <iostream>
+#include <regex>
 #include <sstream>
 
 #include <CLI/CLI.hpp>
@@ -28,6 +29,21 @@ InputLimits ServerConfig::input_limits() const {
   limits.max_decode_memory_bytes = static_cast<std::uint64_t>(max_decode_mb * 1024 * 1024);
   limits.decode_timeout_seconds = deadline_s;
   return limits;
+}
+
+std::optional<std::filesystem::path> default_web_root() {
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  std::vector<std::filesystem::path> candidates;
+  if (!ec) {
+    const auto bin = exe.parent_path();
+    candidates.push_back(bin / "../share/medmesh/web");  // cmake --install
+    candidates.push_back(bin / "../../web");             // build/<dir>/server → source tree
+  }
+  candidates.push_back(std::filesystem::path(MEDMESH_SOURCE_WEB_DIR));
+  for (const auto& c : candidates)
+    if (std::filesystem::is_regular_file(c / "index.html", ec)) return std::filesystem::weakly_canonical(c, ec);
+  return std::nullopt;
 }
 
 int available_cores() {
@@ -102,6 +118,16 @@ std::optional<ServerConfig> parse_config(int argc, char** argv) {
   opt("grace-s", c.grace_s, "SIGTERM grace period in seconds")->check(CLI::NonNegativeNumber);
   opt("read-timeout-s", c.read_timeout_s, "total time allowed to upload a body")->check(CLI::PositiveNumber);
   opt("cors-origin", c.cors_origins, "allowed browser origin(s), comma separated; * for any")->delimiter(',');
+  std::string web_root;
+  opt("web-root", web_root, "folder of the web viewer (index.html, node_modules/three; default: found beside the executable)");
+  opt("web-api-origin", c.web_api_origins,
+      "origin(s) of other medmeshd instances the viewer page may call, comma separated (CSP connect-src)")
+      ->delimiter(',')
+      ->check([](const std::string& origin) {
+        // Written into the page's CSP: a bare origin only, so no value can add directives.
+        static const std::regex re("https?://[A-Za-z0-9.-]+(:[0-9]{1,5})?|https?://\\[[0-9A-Fa-f:.]+\\](:[0-9]{1,5})?");
+        return std::regex_match(origin, re) ? std::string() : "'" + origin + "' is not an origin like http://host:port";
+      });
   opt("token", c.token, "bearer token required on /v1/* (empty: none)");
   opt("log-level", c.log_level, "trace|debug|info|warn|error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
@@ -119,6 +145,7 @@ std::optional<ServerConfig> parse_config(int argc, char** argv) {
   }
   if (!models_dir.empty()) c.models_dir = models_dir;
   if (!port_file.empty()) c.port_file = port_file;
+  c.web_root = web_root.empty() ? default_web_root() : std::optional<std::filesystem::path>(web_root);
   resolve_compute_budget(c);
   return c;
 }

@@ -31,6 +31,9 @@ struct ServerConfig {
   double grace_s = 30;               // SIGTERM: in-flight work gets this long to finish
   double read_timeout_s = 10;        // an upload must arrive within this total time
   std::vector<std::string> cors_origins;  // empty: no CORS headers; "*" any origin
+  std::optional<std::filesystem::path> web_root;  // the viewer's web/ folder (parse_config: --web-root,
+                                                  // else default_web_root()); nullopt: none found
+  std::vector<std::string> web_api_origins;  // other medmeshd origins the page may call (CSP connect-src)
   std::string token;                 // non-empty: /v1/* need "Authorization: Bearer <token>"
   std::string log_level = "info";
 
@@ -43,6 +46,11 @@ struct ServerConfig {
 // values or a compute budget (workers × threads_per_job) above the cores. Returns nullopt when
 // --help or --version was printed.
 std::optional<ServerConfig> parse_config(int argc, char** argv);
+
+// The viewer's files when --web-root is unset: share/medmesh/web after `cmake --install`, else the
+// source tree's web/ (found from the executable, as cascade::default_model_path() finds the model).
+// nullopt when none exists.
+std::optional<std::filesystem::path> default_web_root();
 
 // CPUs usable by this process: the affinity mask, further bounded by a cgroup v2 cpu.max quota.
 int available_cores();

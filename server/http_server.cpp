@@ -67,11 +67,19 @@ struct HttpServer::Impl {
   Router router;
   Server server;
   std::string expose_headers =
-      "X-Request-Id, Server-Timing, Location, Retry-After, Content-Disposition, X-Medmesh-Version, X-Medmesh-Model, "
+      "X-Request-Id, Content-Length, ETag, Server-Timing, Location, Retry-After, Content-Disposition, "
+      "X-Medmesh-Version, X-Medmesh-Model, "
       "X-Medmesh-Model-Checksum, X-Medmesh-Frame, X-Medmesh-Faces, X-Medmesh-Vertices, X-Medmesh-Volume-Before, "
       "X-Medmesh-Volume-After, X-Medmesh-Slice-Direction, X-Medmesh-Slice-Direction-Estimated, X-Medmesh-Labels";
 
-  Impl(Service& s, Router r) : service(s), router(std::move(r)) {}
+  // No Access-Control-Allow-Credentials is ever sent (bearer tokens, not cookies), so "*" is valid.
+  const bool varies_by_origin;
+
+  Impl(Service& s, Router r)
+      : service(s),
+        router(std::move(r)),
+        varies_by_origin(std::any_of(s.config.cors_origins.begin(), s.config.cors_origins.end(),
+                                     [](const std::string& o) { return o != "*"; })) {}
 
   static std::string request_id(const httplib::Response& res) { return res.get_header_value("X-Request-Id"); }
 
@@ -87,7 +95,7 @@ struct HttpServer::Impl {
       res.headers.erase(k);
       res.set_header(k, v);
     }
-    if (out.status == 204) res.body.clear();
+    if (out.status == 204 || out.status == 304) res.body.clear();
     else res.set_content(out.body, out.content_type.c_str());
   }
 
@@ -152,10 +160,15 @@ struct HttpServer::Impl {
     std::string id = req.get_header_value("X-Request-Id");
     if (!std::regex_match(id, request_id_pattern())) id = random_id();
     res.set_header("X-Request-Id", id);
+    res.set_header("X-Content-Type-Options", "nosniff");
+    // Job states and results are patient data: no shared or browser cache keeps them.
+    if (req.path.rfind("/v1/", 0) == 0) res.set_header("Cache-Control", "private, no-store");
     const auto origin = allowed_origin(req);
+    // An answer that depends on Origin says so even when the origin was refused, or a cache could
+    // hand one origin's answer to another; a lone "*" answers every origin alike.
+    if (varies_by_origin) res.set_header("Vary", "Origin");
     if (origin) {
       res.set_header("Access-Control-Allow-Origin", *origin);
-      res.set_header("Vary", "Origin");
       res.set_header("Access-Control-Expose-Headers", expose_headers);
     }
     const Router::Match m = match(req);

@@ -74,6 +74,7 @@ int main(int argc, char** argv) {
   register_job_routes(router, service);
   register_model_routes(router, service);
   register_ops_routes(router, service);
+  register_web_routes(router, service);
   HttpServer server(service, std::move(router));
   int port = 0;
   try {
@@ -91,7 +92,8 @@ int main(int argc, char** argv) {
                             {"http_threads", config->http_threads},
                             {"queue", config->queue},
                             {"default_model", service.models.default_name()},
-                            {"models", service.models.size()}};
+                            {"models", service.models.size()},
+                            {"web_root", config->web_root ? nlohmann::json(config->web_root->string()) : nlohmann::json(nullptr)}};
   log_event("info", started);
   if (config->port_file) write_port_file(*config->port_file, port);
 

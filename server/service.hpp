@@ -3,6 +3,7 @@
 // metrics. Built once in main; handlers register their routes on a Router.
 #include <atomic>
 #include <memory>
+#include <string_view>
 
 #include "config.hpp"
 #include "http.hpp"
@@ -34,12 +35,17 @@ void register_optimize_routes(Router& router, Service& service);
 void register_job_routes(Router& router, Service& service);
 void register_model_routes(Router& router, Service& service);
 void register_ops_routes(Router& router, Service& service);
+void register_web_routes(Router& router, Service& service);
 
 // Shared by /v1/optimize and /v1/jobs: validates on the HTTP thread, then builds the job.
 // Throws Error (mapped to problem+json by the caller).
 std::shared_ptr<Job> make_optimize_job(const HttpRequest& request, Service& service, std::string id);
 // Admits a job into the pool; false with `response` filled (503 + Retry-After) when refused.
 bool admit(Service& service, const std::shared_ptr<Job>& job, const HttpRequest& request, HttpResponse& response);
+// Raw 32-byte SHA-256 (ETags, the CSP hash of the viewer's import map).
+std::string sha256(std::string_view bytes);
+// A strong ETag: the first 128 bits of the SHA-256, quoted hex.
+std::string etag(std::string_view bytes);
 // Copies a finished job's result (body and provenance headers) into a response.
 void write_result(HttpResponse& response, const JobResult& result);
 

@@ -36,3 +36,12 @@ if(TARGET medmeshd)
   add_test(NAME pacs_orthanc_hook COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/pacs/orthanc_hook_test.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(pacs_orthanc_hook PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 400)
 endif()
+
+# The web viewer in Debian's chromium driven by playwright-core (tests/web/viewer_test.mjs): skipped
+# with a message without chromium, node or `npm ci --prefix web`; screenshots land in this folder.
+if(TARGET medmeshd)
+  add_test(NAME web_viewer
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/run_viewer_test.sh $<TARGET_FILE:medmeshd> ${CMAKE_SOURCE_DIR}
+            ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(web_viewer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
+endif()
