@@ -72,7 +72,8 @@ struct HttpServer::Impl {
       "X-Medmesh-Model-Checksum, X-Medmesh-Frame, X-Medmesh-Faces, X-Medmesh-Vertices, X-Medmesh-Volume-Before, "
       "X-Medmesh-Volume-After, X-Medmesh-Slice-Direction, X-Medmesh-Slice-Direction-Estimated, X-Medmesh-Labels";
 
-  // No Access-Control-Allow-Credentials is ever sent (bearer tokens, not cookies), so "*" is valid.
+  // Answers depend on Origin when an origin other than "*" is listed. ("*" itself is valid because
+  // Access-Control-Allow-Credentials is never sent: the API takes bearer tokens, not cookies.)
   const bool varies_by_origin;
 
   Impl(Service& s, Router r)
