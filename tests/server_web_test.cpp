@@ -175,6 +175,13 @@ TEST_F(ServerWeb, MissingInstallSaysHowToFixIt) {
   EXPECT_EQ(c.Get("/web/app.js")->status, 200) << "the page's own files do not need three";
 }
 
+// --web-api-origin is written into the page's CSP: anything but a bare origin is refused at start.
+TEST_F(ServerWeb, ApiOriginsMustBeBareOrigins) {
+  Medmeshd bad({"--models", models_->string(), "--web-api-origin", "http://a.example; script-src *"}, false);
+  EXPECT_EQ(bad.wait_exit(30), 2);
+  EXPECT_NE(bad.log().find("is not an origin"), std::string::npos) << bad.log();
+}
+
 TEST_F(ServerWeb, CorsFromTheAllowListOnly) {
   const httplib::Headers auth{{"Authorization", std::string("Bearer ") + kToken}};
   httplib::Headers listed = auth, foreign = auth;
