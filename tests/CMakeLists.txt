@@ -43,5 +43,5 @@ if(TARGET medmeshd)
   add_test(NAME web_viewer
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/run_viewer_test.sh $<TARGET_FILE:medmeshd> ${CMAKE_SOURCE_DIR}
             ${CMAKE_CURRENT_BINARY_DIR})
-  set_tests_properties(web_viewer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180)
+  set_tests_properties(web_viewer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 420)
 endif()

@@ -75,7 +75,8 @@ async function viewerRun(browser, label, pageUrl, apiOrigin, fixture, screenshot
   await page.waitForSelector('body[data-ready=true]', { timeout: 15000 });
   await page.setInputFiles('#file', fixture);
   await page.click('#submit');
-  await page.waitForSelector('body[data-result=drawn], body[data-result=failed]', { timeout: 45000 });
+  // Generous for sanitizer builds on a loaded CI machine; a Release build takes a few seconds.
+  await page.waitForSelector('body[data-result=drawn], body[data-result=failed]', { timeout: 150000 });
   const state = await page.evaluate(() => document.body.dataset.result);
   const status = await page.textContent('#status');
   check(state === 'drawn', `${label}: the result is drawn (status: ${status})`);
