@@ -93,7 +93,7 @@ async function viewerRun(browser, label, pageUrl, apiOrigin, fixture, screenshot
   const downloads = await page.$$eval('#downloads a', (as) => as.map((a) => a.download.split('.').pop()));
   check(['drc', 'stl', 'ply'].every((e) => downloads.includes(e)), `${label}: downloads offered: ${downloads.join(', ')}`);
   // Both panes drawn: count pixels that are not the white background in each half.
-  const painted = await page.evaluate(() => {
+  const paintedHalves = () => page.evaluate(() => {
     const gl = document.getElementById('canvas');
     const copy = document.createElement('canvas');
     copy.width = gl.width;
@@ -109,6 +109,7 @@ async function viewerRun(browser, label, pageUrl, apiOrigin, fixture, screenshot
       }
     return halves.map((n) => n / (copy.width * copy.height / 2));
   });
+  const painted = await paintedHalves();
   check(painted[0] > 0.01 && painted[1] > 0.01,
     `${label}: canvas not blank (input pane ${(100 * painted[0]).toFixed(1)} %, result pane ${(100 * painted[1]).toFixed(1)} % painted)`);
   await page.check('#distance');
@@ -116,6 +117,12 @@ async function viewerRun(browser, label, pageUrl, apiOrigin, fixture, screenshot
   check(/mm/.test(legend), `${label}: colour by distance: "${legend}"`);
   await page.screenshot({ path: screenshot });
   console.log(`screenshot: ${screenshot}`);
+  // The result alone, flat-shaded wireframe: it fills the canvas, both halves.
+  await page.selectOption('#view', 'result');
+  await page.uncheck('#smooth');
+  await page.check('#wireframe');
+  const single = await paintedHalves();
+  check(single[0] > 0.01 && single[1] > 0.01, `${label}: result alone, flat wireframe, is drawn across the canvas`);
   const violations = await page.evaluate(() => window.__cspViolations);
   const cspConsole = consoleMessages.filter((m) => /Content Security Policy|Refused to/i.test(m));
   check(violations.length === 0 && cspConsole.length === 0,
