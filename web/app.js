@@ -367,11 +367,15 @@ function createView(canvas) {
     render();
   }
 
+  function clear(which) {
+    if (!meshes[which]) return;
+    scenes[which].remove(meshes[which]);
+    meshes[which].geometry.dispose();
+    meshes[which] = null;
+  }
+
   function setMesh(which, geometry) {
-    if (meshes[which]) {
-      scenes[which].remove(meshes[which]);
-      meshes[which].geometry.dispose();
-    }
+    clear(which);
     if (!geometry.getIndex()) geometry = mergeVertices(geometry);
     geometry.computeVertexNormals();
     meshes[which] = new THREE.Mesh(geometry, materials[which]);
@@ -415,10 +419,7 @@ function createView(canvas) {
   return {
     preview(geometry) {
       setMesh(0, geometry);
-      if (meshes[1]) {
-        scenes[1].remove(meshes[1]);
-        meshes[1] = null;
-      }
+      clear(1);
       distances = null;
       frame(meshes[0].geometry);
       applyStyle();
