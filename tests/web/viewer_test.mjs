@@ -5,7 +5,7 @@
 // API on a second medmeshd (another port, so another origin: CORS and CSP connect-src; mesh input).
 // Usage: node viewer_test.mjs MEDMESHD SOURCE_DIR OUT_DIR
 import { spawn } from 'node:child_process';
-import { existsSync, mkdtempSync } from 'node:fs';
+import { existsSync, mkdtempSync, rmSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import net from 'node:net';
 import os from 'node:os';
@@ -35,8 +35,10 @@ function freePort() {
 
 const children = [];
 const servers = [];
+const tempDirs = [];
 async function startServer(name, port, args) {
   const dir = mkdtempSync(path.join(os.tmpdir(), `medmesh-web-${name}-`));
+  tempDirs.push(dir);
   const portFile = path.join(dir, 'port');
   const child = spawn(medmeshd, ['--host', '127.0.0.1', '--port', String(port), '--port-file', portFile, ...args],
     { stdio: ['ignore', 'pipe', 'pipe'] });
@@ -166,6 +168,7 @@ try {
 } finally {
   if (browser) await browser.close();
   for (const c of children) c.kill('SIGKILL');
+  for (const d of tempDirs) rmSync(d, { recursive: true, force: true });
 }
 if (failures.length)
   for (const s of servers) console.log(`--- medmeshd ${s.name} log (tail):\n${s.output().split('\n').slice(-15).join('\n')}`);
