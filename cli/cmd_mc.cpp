@@ -1,5 +1,6 @@
-// `medmesh mc MASK OUT`: NIfTI/NRRD mask -> Marching Cubes (or shape-based interpolation + MC)
-// -> optional comparison filter -> mesh file whose metadata states its frame and slice direction.
+// `medmesh mc MASK OUT`: NIfTI/NRRD/DICOM SEG mask -> Marching Cubes (or shape-based interpolation
+// + MC; per segment for a SEG) -> optional comparison filter -> mesh file whose metadata states its
+// frame and slice direction.
 #include <chrono>
 #include <cmath>
 #include <iostream>
@@ -11,6 +12,7 @@
 #include "medmesh/error.hpp"
 #include "medmesh/smoothing/smoothing_registry.hpp"
 #include "medmesh/io/mesh_io.hpp"
+#include "medmesh/volume/label_surfaces.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
 #include "medmesh/volume/volume_io.hpp"
@@ -41,25 +43,29 @@ void run(const McArgs& args) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   medmesh::cli::print_progress("read", 0.0);
-  const medmesh::MaskVolume volume = medmesh::io::read_volume_file(args.input);
+  const medmesh::io::LabelLayers layers = medmesh::io::read_volume_layers_file(args.input);
+  const medmesh::MaskVolume& volume = layers.layers.front();
   medmesh::cli::print_progress("read", 1.0);
 
   std::optional<medmesh::Vec3> direction;
   if (!args.slice_direction.empty()) direction = medmesh::cli::parse_direction(args.slice_direction);
   medmesh::cli::print_progress("surface", 0.0);
-  medmesh::Mesh mesh;
-  if (args.interpolate == "sdf") {
-    medmesh::ShapeInterpolationParams p;
-    p.label = args.label;
-    p.target_spacing_mm = args.interp_spacing;
-    mesh = medmesh::shape_interpolated_surface(volume, p);
-    if (direction) mesh.slice_direction = direction;
-  } else {
-    medmesh::MarchingCubesParams p;
-    p.label = args.label;
-    p.slice_direction = direction;
-    mesh = medmesh::marching_cubes(volume, p);
-  }
+  std::vector<std::int32_t> vertex_labels;
+  medmesh::Mesh mesh = medmesh::layered_surface(
+      layers, args.label, [&](const medmesh::MaskVolume& layer, std::optional<std::int32_t> label) {
+        if (args.interpolate == "sdf") {
+          medmesh::ShapeInterpolationParams p;
+          p.label = label;
+          p.target_spacing_mm = args.interp_spacing;
+          medmesh::Mesh m = medmesh::shape_interpolated_surface(layer, p);
+          if (direction) m.slice_direction = direction;
+          return m;
+        }
+        medmesh::MarchingCubesParams p;
+        p.label = label;
+        p.slice_direction = direction;
+        return medmesh::marching_cubes(layer, p);
+      }, vertex_labels);
   medmesh::cli::print_progress("surface", 1.0);
   if (!args.smooth.empty())
     medmesh::smoothing::apply_filter(mesh, args.smooth, {}, medmesh::Progress([](std::string_view stage, double f) {
@@ -76,6 +82,9 @@ void run(const McArgs& args) {
   const std::string slice = mesh.slice_direction ? vec_text(*mesh.slice_direction) : "unknown";
   medmesh::io::MeshWriteOptions write;
   write.draco_position_bits = args.draco_bits;
+  // Segments of a SEG keep their numbers where the format can carry them (Draco).
+  if (medmesh::io::mesh_format_from_path(args.output) == medmesh::io::MeshFormat::Draco)
+    write.vertex_labels = vertex_labels;
   write.comment = std::string("frame=") + medmesh::to_string(mesh.frame) + " slice_direction=" + slice +
                   " source=medmesh mc " + std::filesystem::path(args.input).filename().string() +
                   (args.label ? " label=" + std::to_string(*args.label) : std::string(" label=all")) +
@@ -90,6 +99,7 @@ void run(const McArgs& args) {
                         {"spacing_mm", {volume.spacing()[0], volume.spacing()[1], volume.spacing()[2]}},
                         {"source_type", medmesh::to_string(volume.source_type)},
                         {"label", args.label ? nlohmann::json(*args.label) : nlohmann::json("all")},
+                        {"segments", vertex_labels.empty() ? nlohmann::json(nullptr) : nlohmann::json(layers.present_labels())},
                         {"interpolate", args.interpolate},
                         {"smooth", args.smooth.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.smooth)},
                         {"vertices", mesh.num_vertices()},
@@ -110,14 +120,17 @@ void run(const McArgs& args) {
 }
 
 const medmesh::cli::CommandRegistration registration{
-    "mc", "Mask volume (NIfTI/NRRD) to a closed surface mesh by Marching Cubes", [](CLI::App& app) {
+    "mc", "Mask volume (NIfTI/NRRD/DICOM SEG) to a closed surface mesh by Marching Cubes", [](CLI::App& app) {
       auto args = std::make_shared<McArgs>();
-      app.add_option("MASK", args->input, "mask volume: .nii, .nii.gz, .nrrd, .seg.nrrd")
+      app.add_option("MASK", args->input,
+                     "mask volume: .nii, .nii.gz, .nrrd, .seg.nrrd, or a DICOM SEG .dcm (each segment its own "
+                     "surface; .drc keeps the segment numbers as the per-vertex 'label' attribute)")
           ->required()->check(CLI::ExistingFile);
       app.add_option("OUT", args->output, "output mesh; the extension picks the format (.ply .obj .stl .off .drc)")
           ->required();
-      auto* label = app.add_option("--label", args->label, "extract voxels with this label");
-      app.add_flag("--all", args->all, "extract all non-zero voxels (default)")->excludes(label);
+      auto* label = app.add_option("--label", args->label, "extract voxels with this label (DICOM SEG: segment number)");
+      app.add_flag("--all", args->all, "extract all non-zero voxels (default; a DICOM SEG: every segment)")
+          ->excludes(label);
       app.add_option("--interpolate", args->interpolate,
                      "none: MC of the mask; sdf: shape-based slice interpolation (Raya & Udupa 1990) then MC")
           ->check(CLI::IsMember({"none", "sdf"}));
@@ -125,7 +138,7 @@ const medmesh::cli::CommandRegistration registration{
                      "slice spacing (mm) of the interpolated grid; default: the in-plane spacing")
           ->check(CLI::PositiveNumber);
       app.add_option("--smooth", args->smooth, "run this comparison filter on the mesh (see `medmesh smooth`)");
-      app.add_option("--frame", args->frame, "output frame; default: the mask's own (RAS for NIfTI, LPS for NRRD)")
+      app.add_option("--frame", args->frame, "output frame; default: the mask's own (RAS for NIfTI, LPS for NRRD and DICOM)")
           ->check(CLI::IsMember({"ras", "lps", "RAS", "LPS"}));
       app.add_option("--slice-direction", args->slice_direction,
                      "slice axis stored with the mesh: x, y, z or X,Y,Z in the mask's world frame; "

@@ -1,5 +1,6 @@
 // `medmesh optimize IN OUT`: the learned cascade (core/medmesh/cascade/optimize.hpp) on a mesh or a mask
-// volume (Marching Cubes or the model's mask start first); report on stderr, or one JSON object with --json.
+// volume (Marching Cubes or the model's mask start first; per segment for a DICOM SEG); report on
+// stderr, or one JSON object with --json.
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -12,6 +13,7 @@
 #include "medmesh/error.hpp"
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/topology/mesh_cleaning.hpp"
+#include "medmesh/volume/label_surfaces.hpp"
 #include "medmesh/volume/volume_io.hpp"
 
 namespace {
@@ -40,10 +42,35 @@ void run(const OptimizeArgs& args) {
 
   Mesh mesh;
   cascade::OptimizeReport report;
+  std::vector<std::int32_t> vertex_labels;
+  nlohmann::json segments = nullptr;
   const bool mask_input = io::volume_format_from_path(args.input).has_value();
   if (mask_input) {
-    const MaskVolume volume = io::read_volume_file(args.input);
-    mesh = cascade::optimize_mask(volume, {.label = args.label}, model, params, &report, progress);
+    const io::LabelLayers layers = io::read_volume_layers_file(args.input);
+    std::vector<std::pair<std::int32_t, cascade::OptimizeReport>> reports;
+    mesh = layered_surface(layers, args.label, [&](const MaskVolume& layer, std::optional<std::int32_t> label) {
+      cascade::OptimizeReport r;
+      Mesh m = cascade::optimize_mask(layer, {.label = label}, model, params, &r, progress);
+      reports.emplace_back(label.value_or(0), r);
+      return m;
+    }, vertex_labels);
+    // Several segments: totals over them, stage and direction details of the first.
+    report = reports.front().second;
+    for (std::size_t i = 1; i < reports.size(); ++i) {
+      const cascade::OptimizeReport& r = reports[i].second;
+      report.volume_before += r.volume_before;
+      report.volume_after += r.volume_after;
+      report.staircase_vertices += r.staircase_vertices;
+      report.surface_seconds += r.surface_seconds;
+      report.detection_seconds += r.detection_seconds;
+      report.seconds += r.seconds;
+    }
+    if (!vertex_labels.empty()) {
+      segments = nlohmann::json::array();
+      for (const auto& [label, r] : reports)
+        segments.push_back({{"label", label}, {"faces", r.faces}, {"volume_before", r.volume_before},
+                            {"volume_after", r.volume_after}});
+    }
   } else {
     if (args.label) throw Error(ErrorKind::InvalidArgument, "--label applies to mask inputs only");
     mesh = io::read_mesh_file(args.input);
@@ -52,6 +79,7 @@ void run(const OptimizeArgs& args) {
   }
   io::MeshWriteOptions write;
   write.comment = "medmesh optimize model=" + model.name + " " + model.checksum;
+  if (io::mesh_format_from_path(args.output) == io::MeshFormat::Draco) write.vertex_labels = vertex_labels;
   io::write_mesh_file(mesh, args.output, write);
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
@@ -72,6 +100,7 @@ void run(const OptimizeArgs& args) {
                             {"surface_seconds", report.surface_seconds},
                             {"detection_seconds", report.detection_seconds},
                             {"stages", stages},
+                            {"segments", segments},
                             {"optimize_seconds", report.seconds},
                             {"total_seconds", total}};
   if (args.json) {
@@ -92,13 +121,16 @@ const medmesh::cli::CommandRegistration registration{
     "optimize", "Optimise a staircase MC mesh or a mask volume with the learned cascade",
     [](CLI::App& app) {
       auto args = std::make_shared<OptimizeArgs>();
-      app.add_option("IN", args->input, "mesh (ply, obj, stl, off, drc) or mask (nii, nii.gz, nrrd, seg.nrrd)")
+      app.add_option("IN", args->input,
+                     "mesh (ply, obj, stl, off, drc) or mask (nii, nii.gz, nrrd, seg.nrrd, DICOM SEG dcm: every "
+                     "segment its own surface, numbers kept as the 'label' attribute in .drc)")
           ->required();
       app.add_option("OUT", args->output, "output mesh; format from the extension")->required();
       app.add_option("--model", args->model, "cascade model file (default: $MEDMESH_MODEL, else the shipped model)");
       app.add_option("--stages", args->stages, "run only the first N stages");
       app.add_option("--slice-direction", args->slice_direction, "x | y | z | X,Y,Z (default: known or estimated)");
-      app.add_option("--label", args->label, "mask inputs: extract voxels with this label (default: all non-zero)");
+      app.add_option("--label", args->label, "mask inputs: extract voxels with this label (DICOM SEG: segment number; default: all "
+                     "non-zero, a SEG's every segment)");
       app.add_flag("--json", args->json, "print one JSON object on stdout");
       return [args] { run(*args); };
     }};

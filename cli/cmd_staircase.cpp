@@ -11,6 +11,7 @@
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/staircase/detect_staircases.hpp"
 #include "medmesh/staircase/labelled_ply.hpp"
+#include "medmesh/volume/label_surfaces.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/volume_io.hpp"
 
@@ -31,8 +32,13 @@ void run(const StaircaseArgs& args) {
   const bool is_mask = io::volume_format_from_path(args.input).has_value();
   if (is_mask) {
     progress.report("read mask", 0.0);
-    const MaskVolume volume = io::read_volume_file(args.input);
-    mesh = marching_cubes(volume);  // carries the mask's slice axis
+    std::vector<std::int32_t> vertex_labels;  // a SEG: every segment's surface in one mesh
+    mesh = layered_surface(io::read_volume_layers_file(args.input), std::nullopt,
+                           [](const MaskVolume& layer, std::optional<std::int32_t> label) {
+                             MarchingCubesParams p;
+                             p.label = label;
+                             return marching_cubes(layer, p);  // carries the mask's slice axis
+                           }, vertex_labels);
     progress.report("read mask", 1.0);
   } else {
     mesh = io::read_mesh_file(args.input);
@@ -84,7 +90,7 @@ const medmesh::cli::CommandRegistration registration{
     "staircase", "Detect staircase vertices and the slice direction of a mesh or mask (seed section 4.1)",
     [](CLI::App& app) {
       auto args = std::make_shared<StaircaseArgs>();
-      app.add_option("IN", args->input, "mesh file, or a NIfTI/NRRD mask (Marching Cubes first)")
+      app.add_option("IN", args->input, "mesh file, or a NIfTI/NRRD/DICOM SEG mask (Marching Cubes first)")
           ->required()->check(CLI::ExistingFile);
       app.add_option("--slice-direction", args->slice_direction,
                      "x, y, z (world axes), X,Y,Z, or auto (always estimate); default: a mask's own axis, "

@@ -22,7 +22,9 @@ medmesh_module(base "." PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_js
 target_compile_definitions(medmesh_base PUBLIC MEDMESH_VERSION="${PROJECT_VERSION}")
 medmesh_module(topology topology PUBLIC medmesh_base PRIVATE OpenMeshCore OpenMeshTools)  # decimate.cpp
 medmesh_module(io io PUBLIC medmesh_topology PRIVATE OpenMeshCore draco::draco)
-medmesh_module(volume volume PUBLIC medmesh_base PRIVATE medmesh_nifti medmesh_teem ZLIB::ZLIB)
+# DICOM SEG through DCMTK's dcmseg (brings dcmfg, dcmiod, dcmdata, oflog, ofstd).
+find_package(DCMTK CONFIG REQUIRED)
+medmesh_module(volume volume PUBLIC medmesh_base PRIVATE medmesh_nifti medmesh_teem ZLIB::ZLIB DCMTK::dcmseg)
 medmesh_module(filters filters PUBLIC medmesh_topology)
 medmesh_module(metrics metrics PUBLIC medmesh_topology PRIVATE CGAL::CGAL nanoflann::nanoflann)
 medmesh_module(synth synth PUBLIC medmesh_volume medmesh_io medmesh_filters)

@@ -24,6 +24,7 @@ info:
     | NIfTI-1/-2 `.nii` | `application/x-nifti`, `application/nifti` |
     | NIfTI `.nii.gz` | `application/gzip`, `application/x-gzip` |
     | NRRD `.nrrd`, `.seg.nrrd` | `application/x-nrrd` |
+    | DICOM Segmentation `.dcm` (BINARY, FRACTIONAL) | `application/dicom` |
     | any of the above | `application/octet-stream` (sniffed) |
 
     **Masks.** Voxels with a non-zero label are inside. Without `label` every non-zero voxel forms
@@ -31,6 +32,10 @@ info:
     label and returns them in **one Draco mesh** whose extra per-vertex generic attribute (int32,
     attribute metadata `name: label`) holds each vertex's label; `X-Medmesh-Labels` lists the
     labels in the order their vertices appear.
+    A DICOM SEG's labels are its Segment Numbers, and every segment is its own surface by default
+    (as with `labels=all`; overlapping segments stay separate surfaces); in formats other than Draco
+    the surfaces share one file without labels, so `labels=all` is accepted with any `format` for
+    a SEG. SEG results are in DICOM's LPS unless `frame=ras`.
 
     **Provenance** travels in response headers: `X-Medmesh-Model`, `X-Medmesh-Model-Checksum`,
     `X-Medmesh-Version`, `X-Medmesh-Frame`, `X-Medmesh-Faces`, `X-Medmesh-Vertices`,
@@ -493,7 +498,7 @@ components:
     frame:
       name: frame
       in: query
-      description: Masks only. Output world frame; default the input's own (RAS for NIfTI, LPS for NRRD).
+      description: Masks only. Output world frame; default the input's own (RAS for NIfTI, LPS for NRRD and DICOM SEG).
       schema:
         enum: [ras, lps]
     decimate:
@@ -586,6 +591,10 @@ components:
           schema:
             type: string
             contentMediaType: application/x-nrrd
+        application/dicom:
+          schema:
+            type: string
+            contentMediaType: application/dicom
         multipart/form-data:
           schema:
             type: object
@@ -596,7 +605,7 @@ components:
                 contentMediaType: application/octet-stream
           encoding:
             file:
-              contentType: application/octet-stream, application/x-draco, application/x-ply, model/obj, model/stl, application/x-nifti, application/gzip, application/x-nrrd
+              contentType: application/octet-stream, application/x-draco, application/x-ply, model/obj, model/stl, application/x-nifti, application/gzip, application/x-nrrd, application/dicom
   responses:
     Mesh:
       description: The optimised mesh.

@@ -1,5 +1,6 @@
-// One job's pipeline (design.md §3): bytes → Mesh (or MaskVolume → one surface per label) →
-// clean_mesh → cascade::optimize_mesh / optimize_mask → decimate_mesh → frame → write_mesh.
+// One job's pipeline (design.md §3): bytes → Mesh (or mask label layers → one surface per label,
+// per segment for a DICOM SEG) → clean_mesh → cascade::optimize_mesh / optimize_mask →
+// decimate_mesh → frame → write_mesh.
 #include "optimize_work.hpp"
 
 #include <algorithm>
@@ -13,6 +14,7 @@
 #include "medmesh/io/sandboxed_decode.hpp"
 #include "medmesh/topology/decimate.hpp"
 #include "medmesh/topology/mesh_cleaning.hpp"
+#include "medmesh/volume/label_surfaces.hpp"
 #include "medmesh/volume/volume_io.hpp"
 
 namespace medmesh::server {
@@ -51,33 +53,6 @@ std::string num_text(double v) {
   return o.str();
 }
 
-// Concatenates label surfaces into one mesh with per-vertex labels.
-Mesh merge(const std::vector<Mesh>& parts, const std::vector<std::int32_t>& labels, std::vector<std::int32_t>& vertex_labels) {
-  Mesh out;
-  Eigen::Index nv = 0, nf = 0;
-  for (const Mesh& m : parts) {
-    nv += m.vertices.rows();
-    nf += m.faces.rows();
-  }
-  out.vertices.resize(nv, 3);
-  out.faces.resize(nf, 3);
-  vertex_labels.clear();
-  Eigen::Index v0 = 0, f0 = 0;
-  for (std::size_t i = 0; i < parts.size(); ++i) {
-    const Mesh& m = parts[i];
-    out.vertices.middleRows(v0, m.vertices.rows()) = m.vertices;
-    out.faces.middleRows(f0, m.faces.rows()) = m.faces.array() + static_cast<std::int32_t>(v0);
-    vertex_labels.insert(vertex_labels.end(), static_cast<std::size_t>(m.vertices.rows()), labels[i]);
-    v0 += m.vertices.rows();
-    f0 += m.faces.rows();
-  }
-  if (!parts.empty()) {
-    out.frame = parts.front().frame;
-    out.slice_direction = parts.front().slice_direction;
-  }
-  return out;
-}
-
 }  // namespace
 
 JobResult run_optimize(const OptimizeRequest& request, const std::string& body, const InputLimits& base_limits,
@@ -100,25 +75,24 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
   std::vector<std::int32_t> labels;
   std::vector<cascade::OptimizeReport> reports;
   double detection = 0, cascade_s = 0, surface_s = 0;
+  bool labelled = false;  // one surface per label, labelled per vertex
   progress.report("decode", 0.0);
   if (request.input.volume) {
-    const MaskVolume volume =
-        clock.time("decode", [&] { return io::read_volume(bytes, request.input.volume_format, limits); });
-    if (volume.num_voxels() > limits.max_voxels)
+    const io::LabelLayers layers =
+        clock.time("decode", [&] { return io::read_volume_layers(bytes, request.input.volume_format, limits); });
+    if (layers.layers.front().num_voxels() * layers.layers.size() > limits.max_voxels)
       throw Error(ErrorKind::TooLarge, "mask volume over the voxel limit");
-    const std::vector<std::int32_t> present = volume.present_labels();
+    const std::vector<std::int32_t> present = layers.present_labels();
     if (present.empty()) throw Error(ErrorKind::Unusable, "the mask is empty: no non-zero voxel");
+    // A segmentation's segments are separate surfaces by default; a label map's default is the
+    // union of its non-zero voxels.
     std::vector<std::optional<std::int32_t>> wanted;
-    if (request.all_labels) {
-      for (std::int32_t l : present) wanted.emplace_back(l);
-    } else if (request.label) {
-      if (!std::binary_search(present.begin(), present.end(), *request.label)) {
-        std::string list;
-        for (std::size_t i = 0; i < present.size() && i < 20; ++i) list += (i ? "," : "") + std::to_string(present[i]);
-        throw Error(ErrorKind::Unusable, "label " + std::to_string(*request.label) +
-                                             " is absent from the mask; present labels: " + list);
-      }
+    if (request.label) {
+      layers.layer_of(*request.label);  // Unusable (422) naming the present labels when absent
       wanted.push_back(request.label);
+    } else if (request.all_labels || layers.per_segment) {
+      labelled = true;
+      for (std::int32_t l : present) wanted.emplace_back(l);
     } else {
       wanted.emplace_back(std::nullopt);
     }
@@ -126,6 +100,7 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
       cascade::OptimizeReport report;
       cascade::MaskSurfaceParams surface;
       surface.label = label;
+      const MaskVolume& volume = label ? layers.layer_of(*label) : layers.layers.front();
       Mesh mesh = cascade::optimize_mask(volume, surface, model, params, &report, progress);
       if (mesh.num_faces() > limits.max_faces)
         throw Error(ErrorKind::TooLarge, "the surface has " + std::to_string(mesh.num_faces()) + " faces, over the limit");
@@ -192,8 +167,10 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
   }
 
   std::vector<std::int32_t> vertex_labels;
-  Mesh out = surfaces.size() == 1 ? std::move(surfaces.front()) : merge(surfaces, labels, vertex_labels);
-  if (request.all_labels && surfaces.size() == 1) vertex_labels.assign(out.num_vertices(), labels.front());
+  Mesh out = surfaces.size() == 1 ? std::move(surfaces.front()) : merge_label_surfaces(surfaces, labels, vertex_labels);
+  if (labelled && surfaces.size() == 1) vertex_labels.assign(out.num_vertices(), labels.front());
+  // Other formats hold the surfaces side by side without their labels.
+  if (request.output != io::MeshFormat::Draco) vertex_labels.clear();
   progress.report("encode", 0.0);
   io::MeshWriteOptions write;
   write.draco_position_bits = request.quantization_bits;
@@ -224,7 +201,7 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
   h.emplace("X-Medmesh-Volume-After", num_text(volume_after));
   h.emplace("X-Medmesh-Slice-Direction", vec_text(first.slice_direction));
   h.emplace("X-Medmesh-Slice-Direction-Estimated", first.slice_direction_estimated ? "true" : "false");
-  if (request.input.volume && (request.all_labels || request.label)) {
+  if (request.input.volume && (labelled || request.label)) {
     std::string list;
     for (std::size_t i = 0; i < labels.size(); ++i) list += (i ? "," : "") + std::to_string(labels[i]);
     h.emplace("X-Medmesh-Labels", list);

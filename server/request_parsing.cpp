@@ -36,6 +36,7 @@ const MediaType kMediaTypes[] = {
     {"application/gzip", true, std::nullopt, io::VolumeFormat::NiftiGz},
     {"application/x-gzip", true, std::nullopt, io::VolumeFormat::NiftiGz},
     {"application/x-nrrd", true, std::nullopt, io::VolumeFormat::Nrrd},
+    {"application/dicom", true, std::nullopt, io::VolumeFormat::DicomSeg},
 };
 
 bool is_sniff_type(const std::string& t) { return t.empty() || t == "application/octet-stream"; }
@@ -59,9 +60,15 @@ std::string describe(const InputType& t) {
       case io::VolumeFormat::Nifti: return "NIfTI";
       case io::VolumeFormat::NiftiGz: return "gzip (NIfTI .nii.gz)";
       case io::VolumeFormat::Nrrd: return "NRRD";
+      case io::VolumeFormat::DicomSeg: return "DICOM";
     }
   }
   return io::to_string(*t.mesh_format);
+}
+
+// .nii and .nii.gz are one family: a gzip media type may carry either.
+int family(io::VolumeFormat f) {
+  return f == io::VolumeFormat::Nrrd ? 1 : f == io::VolumeFormat::DicomSeg ? 2 : 0;
 }
 
 double parse_number(const std::string& name, const std::string& text) {
@@ -131,12 +138,11 @@ InputType classify_upload(const Upload& upload) {
 
   if (!sniffed && !declared)
     throw Error(ErrorKind::UnsupportedFormat,
-                "the body is not a recognised mesh (Draco, PLY, OBJ, STL) or mask volume (NIfTI, NRRD)");
+                "the body is not a recognised mesh (Draco, PLY, OBJ, STL) or mask volume (NIfTI, NRRD, DICOM SEG)");
   if (!sniffed) return *declared;  // the decoder decides whether the declared format parses
   if (declared) {
     const bool same = declared->volume == sniffed->volume &&
-                      (declared->volume ? (*declared->volume_format == io::VolumeFormat::Nrrd) ==
-                                              (*sniffed->volume_format == io::VolumeFormat::Nrrd)
+                      (declared->volume ? family(*declared->volume_format) == family(*sniffed->volume_format)
                                         : declared->mesh_format == sniffed->mesh_format);
     if (!same)
       throw Error(ErrorKind::UnsupportedFormat, "the body is declared as " + describe(*declared) +
@@ -192,7 +198,11 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
     if (r.output != io::MeshFormat::Draco) throw Error(ErrorKind::InvalidArgument, "quantization applies to format=drc");
     r.quantization_bits = static_cast<int>(parse_integer("quantization", *q, 8, 30));
   }
-  if (r.all_labels && r.output != io::MeshFormat::Draco)
+  // A SEG's segments are separate surfaces whatever the format (its default); only Draco keeps
+  // the labels, other formats hold the surfaces side by side in one file. A label map asked for
+  // labels=all wants the labels, which only Draco carries.
+  const bool segmentation = r.input.volume_format == io::VolumeFormat::DicomSeg;
+  if (r.all_labels && r.output != io::MeshFormat::Draco && !segmentation)
     throw Error(ErrorKind::InvalidArgument,
                 "labels=all returns one Draco mesh with a per-vertex 'label' attribute; use format=drc");
   if (const auto fr = request.query_value("frame")) {

@@ -34,12 +34,12 @@ struct OptimizeRequest {
   InputType input;
   const LoadedModel* model = nullptr;
   std::optional<int> stages;
-  std::optional<std::int32_t> label;   // masks: one label
-  bool all_labels = false;             // masks: every label, one surface each
+  std::optional<std::int32_t> label;   // masks: one label (DICOM SEG: the Segment Number)
+  bool all_labels = false;             // masks: every label, one surface each (a SEG's default)
   std::optional<Vec3> slice_direction; // nullopt: the volume's axis for masks, estimated for meshes
   io::MeshFormat output = io::MeshFormat::Draco;
   int quantization_bits = 16;
-  std::optional<WorldFrame> frame;     // nullopt: the input's own
+  std::optional<WorldFrame> frame;     // nullopt: the input's own (RAS for NIfTI, LPS for NRRD, SEG)
   std::optional<DecimateRequest> decimate;
 };
 

@@ -25,6 +25,11 @@ foreach(source ${test_sources})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endforeach()
 
+# DICOM SEG fixtures are written with DCMTK's dcmseg in the tests themselves.
+find_package(DCMTK CONFIG REQUIRED)
+target_link_libraries(volume_dicom_seg_test PRIVATE DCMTK::dcmseg)
+target_link_libraries(server_dicom_seg_test PRIVATE DCMTK::dcmseg)
+
 # The shipped model against its documented format (JSON Schema and checksum rule), checked by an
 # implementation independent of the C++ reader (python3-jsonschema from Debian).
 add_test(NAME model_file_matches_schema

@@ -41,17 +41,7 @@ class ServerApi : public ::testing::Test {
   }
 
   static void expect_problem(const httplib::Result& res, int status, const std::string& route, const std::string& method) {
-    ASSERT_TRUE(res) << "no response where " << status << " was expected (" << method << " " << route
-                     << "): " << httplib::to_string(res.error());
-    EXPECT_EQ(res->status, status) << res->body;
-    EXPECT_EQ(res->get_header_value("Content-Type"), "application/problem+json");
-    const json body = json::parse(res->body, nullptr, false);
-    ASSERT_TRUE(body.is_object()) << res->body;
-    EXPECT_EQ(body.value("status", 0), status);
-    EXPECT_EQ(body.value("request_id", ""), res->get_header_value("X-Request-Id"));
-    EXPECT_FALSE(body.value("detail", "").empty());
-    EXPECT_NE(body.value("type", "").find("https://medmesh.dev/problems/"), std::string::npos);
-    if (!route.empty()) contract_->check(method, route, res);
+    test::expect_problem(*contract_, res, status, route, method);
   }
 
   static inline std::filesystem::path* models_ = nullptr;

@@ -11,30 +11,6 @@ const std::string& big_input() {
   return ply;
 }
 
-json get_json(Medmeshd& server, const std::string& path, int* status = nullptr) {
-  const auto r = server.client().Get(path.c_str());
-  if (!r) return nullptr;
-  if (status) *status = r->status;
-  return json::parse(r->body, nullptr, false);
-}
-
-// Polls a job until `done` says so or timeout; returns the last state seen.
-json poll(Medmeshd& server, const std::string& id, const std::function<bool(const json&)>& done, double timeout_s = 60) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  json j;
-  while (std::chrono::steady_clock::now() < until) {
-    j = get_json(server, "/v1/jobs/" + id);
-    if (done(j)) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return j;
-}
-
-bool finished(const json& j) {
-  const std::string s = j.value("state", "");
-  return s == "succeeded" || s == "failed" || s == "cancelled";
-}
-
 class ServerJobs : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {

@@ -16,6 +16,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <future>
 #include <regex>
 #include <set>
@@ -441,5 +442,49 @@ class Contract {
 
   json spec_;
 };
+
+// ---------------------------------------------------------------------------------------------
+// Shared checks of responses and jobs.
+
+// An error answer: problem+json with the status, request id and a detail, listed in the contract
+// for `method route` (skipped when route is empty).
+inline void expect_problem(const Contract& contract, const httplib::Result& res, int status, const std::string& route,
+                           const std::string& method) {
+  ASSERT_TRUE(res) << "no response where " << status << " was expected (" << method << " " << route
+                   << "): " << httplib::to_string(res.error());
+  EXPECT_EQ(res->status, status) << res->body;
+  EXPECT_EQ(res->get_header_value("Content-Type"), "application/problem+json");
+  const json body = json::parse(res->body, nullptr, false);
+  ASSERT_TRUE(body.is_object()) << res->body;
+  EXPECT_EQ(body.value("status", 0), status);
+  EXPECT_EQ(body.value("request_id", ""), res->get_header_value("X-Request-Id"));
+  EXPECT_FALSE(body.value("detail", "").empty());
+  EXPECT_NE(body.value("type", "").find("https://medmesh.dev/problems/"), std::string::npos);
+  if (!route.empty()) contract.check(method, route, res);
+}
+
+inline json get_json(Medmeshd& server, const std::string& path, int* status = nullptr) {
+  const auto r = server.client().Get(path.c_str());
+  if (!r) return nullptr;
+  if (status) *status = r->status;
+  return json::parse(r->body, nullptr, false);
+}
+
+// Polls a job until `done` says so or timeout; returns the last state seen.
+inline json poll(Medmeshd& server, const std::string& id, const std::function<bool(const json&)>& done, double timeout_s = 60) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  json j;
+  while (std::chrono::steady_clock::now() < until) {
+    j = get_json(server, "/v1/jobs/" + id);
+    if (done(j)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return j;
+}
+
+inline bool finished(const json& j) {
+  const std::string s = j.value("state", "");
+  return s == "succeeded" || s == "failed" || s == "cancelled";
+}
 
 }  // namespace medmesh::test

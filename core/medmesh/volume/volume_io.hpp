@@ -1,6 +1,7 @@
 #pragma once
 // Mask volume decoding: NIfTI-1/-2 (.nii, .nii.gz) through nifti_clib, NRRD (.nrrd, .seg.nrrd)
-// through teem. Sizes are checked against InputLimits from the header, before loading voxels.
+// through teem, DICOM Segmentation (.dcm) through DCMTK's dcmseg. Sizes are checked against
+// InputLimits from the header, before loading voxels.
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -12,13 +13,39 @@
 
 namespace medmesh::io {
 
-enum class VolumeFormat { Nifti, NiftiGz, Nrrd };
+enum class VolumeFormat { Nifti, NiftiGz, Nrrd, DicomSeg };
 
 std::optional<VolumeFormat> volume_format_from_path(const std::filesystem::path& path);
 std::optional<VolumeFormat> sniff_volume_format(std::span<const std::uint8_t> bytes);
 
+// A segmentation as label maps ("layers") on one grid: same dims, affine and frame. Each label
+// lives in exactly one layer and labels never overlap inside a layer, so segments that overlap
+// (DICOM SEG with SegmentsOverlap YES, a skull inside a head) sit in different layers and keep
+// their own surfaces. NIfTI and NRRD give one layer; a SEG gives one layer unless segments
+// overlap, then more (greedily: a segment joins the first layer it does not overlap).
+struct LabelLayers {
+  std::vector<MaskVolume> layers;
+  // True when every label is a segment of its own (DICOM SEG, label = Segment Number): callers
+  // make one surface per label by default. False for label maps, whose default surface is the
+  // union of all non-zero voxels.
+  bool per_segment = false;
+
+  // Distinct non-zero labels over all layers, ascending.
+  std::vector<std::int32_t> present_labels() const;
+  // The layer holding `label`; throws Error(Unusable) naming the present labels when absent.
+  const MaskVolume& layer_of(std::int32_t label) const;
+};
+
 // NIfTI: sform if sform_code > 0, else qform if qform_code > 0, else pixdim; frame RAS.
 // NRRD: space directions / space origin; frame LPS (RAS spaces are converted).
+// DICOM SEG (BINARY, FRACTIONAL thresholded at half the Maximum Fractional Value): frames sorted
+// along the slice normal, slice spacing from the Image Position (Patient) of the frames, omitted
+// empty frames filled, LPS affine from Image Orientation/Position (Patient) and Pixel Spacing
+// (oblique is fine); labels = Segment Numbers.
+LabelLayers read_volume_layers(std::span<const std::uint8_t> bytes, std::optional<VolumeFormat> format,
+                               const InputLimits& limits = {});
+LabelLayers read_volume_layers_file(const std::filesystem::path& path, const InputLimits& limits = {});
+// The single layer; a SEG with overlapping segments throws Error(Unusable) (use the layers).
 MaskVolume read_volume(std::span<const std::uint8_t> bytes, std::optional<VolumeFormat> format,
                        const InputLimits& limits = {});
 MaskVolume read_volume_file(const std::filesystem::path& path, const InputLimits& limits = {});

@@ -1,6 +1,6 @@
 #pragma once
-// Shared by the NIfTI and NRRD readers (not part of the public API): typed voxel buffers to int32
-// labels, and the per-format entry points behind read_volume.
+// Shared by the volume readers (not part of the public API): typed voxel buffers to int32 labels,
+// and the per-format entry points behind read_volume_layers.
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -12,6 +12,7 @@
 #include "medmesh/error.hpp"
 #include "medmesh/limits.hpp"
 #include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/volume/volume_io.hpp"
 
 namespace medmesh::io::detail {
 
@@ -46,5 +47,6 @@ inline bool checked_mul(std::uint64_t a, std::uint64_t b, std::uint64_t& out) {
 
 MaskVolume read_nifti(std::span<const std::uint8_t> bytes, const InputLimits& limits);
 MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimits& limits);
 
 }  // namespace medmesh::io::detail

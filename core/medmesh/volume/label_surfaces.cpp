@@ -1,0 +1,51 @@
+// Concatenation of per-label surfaces with per-vertex labels, and the default surface of a
+// segmentation (see label_surfaces.hpp).
+#include "medmesh/volume/label_surfaces.hpp"
+
+namespace medmesh {
+
+Mesh merge_label_surfaces(const std::vector<Mesh>& parts, const std::vector<std::int32_t>& labels,
+                          std::vector<std::int32_t>& vertex_labels) {
+  Mesh out;
+  Eigen::Index nv = 0, nf = 0;
+  for (const Mesh& m : parts) {
+    nv += m.vertices.rows();
+    nf += m.faces.rows();
+  }
+  out.vertices.resize(nv, 3);
+  out.faces.resize(nf, 3);
+  vertex_labels.clear();
+  vertex_labels.reserve(static_cast<std::size_t>(nv));
+  Eigen::Index v0 = 0, f0 = 0;
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    const Mesh& m = parts[i];
+    out.vertices.middleRows(v0, m.vertices.rows()) = m.vertices;
+    out.faces.middleRows(f0, m.faces.rows()) = m.faces.array() + static_cast<std::int32_t>(v0);
+    vertex_labels.insert(vertex_labels.end(), static_cast<std::size_t>(m.vertices.rows()), labels[i]);
+    v0 += m.vertices.rows();
+    f0 += m.faces.rows();
+  }
+  if (!parts.empty()) {
+    out.frame = parts.front().frame;
+    out.slice_direction = parts.front().slice_direction;
+  }
+  return out;
+}
+
+}  // namespace medmesh
+
+namespace medmesh {
+
+Mesh layered_surface(const io::LabelLayers& layers, std::optional<std::int32_t> label, const LayerSurface& surface,
+                     std::vector<std::int32_t>& vertex_labels) {
+  vertex_labels.clear();
+  if (label) return surface(layers.layer_of(*label), label);
+  if (!layers.per_segment) return surface(layers.layers.front(), std::nullopt);
+  const std::vector<std::int32_t> labels = layers.present_labels();
+  if (labels.empty()) return surface(layers.layers.front(), std::nullopt);  // reports the empty mask
+  std::vector<Mesh> parts;
+  for (const std::int32_t l : labels) parts.push_back(surface(layers.layer_of(l), l));
+  return merge_label_surfaces(parts, labels, vertex_labels);
+}
+
+}  // namespace medmesh

@@ -1,0 +1,252 @@
+// DICOM SEG reading: voxel-exact masks and LPS world geometry on an oblique, anisotropic 47 × 83
+// grid (frames start mid-byte), fractional thresholding, overlapping segments kept apart, omitted
+// empty frames, and the refusals (no per-frame groups, truncated, not a SEG, mixed orientations,
+// voxel limit before allocation).
+#include <gtest/gtest.h>
+
+#include <numbers>
+
+#include "dicom_seg_fixture.hpp"
+#include "medmesh/error.hpp"
+#include "medmesh/volume/label_surfaces.hpp"
+#include "medmesh/volume/marching_cubes.hpp"
+#include "medmesh/volume/volume_io.hpp"
+
+namespace medmesh {
+namespace {
+
+using test::SegFixture;
+
+std::span<const std::uint8_t> bytes_of(const std::string& s) {
+  return {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()};
+}
+
+// Ball of radius r around the world point centre, sampled at pixel centres.
+std::function<std::uint8_t(int, int, int)> ball(const SegFixture& fx, const Vec3& centre, double r,
+                                                std::uint8_t value = 1) {
+  return [&fx, centre, r, value](int i, int j, int k) -> std::uint8_t {
+    return (fx.world(i, j, k) - centre).norm() <= r ? value : 0;
+  };
+}
+
+Vec3 grid_centre(const SegFixture& fx, int slices) {
+  return fx.world(fx.columns / 2, fx.rows / 2, slices / 2);
+}
+
+ErrorKind kind_of(const std::string& bytes, const InputLimits& limits = {}, std::string* message = nullptr) {
+  try {
+    io::read_volume_layers(bytes_of(bytes), io::VolumeFormat::DicomSeg, limits);
+  } catch (const Error& e) {
+    if (message) *message = e.what();
+    return e.kind();
+  }
+  ADD_FAILURE() << "no error";
+  return ErrorKind::Internal;
+}
+
+// Centroid of the solid bounded by a closed mesh (tetrahedra against the origin).
+Vec3 solid_centroid(const Mesh& m) {
+  Vec3 sum = Vec3::Zero();
+  double volume = 0;
+  for (Eigen::Index f = 0; f < m.faces.rows(); ++f) {
+    const Vec3 a = m.vertices.row(m.faces(f, 0)), b = m.vertices.row(m.faces(f, 1)), c = m.vertices.row(m.faces(f, 2));
+    const double v = a.dot(b.cross(c)) / 6.0;
+    volume += v;
+    sum += v * (a + b + c) / 4.0;
+  }
+  return sum / volume;
+}
+
+TEST(DicomSeg, ObliqueAnisotropicMaskIsVoxelExactInLps) {
+  SegFixture fx;
+  const int slices = 11;
+  const Vec3 centre = grid_centre(fx, slices);
+  // Slices 0 and 10 hold nothing: their frames are omitted, as are those of a gap (slices 4-5).
+  const auto inside = ball(fx, centre, 11.0);
+  fx.add_segment(1, 0, slices - 1, [&](int i, int j, int k) -> std::uint8_t { return k == 4 || k == 5 ? 0 : inside(i, j, k); });
+  ASSERT_EQ(fx.frames.front().slice, 1);
+  ASSERT_EQ(fx.frames.back().slice, 9);
+  ASSERT_LT(fx.frames.size(), 9u);
+  const std::string bytes = test::write_seg(fx);
+  ASSERT_EQ(io::sniff_volume_format(bytes_of(bytes)), io::VolumeFormat::DicomSeg);
+
+  const io::LabelLayers layers = io::read_volume_layers(bytes_of(bytes), std::nullopt);
+  EXPECT_TRUE(layers.per_segment);
+  ASSERT_EQ(layers.layers.size(), 1u);
+  const MaskVolume& v = layers.layers.front();
+  EXPECT_EQ(v.frame, WorldFrame::LPS);
+  ASSERT_EQ(v.dims[0], 83);
+  ASSERT_EQ(v.dims[1], 47);
+  ASSERT_EQ(v.dims[2], 9);  // slices 1..9: the gap is filled, the empty ends are not stored
+  EXPECT_EQ(layers.present_labels(), std::vector<std::int32_t>{1});
+  std::size_t mismatches = 0, inside_count = 0;
+  double worst = 0;
+  for (int k = 0; k < 9; ++k)
+    for (int j = 0; j < 47; ++j)
+      for (int i = 0; i < 83; ++i) {
+        const int slice = k + 1;
+        const std::uint8_t want = slice == 4 || slice == 5 ? 0 : inside(i, j, slice);
+        mismatches += (v.at(i, j, k) != 0) != (want != 0);
+        inside_count += want != 0;
+        const Vec3 world = (v.voxel_to_world * Eigen::Vector4d(i, j, k, 1)).head<3>();
+        worst = std::max(worst, (world - fx.world(i, j, slice)).norm());
+      }
+  EXPECT_EQ(mismatches, 0u);
+  EXPECT_GT(inside_count, 1000u);
+  EXPECT_LT(worst, 1e-6) << "voxel centres must sit where Image Position/Orientation (Patient) put them";
+  EXPECT_NEAR(v.spacing()[0], 0.7, 1e-9);
+  EXPECT_NEAR(v.spacing()[1], 0.9, 1e-9);
+  EXPECT_NEAR(v.spacing()[2], 2.5, 1e-9);  // from the positions, not Slice Thickness (1.25)
+  EXPECT_TRUE(v.slice_direction().isApprox(fx.normal(), 1e-9));
+  // read_volume and the file reader agree.
+  EXPECT_EQ(io::read_volume(bytes_of(bytes), std::nullopt).labels, v.labels);
+}
+
+TEST(DicomSeg, MarchingCubesLandsAtTheBallInWorldSpace) {
+  SegFixture fx;
+  const int slices = 13;
+  const Vec3 centre = grid_centre(fx, slices) + Vec3(0.3, -0.2, 0.1);
+  const double r = 12.0;
+  fx.add_segment(1, 0, slices - 1, ball(fx, centre, r));
+  const MaskVolume v = io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
+  const Mesh mesh = marching_cubes(v);
+  EXPECT_EQ(mesh.frame, WorldFrame::LPS);
+  const double voxel_volume = 0.7 * 0.9 * 2.5;
+  std::size_t voxels = 0;
+  for (const auto l : v.labels) voxels += l != 0;
+  const double sphere = 4.0 / 3.0 * std::numbers::pi * r * r * r;
+  EXPECT_NEAR(signed_volume(mesh), sphere, 0.08 * sphere);
+  EXPECT_NEAR(voxels * voxel_volume, sphere, 0.05 * sphere);
+  EXPECT_LT((solid_centroid(mesh) - centre).norm(), 0.5) << solid_centroid(mesh).transpose();
+}
+
+TEST(DicomSeg, FractionalIsThresholdedAtHalfTheMaximum) {
+  SegFixture fx;
+  fx.fractional = true;
+  fx.max_fractional = 200;
+  const int slices = 7;
+  const Vec3 centre = grid_centre(fx, slices);
+  // Core 200, rim 100 (exactly half: inside), halo 99 (outside).
+  fx.add_segment(1, 0, slices - 1, [&](int i, int j, int k) -> std::uint8_t {
+    const double d = (fx.world(i, j, k) - centre).norm();
+    return d <= 6 ? 200 : d <= 8 ? 100 : d <= 10 ? 99 : 0;
+  });
+  const MaskVolume v = io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
+  ASSERT_EQ(v.dims[2], 7);  // the halo reaches the first and last slices: all planes present
+  std::size_t mismatches = 0;
+  for (int k = 0; k < 7; ++k)
+    for (int j = 0; j < 47; ++j)
+      for (int i = 0; i < 83; ++i) mismatches += (v.at(i, j, k) != 0) != ((fx.world(i, j, k) - centre).norm() <= 8);
+  EXPECT_EQ(mismatches, 0u);
+}
+
+TEST(DicomSeg, OverlappingSegmentsStaySeparateSurfaces) {
+  SegFixture fx;
+  const int slices = 13;
+  const Vec3 centre = grid_centre(fx, slices);
+  fx.add_segment(1, 0, slices - 1, ball(fx, centre, 13.0));  // "head"
+  fx.add_segment(2, 0, slices - 1, ball(fx, centre, 7.0));   // "brain", inside the head
+  fx.add_segment(3, 0, slices - 1, ball(fx, centre + 22.0 * fx.row(), 5.0));  // beside: no overlap
+  const io::LabelLayers layers = io::read_volume_layers(bytes_of(test::write_seg(fx)), std::nullopt);
+  ASSERT_EQ(layers.layers.size(), 2u);
+  EXPECT_EQ(layers.present_labels(), (std::vector<std::int32_t>{1, 2, 3}));
+  EXPECT_EQ(&layers.layer_of(1), &layers.layers[0]);
+  EXPECT_EQ(&layers.layer_of(3), &layers.layers[0]);
+  EXPECT_EQ(&layers.layer_of(2), &layers.layers[1]);
+  EXPECT_THROW(
+      try { layers.layer_of(9); } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Unusable);
+        throw;
+      },
+      Error);
+
+  std::vector<Mesh> parts;
+  const std::vector<std::int32_t> labels = layers.present_labels();
+  for (const std::int32_t l : labels) {
+    MarchingCubesParams p;
+    p.label = l;
+    parts.push_back(marching_cubes(layers.layer_of(l), p));
+  }
+  const double head = 4.0 / 3.0 * std::numbers::pi * 13 * 13 * 13, brain = 4.0 / 3.0 * std::numbers::pi * 7 * 7 * 7;
+  EXPECT_NEAR(signed_volume(parts[0]), head, 0.08 * head);    // the whole head, brain not cut out
+  EXPECT_NEAR(signed_volume(parts[1]), brain, 0.12 * brain);
+  std::vector<std::int32_t> vertex_labels;
+  const Mesh merged = merge_label_surfaces(parts, labels, vertex_labels);
+  ASSERT_EQ(vertex_labels.size(), merged.num_vertices());
+  EXPECT_EQ(merged.num_faces(), parts[0].num_faces() + parts[1].num_faces() + parts[2].num_faces());
+  EXPECT_EQ(std::count(vertex_labels.begin(), vertex_labels.end(), 2), static_cast<long>(parts[1].num_vertices()));
+  EXPECT_NEAR(signed_volume(merged), signed_volume(parts[0]) + signed_volume(parts[1]) + signed_volume(parts[2]), 1e-6);
+  // One label map cannot hold them.
+  EXPECT_THROW(io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt), Error);
+}
+
+TEST(DicomSeg, ByteAlignedFramesMatchDcmtksOwnPacking) {
+  // 48 × 80: every frame starts on a byte, where DCMTK's writer is right; its Pixel Data is kept.
+  SegFixture fx;
+  fx.rows = 48;
+  fx.columns = 80;
+  fx.spacing_between_slices = 2.5;
+  const Vec3 centre = grid_centre(fx, 5);
+  fx.add_segment(1, 0, 4, ball(fx, centre, 9.0));
+  const MaskVolume ours = io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
+  fx.dcmtk_packing = true;
+  const MaskVolume dcmtk = io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
+  EXPECT_EQ(dcmtk.labels, ours.labels);
+  EXPECT_GT(std::count(ours.labels.begin(), ours.labels.end(), 1), 500);
+}
+
+TEST(DicomSeg, MalformedInputsAreRefusedWithTheirKind) {
+  SegFixture fx;
+  const Vec3 centre = grid_centre(fx, 5);
+  fx.add_segment(1, 0, 4, ball(fx, centre, 9.0));
+  std::string message;
+
+  // No Per-frame Functional Groups: dcmseg itself accepts this and reports 0 frames.
+  const std::string no_groups =
+      test::write_seg(fx, [](DcmDataset& d) { d.findAndDeleteElement(DCM_PerFrameFunctionalGroupsSequence); });
+  EXPECT_EQ(kind_of(no_groups, {}, &message), ErrorKind::InvalidInput);
+  EXPECT_NE(message.find("Per-frame Functional Groups"), std::string::npos) << message;
+
+  const std::string good = test::write_seg(fx);
+  EXPECT_EQ(kind_of(good.substr(0, good.size() - 700), {}, &message), ErrorKind::InvalidInput) << message;
+  EXPECT_EQ(kind_of(good.substr(0, good.size() / 2), {}, &message), ErrorKind::InvalidInput) << message;
+
+  EXPECT_EQ(kind_of(test::write_ct_like(), {}, &message), ErrorKind::UnsupportedFormat);
+  EXPECT_NE(message.find("CTImageStorage (1.2.840.10008.5.1.4.1.1.2)"), std::string::npos) << message;
+  EXPECT_NE(message.find("not a Segmentation"), std::string::npos) << message;
+
+  SegFixture tilted = fx;
+  tilted.frames[2].orientation = std::array<double, 6>{1, 0, 0, 0, 1, 0};
+  EXPECT_EQ(kind_of(test::write_seg(tilted), {}, &message), ErrorKind::UnsupportedFormat);
+  EXPECT_NE(message.find("orientation"), std::string::npos) << message;
+
+  SegFixture per_frame = fx;  // the same orientation given per frame is one stack
+  per_frame.frames[1].orientation = fx.orientation;
+  EXPECT_NO_THROW(io::read_volume_layers(bytes_of(test::write_seg(per_frame)), std::nullopt));
+  // One frame off the stack's in-plane origin: another grid.
+  std::string moved = test::write_seg(fx, [](DcmDataset& d) {
+    DcmItem* item = nullptr;
+    d.findAndGetSequenceItem(DCM_PerFrameFunctionalGroupsSequence, item, 1);
+    DcmItem* plane = nullptr;
+    item->findAndGetSequenceItem(DCM_PlanePositionSequence, plane);
+    plane->putAndInsertString(DCM_ImagePositionPatient, "5\\5\\5");
+  });
+  EXPECT_EQ(kind_of(moved, {}, &message), ErrorKind::UnsupportedFormat);
+  EXPECT_NE(message.find("different grids"), std::string::npos) << message;
+
+  // Two planes 10 m apart on a 0.0025 mm step: 1.6e10 voxels (62 GB of labels), refused from the
+  // geometry alone, before anything is allocated.
+  SegFixture far = fx;
+  far.frames.resize(2);
+  far.frames[1].slice = 4'000'000;
+  far.step = 0.0025;
+  far.spacing_between_slices = 0.0025;
+  EXPECT_EQ(kind_of(test::write_seg(far), {}, &message), ErrorKind::TooLarge);
+  EXPECT_NE(message.find("voxel"), std::string::npos) << message;
+  InputLimits small;
+  small.max_voxels = 83 * 47 * 4;
+  EXPECT_EQ(kind_of(good, small, &message), ErrorKind::TooLarge) << message;
+}
+
+}  // namespace
+}  // namespace medmesh
