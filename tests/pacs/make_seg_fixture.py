@@ -3,9 +3,10 @@
 
 Written with pydicom, independent of the C++ reader: an axial LPS grid (0.8 mm pixels, 2.5 mm
 slices, so the surface has staircases), segment 1 a sphere, segment 2 a box; empty frames omitted,
-frames bit-packed back to back as the standard says. Prints the shapes' world centres, volumes and
+frames bit-packed back to back as the standard says. Prints the shapes' voxel centroids (LPS), volumes and
 the UIDs as JSON so the test knows the right answer.
-usage: make_seg_fixture.py OUT.dcm
+usage: make_seg_fixture.py OUT.dcm [--without-per-frame-groups]
+(the flag writes a malformed SEG: no Per-frame Functional Groups, so no frame geometry)
 """
 import json
 import sys
@@ -37,7 +38,7 @@ def world_grid():
     return ORIGIN[0] + i * PIXEL, ORIGIN[1] + j * PIXEL, ORIGIN[2] + k * SLICE
 
 
-def main(out):
+def main(out, malformed):
     x, y, z = world_grid()
     sphere = (x - SPHERE_CENTRE[0]) ** 2 + (y - SPHERE_CENTRE[1]) ** 2 + (z - SPHERE_CENTRE[2]) ** 2 <= SPHERE_RADIUS ** 2
     box = (x >= BOX_LO[0]) & (x <= BOX_HI[0]) & (y >= BOX_LO[1]) & (y <= BOX_HI[1]) & (z >= BOX_LO[2]) & (z <= BOX_HI[2])
@@ -109,7 +110,8 @@ def main(out):
             frame.SegmentIdentificationSequence = Sequence([ident])
             per_frame.append(frame)
             frames.append(mask[k].reshape(-1))
-    ds.PerFrameFunctionalGroupsSequence = Sequence(per_frame)
+    if not malformed:
+        ds.PerFrameFunctionalGroupsSequence = Sequence(per_frame)
     ds.NumberOfFrames = len(frames)
     bits = np.concatenate(frames).astype(np.uint8)  # back to back, no padding between frames
     packed = np.packbits(bits, bitorder="little").tobytes()
@@ -118,18 +120,21 @@ def main(out):
     ds.save_as(out, write_like_original=False)
 
     voxel = PIXEL * PIXEL * SLICE
+
+    def centre(mask):  # of the voxels, which is where a surface of them is centred
+        return [float(c[mask].mean()) for c in (x, y, z)]
     print(json.dumps({
         "study_uid": ds.StudyInstanceUID, "series_uid": ds.SeriesInstanceUID,
         "frame_of_reference_uid": ds.FrameOfReferenceUID,
         "segments": {
-            "1": {"centre_lps": SPHERE_CENTRE.tolist(), "voxel_volume": float(sphere.sum() * voxel),
+            "1": {"centre_lps": centre(sphere), "voxel_volume": float(sphere.sum() * voxel),
                   "exact_volume": 4.0 / 3.0 * np.pi * SPHERE_RADIUS ** 3},
-            "2": {"centre_lps": ((BOX_LO + BOX_HI) / 2).tolist(), "voxel_volume": float(box.sum() * voxel)},
+            "2": {"centre_lps": centre(box), "voxel_volume": float(box.sum() * voxel)},
         },
     }))
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
+    if len(sys.argv) not in (2, 3) or sys.argv[2:] not in ([], ["--without-per-frame-groups"]):
         sys.exit(__doc__)
-    main(sys.argv[1])
+    main(sys.argv[1], len(sys.argv) == 3)

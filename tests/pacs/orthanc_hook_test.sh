@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # ctest pacs_orthanc_hook: Orthanc (Debian's 1.10.1, HTTP on loopback, DICOM port off) with the
 # medmesh Python plugin, and a real medmeshd. A DICOM SEG of a sphere and a box (written by pydicom,
-# make_seg_fixture.py) is uploaded; the test waits for the hook and checks what Orthanc stored: one
+# make_seg_fixture.py) is uploaded after a malformed one; the test waits for the hook and checks what Orthanc stored: one
 # Encapsulated STL per segment in the same study and Frame of Reference, in mm, each a closed mesh
 # with the shape's LPS centre and volume; a retry stores nothing new; no patient data in the logs.
 # usage: orthanc_hook_test.sh BUILD_DIR        Skips (77) when Orthanc, its Python plugin, DCMTK or
@@ -64,6 +64,14 @@ for _ in $(seq 150); do curl -fsS "$orthanc/system" >/dev/null 2>&1 && break; sl
 curl -fsS "$orthanc/system" >/dev/null || fail "Orthanc did not start"
 grep -q "medmesh: hook loaded" "$work/orthanc.log" || fail "the medmesh plugin did not load"
 
+# A malformed SEG first: the hook logs why medmeshd's job failed, stores nothing, and goes on.
+/usr/bin/python3 "$here/make_seg_fixture.py" "$work/bad.dcm" --without-per-frame-groups >/dev/null
+bad_series=$(curl -fsS -X POST "$orthanc/instances" --data-binary "@$work/bad.dcm" | jq -r .ParentSeries)
+for _ in $(seq 120); do grep -q "series $bad_series failed" "$work/orthanc.log" && break; sleep 0.5; done
+grep "series $bad_series failed" "$work/orthanc.log" | grep -q "Per-frame Functional Groups" ||
+  fail "the malformed SEG's failure does not say what is wrong with it"
+echo "malformed SEG: $(grep -o "series $bad_series failed.*" "$work/orthanc.log")"
+
 /usr/bin/python3 "$here/make_seg_fixture.py" "$work/seg.dcm" >"$work/truth.json"
 upload=$(curl -fsS -X POST "$orthanc/instances" --data-binary "@$work/seg.dcm")
 study=$(jq -r .ParentStudy <<<"$upload")
@@ -75,7 +83,7 @@ for _ in $(seq 360); do
   surfaces=$(curl -fsS "$orthanc/studies/$study/series?expand" |
     jq -r '[.[] | select(.MainDicomTags.Modality == "M3D")] | if length == 1 then .[0].Instances[] else empty end')
   [[ $(wc -w <<<"$surfaces") -eq 2 ]] && break
-  if grep -q "medmesh: series .* failed" "$work/orthanc.log"; then fail "the hook reported a failure"; fi
+  if grep -q "medmesh: series $seg_series failed" "$work/orthanc.log"; then fail "the hook reported a failure"; fi
   sleep 0.5
 done
 [[ $(wc -w <<<"$surfaces") -eq 2 ]] || fail "no series of 2 Encapsulated STL instances appeared in the study"
@@ -99,7 +107,7 @@ offset = max(abs(c - t) for c, t in zip(centre, truth["centre_lps"]))
 ratio = mesh["volume_mm3"] / truth["voxel_volume"]
 print("segment %s: bbox centre %s (truth %s, off by %.2f mm), volume ratio to the voxels %.4f"
       % (sys.argv[3], [round(c, 2) for c in centre], truth["centre_lps"], offset, ratio))
-sys.exit(0 if offset < 1.5 and 0.9 < ratio < 1.1 else 1)
+sys.exit(0 if offset < 0.5 and 0.97 < ratio < 1.03 else 1)
 PY
 done
 
