@@ -37,3 +37,14 @@ if ((${#missing[@]})); then
   if [[ -n $guard ]]; then $SUDO rm -f "$guard"; fi
 fi
 echo "install-deps: all ${#PACKAGES[@]} packages present"
+
+# npm packages from the committed lock files, into git-ignored node_modules: three.js and
+# playwright-core for the web viewer and its browser test, @redocly/cli for the OpenAPI lint.
+cd "$(dirname "$0")/.."
+for dir in web proto; do
+  [[ -f $dir/package-lock.json ]] || continue  # e.g. the Docker build stage, before the sources are copied
+  if [[ ! -f $dir/node_modules/.package-lock.json || $dir/package-lock.json -nt $dir/node_modules/.package-lock.json ]]; then
+    npm ci --prefix "$dir" --no-audit --no-fund --loglevel=error
+  fi
+done
+echo "install-deps: npm packages of web/ and proto/ present"
