@@ -17,6 +17,7 @@
 #include "dcmtk/config/osconfig.h"
 #include "dcmtk/dcmdata/dcdeftag.h"
 #include "dcmtk/dcmdata/dcfilefo.h"
+#include "dcmtk/dcmdata/dcrleerg.h"
 #include "dcmtk/dcmdata/dcuid.h"
 #include "dcmtk/dcmfg/fgfracon.h"
 #include "dcmtk/dcmfg/fgpixmsr.h"
@@ -59,6 +60,7 @@ struct SegFixture {
   int segments = 1;
   std::vector<SegFrame> frames;
   bool dcmtk_packing = false;  // keep DCMTK's Pixel Data (right only when rows × columns % 8 == 0)
+  E_TransferSyntax transfer = EXS_LittleEndianExplicit;  // RLE: FRACTIONAL only (8-bit pixels)
 
   Vec3 row() const { return {orientation[0], orientation[1], orientation[2]}; }
   Vec3 column() const { return {orientation[3], orientation[4], orientation[5]}; }
@@ -176,9 +178,14 @@ inline std::string write_seg(const SegFixture& fx, const std::function<void(DcmD
     dataset.putAndInsertUint8Array(DCM_PixelData, packed.data(), static_cast<unsigned long>(packed.size()));
   }
   if (edit) edit(dataset);
+  if (fx.transfer == EXS_RLELossless) {
+    DcmRLEEncoderRegistration::registerCodecs();
+    if ((c = dataset.chooseRepresentation(EXS_RLELossless, nullptr)).bad())
+      throw std::runtime_error(std::string("fixture: RLE: ") + c.text());
+  }
   static int counter = 0;
   const std::filesystem::path path = temp_dir() / ("seg" + std::to_string(counter++) + ".dcm");
-  if ((c = file.saveFile(path.c_str(), EXS_LittleEndianExplicit)).bad())
+  if ((c = file.saveFile(path.c_str(), fx.transfer)).bad())
     throw std::runtime_error(std::string("fixture: save: ") + c.text());
   return read_bytes(path);
 }

@@ -1,10 +1,11 @@
 // DICOM SEG reading: voxel-exact masks and LPS world geometry on an oblique, anisotropic 47 × 83
-// grid (frames start mid-byte), fractional thresholding, overlapping segments kept apart, omitted
-// empty frames, and the refusals (no per-frame groups, truncated, not a SEG, mixed orientations,
-// voxel limit before allocation).
+// grid (frames start mid-byte), fractional thresholding, deflate, overlapping segments kept apart,
+// omitted empty frames, and the refusals (no per-frame groups, truncated, not a SEG, mixed
+// orientations, another grid, RLE, voxel limit before allocation, random corruption).
 #include <gtest/gtest.h>
 
 #include <numbers>
+#include <random>
 
 #include "dicom_seg_fixture.hpp"
 #include "medmesh/error.hpp"
@@ -133,6 +134,13 @@ TEST(DicomSeg, FractionalIsThresholdedAtHalfTheMaximum) {
   });
   const MaskVolume v = io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
   ASSERT_EQ(v.dims[2], 7);  // the halo reaches the first and last slices: all planes present
+  // Deflate is a stream encoding: read; RLE compresses the Pixel Data itself: refused by name.
+  fx.transfer = EXS_DeflatedLittleEndianExplicit;
+  EXPECT_EQ(io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt).labels, v.labels);
+  fx.transfer = EXS_RLELossless;
+  std::string message;
+  EXPECT_EQ(kind_of(test::write_seg(fx), {}, &message), ErrorKind::UnsupportedFormat);
+  EXPECT_NE(message.find("RLE"), std::string::npos) << message;
   std::size_t mismatches = 0;
   for (int k = 0; k < 7; ++k)
     for (int j = 0; j < 47; ++j)
@@ -246,6 +254,31 @@ TEST(DicomSeg, MalformedInputsAreRefusedWithTheirKind) {
   InputLimits small;
   small.max_voxels = 83 * 47 * 4;
   EXPECT_EQ(kind_of(good, small, &message), ErrorKind::TooLarge) << message;
+}
+
+// Flipped bytes anywhere after the magic, and truncations: a medmesh::Error or a volume, nothing else.
+TEST(DicomSeg, CorruptedBytesOnlyEverThrowErrors) {
+  SegFixture fx;
+  fx.add_segment(1, 0, 4, ball(fx, grid_centre(fx, 5), 9.0));
+  fx.add_segment(2, 0, 4, ball(fx, grid_centre(fx, 5), 4.0));
+  const std::string good = test::write_seg(fx);
+  std::mt19937 rng(7);
+  std::size_t refused = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::string bad = good;
+    if (trial % 3 == 0) {
+      bad.resize(132 + rng() % (good.size() - 132));
+    } else {
+      for (int n = 1 + int(rng() % 8); n > 0; --n) bad[132 + rng() % (good.size() - 132)] = char(rng());
+    }
+    try {
+      const io::LabelLayers layers = io::read_volume_layers(bytes_of(bad), std::nullopt);
+      EXPECT_FALSE(layers.layers.empty());
+    } catch (const Error&) {
+      ++refused;
+    }
+  }
+  EXPECT_GT(refused, 100u);
 }
 
 }  // namespace

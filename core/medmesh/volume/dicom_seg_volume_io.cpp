@@ -11,6 +11,7 @@
 #include "dcmtk/dcmdata/dcfilefo.h"
 #include "dcmtk/dcmdata/dcistrmb.h"
 #include "dcmtk/dcmdata/dcuid.h"
+#include "dcmtk/dcmdata/dcxfer.h"
 #include "dcmtk/dcmfg/fgpixmsr.h"
 #include "dcmtk/dcmfg/fgplanor.h"
 #include "dcmtk/dcmfg/fgplanpo.h"
@@ -38,6 +39,13 @@ void silence_dcmtk() {
   static std::once_flag once;
   std::call_once(once, [] { OFLog::configure(OFLogger::OFF_LOG_LEVEL); });
 }
+
+// dcmseg 3.6.7's DcmSegmentation::loadDataset leaks the whole object when reading fails (it
+// returns NULL without deleting it); owning the object and calling read() ourselves does not.
+class OwnedSegmentation : public DcmSegmentation {
+ public:
+  OFCondition load(DcmItem& dataset) { return read(dataset); }
+};
 
 [[noreturn]] void fail(ErrorKind kind, const std::string& what) { throw Error(kind, "dicom seg: " + what); }
 
@@ -254,10 +262,12 @@ LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimit
   std::uint64_t stored = 0;  // pixels in all frames
   if (!checked_mul(plane, frames, stored)) fail(ErrorKind::InvalidInput, "Rows x Columns x Number of Frames overflows");
 
-  DcmSegmentation* loaded = nullptr;
-  const OFCondition read = DcmSegmentation::loadDataset(dataset, loaded);
-  std::unique_ptr<DcmSegmentation> seg(loaded);
-  if (read.bad() || !seg) fail(ErrorKind::InvalidInput, std::string("not a valid Segmentation: ") + read.text());
+  if (DcmXfer(dataset.getOriginalXfer()).isEncapsulated())
+    fail(ErrorKind::UnsupportedFormat, std::string("compressed Pixel Data (") + DcmXfer(dataset.getOriginalXfer()).getXferName() +
+                                           ") is not supported; send an uncompressed transfer syntax");
+  const auto seg = std::make_unique<OwnedSegmentation>();
+  const OFCondition read = seg->load(dataset);
+  if (read.bad()) fail(ErrorKind::InvalidInput, std::string("not a valid Segmentation: ") + read.text());
   const DcmSegTypes::E_SegmentationType type = seg->getSegmentationType();
   if (type != DcmSegTypes::ST_BINARY && type != DcmSegTypes::ST_FRACTIONAL)
     fail(ErrorKind::UnsupportedFormat, "Segmentation Type must be BINARY or FRACTIONAL");
@@ -281,8 +291,7 @@ LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimit
   const Uint8* data = nullptr;
   unsigned long length = 0;
   if (dataset.findAndGetUint8Array(DCM_PixelData, data, &length).bad() || !data)
-    fail(ErrorKind::UnsupportedFormat, "no native Pixel Data: compressed (encapsulated) transfer syntaxes are "
-                                       "not supported");
+    fail(ErrorKind::InvalidInput, "no Pixel Data");
   const std::uint64_t needed = pixels.binary ? (stored + 7) / 8 : stored;
   if (length < needed)
     fail(ErrorKind::InvalidInput, "Pixel Data holds " + std::to_string(length) + " bytes, " + std::to_string(frames) +
