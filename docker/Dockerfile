@@ -9,7 +9,9 @@ ARG RUN_TESTS=0
 COPY scripts/install-deps.sh /src/scripts/install-deps.sh
 RUN /src/scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
 COPY . /src
-RUN cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DMEDMESH_BUILD_BENCH=OFF \
+# three.js for the web viewer, from the committed lock file (cmake --install copies what the page loads).
+RUN rm -rf /src/web/node_modules && npm ci --prefix /src/web --omit=dev --no-audit --no-fund \
+ && cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DMEDMESH_BUILD_BENCH=OFF \
       -DMEDMESH_BUILD_TESTS=$([ "$RUN_TESTS" = 1 ] && echo ON || echo OFF) \
  && ninja -C /build medmeshd medmesh \
  && if [ "$RUN_TESTS" = 1 ]; then ninja -C /build && ctest --test-dir /build -R 'Server|proto' --output-on-failure; fi \
@@ -23,7 +25,7 @@ FROM ${BASE} AS runtime
 RUN apt-get update -qq \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
       libcpp-httplib0.11 libdraco7 libopenmesh1 libnifti2-2 libznz3 libteem2 libtbb12 libspdlog1.10 libfmt9 \
-      libssl3 libbrotli1 zlib1g libpng16-16 curl ca-certificates \
+      libssl3 libbrotli1 zlib1g libpng16-16 libdcmtk17 curl ca-certificates \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --no-create-home medmesh
 COPY --from=build /opt/medmesh /opt/medmesh
