@@ -242,6 +242,11 @@ TEST(DicomSeg, MalformedInputsAreRefusedWithTheirKind) {
   EXPECT_EQ(kind_of(moved, {}, &message), ErrorKind::UnsupportedFormat);
   EXPECT_NE(message.find("different grids"), std::string::npos) << message;
 
+  SegFixture twice = fx;
+  twice.frames.push_back(twice.frames[1]);
+  EXPECT_EQ(kind_of(test::write_seg(twice), {}, &message), ErrorKind::InvalidInput);
+  EXPECT_NE(message.find("two frames in one plane"), std::string::npos) << message;
+
   // Two planes 10 m apart on a 0.0025 mm step: 1.6e10 voxels (62 GB of labels), refused from the
   // geometry alone, before anything is allocated.
   SegFixture far = fx;

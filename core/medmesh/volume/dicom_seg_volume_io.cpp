@@ -314,23 +314,23 @@ LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimit
   geometry.frame = WorldFrame::LPS;
   geometry.source_type = VoxelType::UInt8;
 
-  // Frames per segment, each slice at most once.
-  std::vector<std::uint16_t> numbers;
-  for (const FrameInfo& f : info) numbers.push_back(f.segment);
-  std::sort(numbers.begin(), numbers.end());
-  numbers.erase(std::unique(numbers.begin(), numbers.end()), numbers.end());
+  // Frames grouped by segment (ascending numbers), each slice at most once per segment.
+  std::vector<std::size_t> order(frames);
+  for (std::size_t f = 0; f < frames; ++f) order[f] = f;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return info[a].segment != info[b].segment ? info[a].segment < info[b].segment : info[a].slice < info[b].slice;
+  });
   LabelLayers out;
   out.per_segment = true;
-  for (const std::uint16_t number : numbers) {
-    std::vector<std::size_t> of_segment;
-    for (std::size_t f = 0; f < frames; ++f)
-      if (info[f].segment == number) of_segment.push_back(f);
-    std::sort(of_segment.begin(), of_segment.end(),
-              [&](std::size_t a, std::size_t b) { return info[a].slice < info[b].slice; });
-    for (std::size_t i = 1; i < of_segment.size(); ++i)
-      if (info[of_segment[i]].slice == info[of_segment[i - 1]].slice)
+  for (std::size_t begin = 0; begin < frames;) {
+    const std::uint16_t number = info[order[begin]].segment;
+    std::size_t end = begin + 1;
+    for (; end < frames && info[order[end]].segment == number; ++end)
+      if (info[order[end]].slice == info[order[end - 1]].slice)
         fail(ErrorKind::InvalidInput, "segment " + std::to_string(number) + " has two frames in one plane");
-    place_segment(of_segment, number, info, pixels, geometry, out.layers, limits);
+    place_segment(std::vector<std::size_t>(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end)), number, info,
+                  pixels, geometry, out.layers, limits);
+    begin = end;
   }
   if (out.layers.empty()) {  // every segment empty: the grid still tells where nothing is
     geometry.labels.assign(geometry.num_voxels(), 0);

@@ -39,9 +39,10 @@ struct LabelLayers {
 // NIfTI: sform if sform_code > 0, else qform if qform_code > 0, else pixdim; frame RAS.
 // NRRD: space directions / space origin; frame LPS (RAS spaces are converted).
 // DICOM SEG (BINARY, FRACTIONAL thresholded at half the Maximum Fractional Value): frames sorted
-// along the slice normal, slice spacing from the Image Position (Patient) of the frames, omitted
-// empty frames filled, LPS affine from Image Orientation/Position (Patient) and Pixel Spacing
-// (oblique is fine); labels = Segment Numbers.
+// along the slice normal, slice spacing from the Image Position (Patient) of the frames (never
+// Slice Thickness), empty frames omitted between present ones filled (the grid spans the first to
+// the last frame present), LPS affine from Image Orientation/Position (Patient) and Pixel Spacing
+// (oblique is fine); labels = Segment Numbers. One stack of parallel planes on one grid only.
 LabelLayers read_volume_layers(std::span<const std::uint8_t> bytes, std::optional<VolumeFormat> format,
                                const InputLimits& limits = {});
 LabelLayers read_volume_layers_file(const std::filesystem::path& path, const InputLimits& limits = {});
