@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 
 #include "medmesh/error.hpp"
+#include "medmesh/resource_path.hpp"
 
 namespace medmesh::server {
 
@@ -32,18 +33,12 @@ InputLimits ServerConfig::input_limits() const {
 }
 
 std::optional<std::filesystem::path> default_web_root() {
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  std::vector<std::filesystem::path> candidates;
-  if (!ec) {
-    const auto bin = exe.parent_path();
-    candidates.push_back(bin / "../share/medmesh/web");  // cmake --install
-    candidates.push_back(bin / "../../web");             // build/<dir>/server → source tree
-  }
-  candidates.push_back(std::filesystem::path(MEDMESH_SOURCE_WEB_DIR));
-  for (const auto& c : candidates)
-    if (std::filesystem::is_regular_file(c / "index.html", ec)) return std::filesystem::weakly_canonical(c, ec);
-  return std::nullopt;
+  return find_resource({"../share/medmesh/web",  // cmake --install
+                        "../../web"},            // build/<dir>/server → source tree
+                       {std::filesystem::path(MEDMESH_SOURCE_WEB_DIR)}, [](const std::filesystem::path& p) {
+                         std::error_code ec;
+                         return std::filesystem::is_regular_file(p / "index.html", ec);
+                       });
 }
 
 int available_cores() {

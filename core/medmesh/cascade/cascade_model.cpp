@@ -1,4 +1,5 @@
 #include "medmesh/cascade/cascade_model.hpp"
+#include "medmesh/resource_path.hpp"
 
 #include <unistd.h>
 
@@ -291,18 +292,16 @@ CascadeModel load_model_file(const std::filesystem::path& path) {
 
 std::filesystem::path default_model_path() {
   if (const char* env = std::getenv("MEDMESH_MODEL"); env && *env) return env;
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  std::vector<std::filesystem::path> candidates;
-  if (!ec) {
-    const auto bin = exe.parent_path();
-    candidates.push_back(bin / "../share/medmesh/models/default.mmodel.json");  // cmake --install
-    candidates.push_back(bin / "../models/default.mmodel.json");                // build/cli → source tree
-    candidates.push_back(bin / "../../models/default.mmodel.json");             // build/<dir>/…
-  }
-  candidates.push_back(std::filesystem::path(MEDMESH_SOURCE_MODELS_DIR) / "default.mmodel.json");
-  for (const auto& c : candidates)
-    if (std::filesystem::exists(c, ec)) return std::filesystem::weakly_canonical(c, ec);
+  const auto found = find_resource(
+      {"../share/medmesh/models/default.mmodel.json",  // cmake --install
+       "../models/default.mmodel.json",                // build/cli → source tree
+       "../../models/default.mmodel.json"},            // build/<dir>/…
+      {std::filesystem::path(MEDMESH_SOURCE_MODELS_DIR) / "default.mmodel.json"},
+      [](const std::filesystem::path& p) {
+        std::error_code ec;
+        return std::filesystem::exists(p, ec);
+      });
+  if (found) return *found;
   throw Error(ErrorKind::InvalidArgument,
               "no default model found: set MEDMESH_MODEL or pass --model (looked next to the executable and in " +
                   std::string(MEDMESH_SOURCE_MODELS_DIR) + ")");
