@@ -88,4 +88,17 @@ std::filesystem::path temp_dir() {
   return dir;
 }
 
+Vec3 solid_centroid(const Mesh& mesh) {
+  Vec3 sum = Vec3::Zero();
+  double volume = 0;
+  for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
+    const Vec3 a = mesh.vertices.row(mesh.faces(f, 0)), b = mesh.vertices.row(mesh.faces(f, 1)),
+               c = mesh.vertices.row(mesh.faces(f, 2));
+    const double v = a.dot(b.cross(c)) / 6.0;
+    volume += v;
+    sum += v * (a + b + c) / 4.0;
+  }
+  return sum / volume;
+}
+
 }  // namespace medmesh::test

@@ -17,6 +17,9 @@ Mesh grid_mesh(int n, double cell = 1.0, const Vec3& origin = Vec3::Zero());
 // Adds Gaussian noise of sigma (mm) along each vertex normal; seeded, reproducible.
 void add_normal_noise(Mesh& mesh, double sigma, unsigned seed);
 
+// Centroid of the solid a closed, outward mesh bounds (signed tetrahedra against the origin).
+Vec3 solid_centroid(const Mesh& mesh);
+
 // ../shared/data when present; tests that need it call GTEST_SKIP with a message otherwise.
 std::optional<std::filesystem::path> shared_data_dir();
 

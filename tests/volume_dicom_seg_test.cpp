@@ -45,19 +45,6 @@ ErrorKind kind_of(const std::string& bytes, const InputLimits& limits = {}, std:
   return ErrorKind::Internal;
 }
 
-// Centroid of the solid bounded by a closed mesh (tetrahedra against the origin).
-Vec3 solid_centroid(const Mesh& m) {
-  Vec3 sum = Vec3::Zero();
-  double volume = 0;
-  for (Eigen::Index f = 0; f < m.faces.rows(); ++f) {
-    const Vec3 a = m.vertices.row(m.faces(f, 0)), b = m.vertices.row(m.faces(f, 1)), c = m.vertices.row(m.faces(f, 2));
-    const double v = a.dot(b.cross(c)) / 6.0;
-    volume += v;
-    sum += v * (a + b + c) / 4.0;
-  }
-  return sum / volume;
-}
-
 TEST(DicomSeg, ObliqueAnisotropicMaskIsVoxelExactInLps) {
   SegFixture fx;
   const int slices = 11;
@@ -118,7 +105,7 @@ TEST(DicomSeg, MarchingCubesLandsAtTheBallInWorldSpace) {
   const double sphere = 4.0 / 3.0 * std::numbers::pi * r * r * r;
   EXPECT_NEAR(signed_volume(mesh), sphere, 0.08 * sphere);
   EXPECT_NEAR(voxels * voxel_volume, sphere, 0.05 * sphere);
-  EXPECT_LT((solid_centroid(mesh) - centre).norm(), 0.5) << solid_centroid(mesh).transpose();
+  EXPECT_LT((test::solid_centroid(mesh) - centre).norm(), 0.5) << test::solid_centroid(mesh).transpose();
 }
 
 TEST(DicomSeg, FractionalIsThresholdedAtHalfTheMaximum) {

@@ -109,19 +109,6 @@ std::string closed_surface_failure(const MaskVolume& v) {
   return why;
 }
 
-Vec3 area_centroid(const Mesh& m) {
-  // Volume centroid of the enclosed solid (signed tetrahedra from the origin).
-  Vec3 c = Vec3::Zero();
-  double vol = 0;
-  for (Eigen::Index f = 0; f < m.faces.rows(); ++f) {
-    const Vec3 a = m.vertices.row(m.faces(f, 0)), b = m.vertices.row(m.faces(f, 1)), d = m.vertices.row(m.faces(f, 2));
-    const double v = a.dot(b.cross(d)) / 6.0;
-    vol += v;
-    c += v * (a + b + d) / 4.0;
-  }
-  return c / vol;
-}
-
 // Voxel (i,j,k) is inside when its world centre lies inside the ellipsoid with semi-axes `axes`.
 MaskVolume ellipsoid_mask(std::array<std::int64_t, 3> dims, const Eigen::Matrix4d& affine, const Vec3& centre,
                           const Vec3& axes, std::int32_t label = 1) {
@@ -228,7 +215,7 @@ TEST(MarchingCubes, SphereOnAnisotropicGridHasAnalyticVolumeAndCentroid) {
   expect_closed_sphere_topology(m);
   const double analytic = 4.0 / 3.0 * std::numbers::pi * r * r * r;
   EXPECT_NEAR(medmesh::signed_volume(m) / analytic, 1.0, 0.01);
-  EXPECT_LT((area_centroid(m) - centre).norm(), 0.05);
+  EXPECT_LT((medmesh::test::solid_centroid(m) - centre).norm(), 0.05);
   // A binary-mask surface is stair-stepped: more area than the sphere (about 9 % for MC).
   EXPECT_GT(medmesh::surface_area(m), 4 * std::numbers::pi * r * r * 1.02);
   EXPECT_EQ(m.frame, medmesh::WorldFrame::RAS);
@@ -253,7 +240,7 @@ TEST(MarchingCubes, EllipsoidOnFlippedAndObliqueGridsStaysOutward) {
     SCOPED_TRACE(c.name);
     expect_closed_sphere_topology(m);
     EXPECT_NEAR(medmesh::signed_volume(m) / analytic, 1.0, 0.01);
-    EXPECT_LT((area_centroid(m) - centre).norm(), 0.05);
+    EXPECT_LT((medmesh::test::solid_centroid(m) - centre).norm(), 0.05);
   }
 }
 
