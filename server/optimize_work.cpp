@@ -203,7 +203,10 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
   h.emplace("X-Medmesh-Slice-Direction-Estimated", first.slice_direction_estimated ? "true" : "false");
   if (request.input.volume && (labelled || request.label)) {
     std::string list;
-    for (std::size_t i = 0; i < labels.size(); ++i) list += (i ? "," : "") + std::to_string(labels[i]);
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      if (i) list += ',';
+      list += std::to_string(labels[i]);
+    }
     h.emplace("X-Medmesh-Labels", list);
   }
   std::string timing;

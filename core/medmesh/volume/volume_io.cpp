@@ -62,7 +62,10 @@ const MaskVolume& LabelLayers::layer_of(std::int32_t label) const {
     if (std::find(layer.labels.begin(), layer.labels.end(), label) != layer.labels.end()) return layer;
   const std::vector<std::int32_t> present = present_labels();
   std::string list;
-  for (std::size_t i = 0; i < present.size() && i < 20; ++i) list += (i ? "," : "") + std::to_string(present[i]);
+  for (std::size_t i = 0; i < present.size() && i < 20; ++i) {
+    if (i) list += ',';  // not `(i ? "," : "") + ...`: GCC 12 warns falsely about that (-Wrestrict)
+    list += std::to_string(present[i]);
+  }
   throw Error(ErrorKind::Unusable, "label " + std::to_string(label) + " is absent from the mask; present labels: " +
                                        (list.empty() ? "none" : list));
 }
