@@ -185,6 +185,24 @@ TEST(IoWrite, CommentsLandInTheHeader) {
   EXPECT_EQ(std::string(obj.begin(), obj.begin() + 12), "# frame RAS ");
 }
 
+// 3D Slicer takes the coordinate system from a SPACE= marker in the header (LPS when absent).
+TEST(IoWrite, KnownFrameIsMarkedForSlicer) {
+  MeshWriteOptions o;
+  o.comment = "source=test";
+  Mesh mesh = test::icosphere(1.0, 1);
+  mesh.frame = WorldFrame::LPS;
+  const auto stl = write_mesh(mesh, MeshFormat::Stl, o);
+  EXPECT_EQ(std::string(stl.begin(), stl.begin() + 30), "medmesh: SPACE=LPS source=test");
+  mesh.frame = WorldFrame::RAS;
+  const auto obj = write_mesh(mesh, MeshFormat::Obj);
+  EXPECT_EQ(std::string(obj.begin(), obj.begin() + 12), "# SPACE=RAS\n");
+  const auto ply = write_mesh(mesh, MeshFormat::Ply);
+  EXPECT_NE(std::string(ply.begin(), ply.begin() + 200).find("comment SPACE=RAS\n"), std::string::npos);
+  mesh.frame = WorldFrame::Unknown;
+  const auto unmarked = write_mesh(mesh, MeshFormat::Obj);
+  EXPECT_EQ(std::string(unmarked.begin(), unmarked.end()).find("SPACE="), std::string::npos);
+}
+
 TEST(IoConcurrency, ParallelReadsAndWritesAgree) {
   // ASan's allocator is not fork-safe while other threads allocate: a forked decode can then hang
   // until the sandbox's wall-clock kill. Concurrent sandboxed reads run in non-ASan builds only.

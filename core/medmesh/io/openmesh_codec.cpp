@@ -138,7 +138,11 @@ std::vector<std::uint8_t> encode_openmesh(const Mesh& mesh, MeshFormat format,
   }
   const std::string s = std::move(out).str();
   std::vector<std::uint8_t> bytes(s.begin(), s.end());
+  // 3D Slicer reads the coordinate system from a SPACE=LPS / SPACE=RAS marker in the header of
+  // STL, OBJ and PLY files (and assumes LPS without one).
   std::string comment = options.comment;
+  if (mesh.frame != WorldFrame::Unknown)
+    comment = "SPACE=" + std::string(to_string(mesh.frame)) + (comment.empty() ? "" : " " + comment);
   for (char& c : comment)
     if (c == '\n' || c == '\r') c = ' ';
   if (format == MeshFormat::Stl && binary && bytes.size() >= 84) {
