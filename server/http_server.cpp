@@ -360,7 +360,9 @@ struct HttpServer::Impl {
       problem(res, req, make_problem(status, status == 413 ? "the body exceeds the size limit" : "request rejected"));
       return httplib::Server::HandlerResponse::Handled;
     }));
-    server.set_logger([this](const httplib::Request& req, const httplib::Response& res) { log_request(req, res); });
+    // Metrics and the access log are written just before the response goes out (httplib's logger runs
+    // after it is sent, so a client could read /metrics without the request it had just been answered).
+    server.set_post_routing_handler([this](const httplib::Request& req, httplib::Response& res) { log_request(req, res); });
     const auto plain = [this](const httplib::Request& req, httplib::Response& res) { handle_plain(req, res); };
     server.Get(".*", plain);
     server.Delete(".*", plain);
