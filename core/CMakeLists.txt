@@ -18,7 +18,7 @@ function(medmesh_module name dir)
   set_target_properties(medmesh_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endfunction()
 
-medmesh_module(base "." PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json Threads::Threads)
+medmesh_module(base "." PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json Threads::Threads PRIVATE OpenSSL::Crypto)
 target_compile_definitions(medmesh_base PUBLIC MEDMESH_VERSION="${PROJECT_VERSION}")
 medmesh_module(topology topology PUBLIC medmesh_base PRIVATE OpenMeshCore OpenMeshTools)  # decimate.cpp
 medmesh_module(io io PUBLIC medmesh_topology PRIVATE OpenMeshCore draco::draco)

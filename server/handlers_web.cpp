@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include <openssl/evp.h>
+#include "medmesh/byte_encoding.hpp"
 
 #include "problem.hpp"
 #include "service.hpp"
@@ -115,14 +115,6 @@ void serve_under(const fs::path& base, const HttpRequest& request, HttpResponse&
   send_file(request, response, *body, type);
 }
 
-std::string base64(std::string_view bytes) {
-  std::string out(4 * ((bytes.size() + 2) / 3) + 1, '\0');
-  const int n = EVP_EncodeBlock(reinterpret_cast<unsigned char*>(out.data()),
-                                reinterpret_cast<const unsigned char*>(bytes.data()), static_cast<int>(bytes.size()));
-  out.resize(static_cast<std::size_t>(n));
-  return out;
-}
-
 // 'sha256-…' of the text of the page's inline <script type="importmap"> (browsers refuse external
 // import maps, so script-src must name this one inline script), or "" when the page has none.
 std::string import_map_hash(const std::string& html) {
@@ -132,7 +124,7 @@ std::string import_map_hash(const std::string& html) {
   const auto body = start + open.size();
   const auto end = html.find("</script>", body);
   if (end == std::string::npos) return "";
-  return "'sha256-" + base64(sha256(std::string_view(html).substr(body, end - body))) + "'";
+  return "'sha256-" + to_base64(sha256_digest(std::string_view(html).substr(body, end - body))) + "'";
 }
 
 // The minimum ecosystem-notes §6 verified for three's DRACOLoader: WebAssembly compilation

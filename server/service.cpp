@@ -2,7 +2,7 @@
 // compute on a worker), admission with 503 + Retry-After, and result responses.
 #include "service.hpp"
 
-#include <openssl/evp.h>
+#include "medmesh/byte_encoding.hpp"
 
 #include "optimize_work.hpp"
 #include "problem.hpp"
@@ -62,23 +62,11 @@ bool admit(Service& service, const std::shared_ptr<Job>& job, const HttpRequest&
   return false;
 }
 
-std::string sha256(std::string_view bytes) {
-  std::string digest(EVP_MAX_MD_SIZE, '\0');
-  unsigned int length = 0;
-  EVP_Digest(bytes.data(), bytes.size(), reinterpret_cast<unsigned char*>(digest.data()), &length, EVP_sha256(), nullptr);
-  digest.resize(length);
-  return digest;
-}
-
 std::string etag(std::string_view bytes) {
-  static constexpr char hex[] = "0123456789abcdef";
-  const std::string d = sha256(bytes);
-  std::string tag = "\"";
-  for (std::size_t i = 0; i < 16; ++i) {
-    tag += hex[static_cast<unsigned char>(d[i]) >> 4];
-    tag += hex[static_cast<unsigned char>(d[i]) & 15];
-  }
-  return tag + '"';
+  std::string tag(1, '"');  // appends: `"\"" + std::string` trips GCC 12's false -Wrestrict at -O3
+  tag += to_hex(sha256_digest(bytes).substr(0, 16));
+  tag += '"';
+  return tag;
 }
 
 // Cache-Control: private, no-store comes with every /v1/ response (http_server.cpp); the ETag lets a

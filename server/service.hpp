@@ -42,8 +42,6 @@ void register_web_routes(Router& router, Service& service);
 std::shared_ptr<Job> make_optimize_job(const HttpRequest& request, Service& service, std::string id);
 // Admits a job into the pool; false with `response` filled (503 + Retry-After) when refused.
 bool admit(Service& service, const std::shared_ptr<Job>& job, const HttpRequest& request, HttpResponse& response);
-// Raw 32-byte SHA-256 (ETags, the CSP hash of the viewer's import map).
-std::string sha256(std::string_view bytes);
 // A strong ETag: the first 128 bits of the SHA-256, quoted hex.
 std::string etag(std::string_view bytes);
 // Copies a finished job's result (body and provenance headers) into a response.

@@ -1,5 +1,8 @@
 #include "medmesh/cascade/cascade_model.hpp"
 #include "medmesh/resource_path.hpp"
+#include "medmesh/byte_encoding.hpp"
+
+#include <openssl/evp.h>
 
 #include <unistd.h>
 
@@ -10,8 +13,6 @@
 #include <fstream>
 #include <sstream>
 
-#include <openssl/evp.h>
-#include <openssl/sha.h>
 
 #include "medmesh/error.hpp"
 
@@ -31,11 +32,7 @@ json encode_matrix(const Eigen::MatrixXd& m) {
   for (Eigen::Index r = 0; r < m.rows(); ++r)
     for (Eigen::Index c = 0; c < m.cols(); ++c)
       values[static_cast<std::size_t>(r * m.cols() + c)] = static_cast<float>(m(r, c));
-  const auto bytes = values.size() * sizeof(float);
-  std::string text(4 * ((bytes + 2) / 3), '\0');
-  const int written = EVP_EncodeBlock(reinterpret_cast<unsigned char*>(text.data()),
-                                      reinterpret_cast<const unsigned char*>(values.data()), static_cast<int>(bytes));
-  text.resize(static_cast<std::size_t>(written));
+  const std::string text = to_base64({reinterpret_cast<const char*>(values.data()), values.size() * sizeof(float)});
   return {{"rows", m.rows()}, {"cols", m.cols()}, {"float32_base64", text}};
 }
 
@@ -200,18 +197,7 @@ regression::NormalRegressor regressor_from_json(const json& j, int dims, const s
   return r;
 }
 
-std::string sha256_hex(const std::string& text) {
-  std::array<unsigned char, SHA256_DIGEST_LENGTH> digest{};
-  unsigned int length = 0;
-  EVP_Digest(text.data(), text.size(), digest.data(), &length, EVP_sha256(), nullptr);
-  static constexpr char hex[] = "0123456789abcdef";
-  std::string out;
-  for (unsigned int i = 0; i < length; ++i) {
-    out += hex[digest[i] >> 4];
-    out += hex[digest[i] & 15];
-  }
-  return "sha256:" + out;
-}
+std::string sha256_hex(const std::string& text) { return "sha256:" + to_hex(sha256_digest(text)); }
 
 json model_body(const CascadeModel& model) {
   json stages = json::array();
