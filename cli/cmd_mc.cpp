@@ -25,6 +25,8 @@ struct McArgs {
   bool all = false;
   std::string interpolate = "none";
   std::optional<double> interp_spacing;
+  double clamp_slices = 1.0;
+  bool dome_caps = false;
   std::string smooth;
   std::string frame;
   std::string slice_direction;
@@ -53,10 +55,14 @@ void run(const McArgs& args) {
   std::vector<std::int32_t> vertex_labels;
   medmesh::Mesh mesh = medmesh::layered_surface(
       layers, args.label, [&](const medmesh::MaskVolume& layer, std::optional<std::int32_t> label) {
-        if (args.interpolate == "sdf") {
+        if (args.interpolate != "none") {
           medmesh::ShapeInterpolationParams p;
           p.label = label;
           p.target_spacing_mm = args.interp_spacing;
+          p.interpolation = args.interpolate == "pchip" ? medmesh::SliceInterpolation::Pchip
+                                                        : medmesh::SliceInterpolation::Linear;
+          p.clamp_slices = args.clamp_slices;
+          p.dome_caps = args.dome_caps;
           medmesh::Mesh m = medmesh::shape_interpolated_surface(layer, p);
           if (direction) m.slice_direction = direction;
           return m;
@@ -132,8 +138,14 @@ const medmesh::cli::CommandRegistration registration{
       app.add_flag("--all", args->all, "extract all non-zero voxels (default; a DICOM SEG: every segment)")
           ->excludes(label);
       app.add_option("--interpolate", args->interpolate,
-                     "none: MC of the mask; sdf: shape-based slice interpolation (Raya & Udupa 1990) then MC")
-          ->check(CLI::IsMember({"none", "sdf"}));
+                     "none: MC of the mask; sdf: shape-based slice interpolation (Raya & Udupa 1990), linear "
+                     "between slices, then MC; pchip: the same with a monotone cubic over four slices")
+          ->check(CLI::IsMember({"none", "sdf", "pchip"}));
+      app.add_option("--clamp-slices", args->clamp_slices,
+                     "clamp of the slice distance maps, in slice spacings (default 1)")
+          ->check(CLI::PositiveNumber);
+      app.add_flag("--dome-caps", args->dome_caps,
+                   "empty slices next to the object continue the last contour's distance (domed caps)");
       app.add_option("--interp-spacing", args->interp_spacing,
                      "slice spacing (mm) of the interpolated grid; default: the in-plane spacing")
           ->check(CLI::PositiveNumber);

@@ -226,7 +226,7 @@ paths:
           $ref: '#/components/responses/Problem'
         '422':
           $ref: '#/components/responses/Problem'
-        '499':
+        '410':
           $ref: '#/components/responses/Problem'
         '500':
           $ref: '#/components/responses/Problem'

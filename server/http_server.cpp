@@ -60,6 +60,16 @@ bool constant_time_equal(const std::string& a, const std::string& b) {
 
 constexpr std::size_t kMaxBodylessBytes = 64 * 1024;  // bodies on GET/DELETE are ignored, never large
 
+bool parse_content_length(const std::string& text, std::uint64_t& out) {
+  if (text.empty() || text.size() > 19) return false;  // 19 digits always fit 64 bits
+  out = 0;
+  for (const char c : text) {
+    if (c < '0' || c > '9') return false;
+    out = out * 10 + static_cast<std::uint64_t>(c - '0');
+  }
+  return true;
+}
+
 }  // namespace
 
 struct HttpServer::Impl {
@@ -112,6 +122,14 @@ struct HttpServer::Impl {
   // The checks shared by the expect-100 handler and pre-routing. Returns a problem to answer with.
   std::optional<Problem> admission_checks(const httplib::Request& req, const Router::Match& match) const {
     const bool is_options = req.method == "OPTIONS";
+    // The token guards the whole API space, so that without it not even the routes and their
+    // methods can be listed by probing for 404s and 405s.
+    const bool needs_token = match.route ? match.route->protected_by_token : req.path.rfind("/v1/", 0) == 0;
+    if (!is_options && needs_token && !service.config.token.empty()) {
+      const std::string auth = req.get_header_value("Authorization");
+      if (auth.rfind("Bearer ", 0) != 0 || !constant_time_equal(auth.substr(7), service.config.token))
+        return make_problem(401, "this service needs 'Authorization: Bearer <token>'");
+    }
     if (!match.route && !(is_options && !match.allowed.empty())) {
       if (match.allowed.empty()) return make_problem(404, "no resource at this path; see GET /openapi.yaml");
       std::string allow;
@@ -121,18 +139,17 @@ struct HttpServer::Impl {
       return p;
     }
     if (is_options) return std::nullopt;
-    if (match.route->protected_by_token && !service.config.token.empty()) {
-      const std::string auth = req.get_header_value("Authorization");
-      if (auth.rfind("Bearer ", 0) != 0 || !constant_time_equal(auth.substr(7), service.config.token))
-        return make_problem(401, "this service needs 'Authorization: Bearer <token>'");
-    }
     if (req.has_header("Transfer-Encoding"))
       return make_problem(411, "chunked request bodies are not accepted; send a Content-Length");
     if (req.has_header("Content-Encoding"))
       return make_problem(415, "Content-Encoding is not accepted; upload .nii.gz as application/gzip");
-    const std::uint64_t length = req.has_header("Content-Length")
-                                     ? std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10)
-                                     : 0;
+    // Exactly one Content-Length of decimal digits (RFC 9110 §8.6): two values are request
+    // smuggling behind a proxy that reads the other one; "-1" or "abc" are not lengths.
+    const std::size_t length_headers = req.get_header_value_count("Content-Length");
+    if (length_headers > 1) return make_problem(400, "more than one Content-Length header; send exactly one");
+    std::uint64_t length = 0;
+    if (length_headers == 1 && !parse_content_length(req.get_header_value("Content-Length"), length))
+      return make_problem(400, "Content-Length must be a decimal number of bytes below 2^64");
     if (!match.route->reads_body) {
       if (length > kMaxBodylessBytes) return make_problem(413, "this request takes no body");
       return std::nullopt;

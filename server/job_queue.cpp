@@ -26,7 +26,7 @@ Job::Job(std::string id, std::string request_id, Clock::time_point deadline, Wor
 
 bool Job::start() {
   if (cancel_requested_) {
-    finish(JobState::Cancelled, nullptr, make_problem(499, "job cancelled before it started"));
+    finish(JobState::Cancelled, nullptr, make_problem(410, "job cancelled before it started"));
     return false;
   }
   if (Clock::now() >= deadline_) {
@@ -52,7 +52,7 @@ void Job::run() {
     finish(JobState::Succeeded, std::move(result), std::nullopt);
   } catch (const Error& e) {
     if (e.kind() == ErrorKind::Cancelled && cancel_requested_)
-      finish(JobState::Cancelled, nullptr, make_problem(499, "job cancelled: " + std::string(e.what())));
+      finish(JobState::Cancelled, nullptr, make_problem(410, "job cancelled: " + std::string(e.what())));
     else if (e.kind() == ErrorKind::Cancelled || Clock::now() >= deadline_)
       finish(JobState::Failed, nullptr, make_problem(504, "deadline exceeded: " + std::string(e.what())));
     else
@@ -65,7 +65,7 @@ void Job::run() {
 }
 
 void Job::finish_unrun(const Problem& why) {
-  finish(why.status == 499 ? JobState::Cancelled : JobState::Failed, nullptr, why);
+  finish(why.status == 410 ? JobState::Cancelled : JobState::Failed, nullptr, why);
 }
 
 void Job::finish(JobState state, std::shared_ptr<const JobResult> result, std::optional<Problem> error) {

@@ -76,10 +76,14 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
   std::vector<cascade::OptimizeReport> reports;
   double detection = 0, cascade_s = 0, surface_s = 0;
   bool labelled = false;  // one surface per label, labelled per vertex
+  // Decoders of untrusted bytes run in a memory-capped child; under AddressSanitizer (no cap,
+  // fork-unsafe allocator) in process.
+  DecodeOptions decode;
+  decode.sandboxed = sandbox_caps_memory();
   progress.report("decode", 0.0);
   if (request.input.volume) {
-    const io::LabelLayers layers =
-        clock.time("decode", [&] { return io::read_volume_layers(bytes, request.input.volume_format, limits); });
+    const io::LabelLayers layers = clock.time(
+        "decode", [&] { return io::read_volume_layers(bytes, request.input.volume_format, limits, decode); });
     if (layers.layers.front().num_voxels() * layers.layers.size() > limits.max_voxels)
       throw Error(ErrorKind::TooLarge, "mask volume over the voxel limit");
     const std::vector<std::int32_t> present = layers.present_labels();
@@ -109,10 +113,6 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
       reports.push_back(report);
     }
   } else {
-    // Mesh decoders run in a memory-capped child; under AddressSanitizer (no cap, fork-unsafe
-    // allocator) in process.
-    io::DecodeOptions decode;
-    decode.sandboxed = io::sandbox_caps_memory();
     Mesh mesh = clock.time("decode", [&] { return io::read_mesh(bytes, request.input.mesh_format, limits, decode); });
     progress.report("clean", 0.0);
     clock.time("clean", [&] { return clean_mesh(mesh); });

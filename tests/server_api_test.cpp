@@ -295,6 +295,39 @@ TEST_F(ServerApi, DecoderBombIsContained) {
   EXPECT_EQ(server_->client().Get("/healthz")->status, 200);
 }
 
+// Reliability finding 8: lengths that are not one decimal number are refused before the body
+// (two different values were accepted, first wins: request smuggling behind a proxy taking the last).
+TEST_F(ServerApi, ContentLengthMustBeOneDecimalNumber) {
+  const std::string head = "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: application/x-ply\r\n";
+  for (const std::string lengths : {"Content-Length: 3\r\nContent-Length: 5\r\n", "Content-Length: -1\r\n",
+                                    "Content-Length: abc\r\n", "Content-Length: 99999999999999999999999\r\n",
+                                    "Content-Length: +3\r\n"}) {
+    const RawResponse r = raw_exchange(server_->port(), head + lengths + "Connection: close\r\n\r\nply");
+    EXPECT_EQ(r.status, 400) << lengths << r.head;
+    EXPECT_NE(r.body.find("Content-Length"), std::string::npos) << r.body;
+  }
+  EXPECT_EQ(server_->client().Get("/healthz")->status, 200);
+}
+
+// Reliability findings 1 and 2: a 1.2 KB ASCII NRRD with a 1000-byte token aborted the whole
+// service (teem's stack buffer); a header with CR-only line ends named a local file to mesh.
+// Both are refused with a problem naming the field, and the service answers the next request.
+TEST_F(ServerApi, HostileNrrdHeadersAreRefusedAndTheServiceStaysUp) {
+  const std::string fields = "type: unsigned char\rdimension: 3\rsizes: 4 4 4\r";
+  const auto ascii = post("/v1/optimize", "NRRD0004\n" + std::string("type: uchar\ndimension: 3\nsizes: 4 4 4\n") +
+                                              "encoding: ascii\n\n" + std::string(1000, '7') + "\n",
+                          "application/x-nrrd");
+  expect_problem(ascii, 415, "/v1/optimize", "POST");
+  EXPECT_NE(ascii->body.find("encoding"), std::string::npos) << ascii->body;
+  const auto file = post("/v1/optimize?labels=all", "NRRD0004\r" + fields + "data file: /etc/hostname\rencoding: raw\r\r",
+                         "application/x-nrrd");
+  expect_problem(file, 415, "/v1/optimize", "POST");
+  EXPECT_NE(file->body.find("detached"), std::string::npos) << file->body;
+  EXPECT_EQ(file->body.find("/etc/hostname"), std::string::npos) << "the problem must not echo the path";
+  EXPECT_EQ(server_->client().Get("/healthz")->status, 200);
+  EXPECT_EQ(post("/v1/optimize", nifti_bytes(sphere_mask(8.0)), "application/x-nifti")->status, 200);
+}
+
 TEST_F(ServerApi, OperationsEndpoints) {
   auto c = server_->client();
   const auto health = c.Get("/healthz");
@@ -367,6 +400,10 @@ TEST(ServerStart, TokenIsRequiredOnV1) {
   EXPECT_EQ(c.Get("/v1/models", {{"Authorization", "Bearer wrong"}})->status, 401);
   EXPECT_EQ(c.Get("/v1/models", {{"Authorization", "Bearer s3cret"}})->status, 200);
   EXPECT_EQ(c.Get("/healthz")->status, 200);  // probes carry no token
+  // Without the token the API's shape stays hidden: no 404/405 tells which routes and methods exist.
+  EXPECT_EQ(c.Put("/v1/models", "x", "text/plain")->status, 401);
+  EXPECT_EQ(c.Get("/v1/no-such-thing")->status, 401);
+  EXPECT_EQ(c.Put("/v1/models", {{"Authorization", "Bearer s3cret"}}, "x", "text/plain")->status, 405);
 }
 
 TEST(ServerStart, FailsFastWithoutAValidModel) {

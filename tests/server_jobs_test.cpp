@@ -100,7 +100,7 @@ TEST_F(ServerJobs, CancelRunningAndQueued) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);  // next stage boundary
   EXPECT_EQ(poll(*server_, queued, finished, 10)["state"], "cancelled");
   const auto result = server_->client().Get(("/v1/jobs/" + running + "/result").c_str());
-  EXPECT_EQ(result->status, 499);
+  EXPECT_EQ(result->status, 410);  // was 499, not a standard status
   contract_->check("GET", "/v1/jobs/{id}/result", result);
   // The worker is free again.
   const std::string next = json::parse(submit(as_string(io::write_mesh(staircase_sphere(6.0), io::MeshFormat::Ply)))->body)["id"];

@@ -190,7 +190,7 @@ TEST(NiftiIo, RefusesLyingTruncatedOversizedAndGarbageInput) {
 
 TEST(NiftiIo, GzipBombIsRefusedBeforeInflating) {
   // 256^3 zeros compress to a few kB; a 1 MiB decompression cap must refuse it from the header,
-  // and a header claiming a small image inflates no further than that image.
+  // and a header claiming a small image inflates no further than that image plus one byte.
   MaskVolume v;
   v.dims = {256, 256, 256};
   v.labels.assign(v.num_voxels(), 0);
@@ -207,9 +207,10 @@ TEST(NiftiIo, GzipBombIsRefusedBeforeInflating) {
   const auto small_path = medmesh::test::temp_dir() / "small.nii";
   medmesh::io::write_nifti_file(small, small_path);
   std::vector<std::uint8_t> padded = file_bytes(small_path);
+  EXPECT_EQ(medmesh::io::read_volume(gzip(padded), std::nullopt, limits).labels, small.labels);
   padded.resize(padded.size() + (64u << 20), 0);  // 64 MiB of trailing zeros after the data
-  const MaskVolume r = medmesh::io::read_volume(gzip(padded), std::nullopt, limits);
-  EXPECT_EQ(r.labels, small.labels);
+  // Refused at the first inflated byte past the image (finding: junk after any input was accepted).
+  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(gzip(padded), std::nullopt, limits); }), ErrorKind::InvalidInput);
 }
 
 std::vector<std::uint8_t> nrrd_bytes(const std::string& header, std::span<const std::uint8_t> data) {
@@ -304,6 +305,178 @@ TEST(NrrdIo, RefusesLyingTruncatedDetachedAndUnknownSpaces) {
   std::vector<std::uint8_t> bad(gz.begin(), gz.end());
   bad[bad.size() - 20] = 'Z';  // corrupt the header keys
   EXPECT_NE(kind_of([&] { medmesh::io::read_volume(bad, std::nullopt); }), ErrorKind::Internal);
+}
+
+}  // namespace
+
+namespace {
+
+// Regression tests of the reliability campaign's findings on volume input (each failed before:
+// a remote abort, a local file read, silent corruption, patient data left on disk, lax magic).
+const std::string kNrrdFields = "type: unsigned char\ndimension: 3\nspace: left-posterior-superior\nsizes: 4 4 4\n"
+                                "space directions: (1,0,0) (0,1,0) (0,0,1)\n";
+
+std::string with_line_ends(std::string text, const std::string& eol) {
+  std::string out;
+  for (const char c : text) out += c == '\n' ? eol : std::string(1, c);
+  return out;
+}
+
+TEST(VolumeHardening, NrrdAsciiEncodingIsRefusedBeforeTeemScansIt) {
+  // teem 1.11's ASCII reader scans each token into a fixed stack buffer: a 2000-byte token
+  // aborted the process. Text encodings are refused from the header.
+  const std::string token(2000, '1');
+  for (const std::string encoding : {"ascii", "text", "txt", "hex", "bzip2"}) {
+    SCOPED_TRACE(encoding);
+    const std::string header = "NRRD0004\n" + kNrrdFields + "encoding: " + encoding + "\n\n";
+    const std::vector<std::uint8_t> data(token.begin(), token.end());
+    EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(nrrd_bytes(header, data), std::nullopt); }),
+              ErrorKind::UnsupportedFormat);
+  }
+}
+
+TEST(VolumeHardening, NrrdDataFileIsRefusedWhateverTheLineEnds) {
+  const std::vector<std::uint8_t> voxels(64, 1);
+  for (const std::string eol : {"\n", "\r\n", "\r"}) {
+    SCOPED_TRACE(eol == "\r" ? "CR" : eol == "\n" ? "LF" : "CRLF");
+    const std::string good = with_line_ends("NRRD0004\n" + kNrrdFields + "encoding: raw\n\n", eol);
+    EXPECT_EQ(medmesh::io::read_volume(nrrd_bytes(good, voxels), std::nullopt).labels.size(), 64u);
+    for (const std::string field : {"data file: /etc/passwd", "datafile: /etc/passwd", "DATA  FILE : /etc/hostname",
+                                    "byte skip: 12", "line skip: 1"}) {
+      SCOPED_TRACE(field);
+      const std::string header = with_line_ends("NRRD0004\n" + kNrrdFields + field + "\nencoding: raw\n\n", eol);
+      EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(nrrd_bytes(header, {}), std::nullopt); }),
+                ErrorKind::UnsupportedFormat);
+    }
+  }
+}
+
+TEST(VolumeHardening, CorruptGzipAndTrailingBytesAreRefused) {
+  std::vector<std::uint8_t> voxels(64);
+  for (std::size_t n = 0; n < voxels.size(); ++n) voxels[n] = static_cast<std::uint8_t>(n % 2);
+  const std::string header = "NRRD0004\n" + kNrrdFields + "encoding: gzip\n\n";
+  const std::vector<std::uint8_t> z = gzip(voxels);
+  EXPECT_EQ(medmesh::io::read_volume(nrrd_bytes(header, z), std::nullopt).labels,
+            std::vector<std::int32_t>(voxels.begin(), voxels.end()));
+  std::vector<std::uint8_t> crc = z;
+  crc[crc.size() - 6] ^= 0x01;  // inside the CRC-32 of the gzip trailer
+  std::vector<std::uint8_t> flipped = z;
+  flipped[z.size() / 2] ^= 0x10;  // inside the deflate data
+  std::vector<std::uint8_t> dropped(z.begin(), z.end() - 1);
+  std::vector<std::uint8_t> junk = z;
+  junk.push_back('x');
+  for (const std::vector<std::uint8_t>* bad : {&crc, &flipped, &dropped, &junk})
+    EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(nrrd_bytes(header, *bad), std::nullopt); }),
+              ErrorKind::InvalidInput);
+  std::vector<std::uint8_t> raw_junk = voxels;
+  raw_junk.push_back(0);
+  EXPECT_EQ(kind_of([&] {
+              medmesh::io::read_volume(nrrd_bytes("NRRD0004\n" + kNrrdFields + "encoding: raw\n\n", raw_junk),
+                                       std::nullopt);
+            }),
+            ErrorKind::InvalidInput);
+
+  const MaskVolume v = test_volume(1);
+  const auto path = medmesh::test::temp_dir() / "junk.nii";
+  medmesh::io::write_nifti_file(v, path);
+  std::vector<std::uint8_t> nii = file_bytes(path);
+  nii.push_back(7);
+  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(nii, std::nullopt); }), ErrorKind::InvalidInput);
+  nii.pop_back();
+  std::vector<std::uint8_t> niigz = gzip(nii);
+  niigz[niigz.size() - 6] ^= 0x01;
+  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(niigz, std::nullopt); }), ErrorKind::InvalidInput);
+}
+
+TEST(VolumeHardening, NiftiMagicMustBeASingleFileImage) {
+  const MaskVolume v = test_volume(1);
+  const auto path = medmesh::test::temp_dir() / "magic.nii";
+  medmesh::io::write_nifti_file(v, path);
+  const std::vector<std::uint8_t> good = file_bytes(path);
+  for (const char* magic : {"XXXX", "ni1", "n+1"}) {
+    std::vector<std::uint8_t> bytes = good;
+    std::memcpy(bytes.data() + 344, magic, 4);
+    const ErrorKind want = std::string(magic) == "n+1" ? ErrorKind::Internal  // no error: it reads
+                           : std::string(magic) == "ni1" ? ErrorKind::UnsupportedFormat
+                                                         : ErrorKind::InvalidInput;
+    EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(bytes, medmesh::io::VolumeFormat::Nifti); }), want) << magic;
+  }
+}
+
+TEST(VolumeHardening, NiftiIsDecodedWithoutTemporaryFiles) {
+  // The decompressed upload used to go to $TMPDIR/medmesh-volume-*/upload.nii, which a SIGKILL
+  // left behind. With TMPDIR pointing nowhere, reading must still work.
+  const MaskVolume v = test_volume(3);
+  const auto path = medmesh::test::temp_dir() / "notmp.nii.gz";
+  medmesh::io::write_nifti_file(v, path);
+  const std::vector<std::uint8_t> bytes = file_bytes(path);
+  const char* old = std::getenv("TMPDIR");
+  const std::string saved = old ? old : "";
+  setenv("TMPDIR", "/nonexistent/medmesh-no-tmp", 1);
+  for (const bool sandboxed : {false, true}) {
+    medmesh::DecodeOptions options;
+    options.sandboxed = sandboxed;
+    EXPECT_EQ(medmesh::io::read_volume(bytes, std::nullopt, {}, options).labels, v.labels) << sandboxed;
+  }
+  if (old) setenv("TMPDIR", saved.c_str(), 1);
+  else unsetenv("TMPDIR");
+}
+
+// A NIfTI-1 file in big-endian byte order (as written on SPARC/PowerPC): every numeric header
+// field of the 348-byte header and the int16 voxels swapped.
+std::vector<std::uint8_t> big_endian_nifti1(std::vector<std::uint8_t> le) {
+  const auto swap = [&](std::size_t offset, std::size_t size, std::size_t count) {
+    for (std::size_t n = 0; n < count; ++n) std::reverse(le.begin() + offset + n * size, le.begin() + offset + (n + 1) * size);
+  };
+  swap(0, 4, 1);     // sizeof_hdr
+  swap(32, 4, 1);    // extents
+  swap(36, 2, 1);    // session_error
+  swap(40, 2, 8);    // dim
+  swap(56, 4, 3);    // intent_p1..3
+  swap(68, 2, 4);    // intent_code, datatype, bitpix, slice_start
+  swap(76, 4, 11);   // pixdim[8], vox_offset, scl_slope, scl_inter
+  swap(120, 2, 1);   // slice_end
+  swap(124, 4, 6);   // cal_max, cal_min, slice_duration, toffset, glmax, glmin
+  swap(252, 2, 2);   // qform_code, sform_code
+  swap(256, 4, 18);  // quatern_b..d, qoffset_x..z, srow_x/y/z
+  std::int16_t datatype;
+  std::memcpy(&datatype, le.data() + 70, 2);
+  std::reverse(reinterpret_cast<std::uint8_t*>(&datatype), reinterpret_cast<std::uint8_t*>(&datatype) + 2);
+  EXPECT_EQ(datatype, 4) << "the fixture must be int16";
+  swap(352, 2, (le.size() - 352) / 2);
+  return le;
+}
+
+TEST(VolumeHardening, BigEndianNiftiReadsLikeLittleEndian) {
+  const MaskVolume v = test_volume(300);  // int16 labels
+  const auto path = medmesh::test::temp_dir() / "le.nii";
+  medmesh::io::write_nifti_file(v, path);
+  const std::vector<std::uint8_t> le = file_bytes(path);
+  const MaskVolume a = medmesh::io::read_volume(le, std::nullopt);
+  const MaskVolume b = medmesh::io::read_volume(big_endian_nifti1(le), std::nullopt);
+  EXPECT_EQ(b.labels, v.labels);
+  EXPECT_EQ(b.dims, v.dims);
+  EXPECT_LT((b.voxel_to_world - a.voxel_to_world).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(VolumeHardening, SandboxedAndInProcessDecodesAgree) {
+  const MaskVolume v = test_volume(5);
+  const auto path = medmesh::test::temp_dir() / "agree.nii";
+  medmesh::io::write_nifti_file(v, path);
+  const std::vector<std::uint8_t> bytes = file_bytes(path);
+  medmesh::DecodeOptions in_process;
+  in_process.sandboxed = false;
+  const MaskVolume a = medmesh::io::read_volume(bytes, std::nullopt, {}, in_process);
+  const MaskVolume b = medmesh::io::read_volume(bytes, std::nullopt);
+  EXPECT_EQ(a.labels, b.labels);
+  EXPECT_EQ(a.dims, b.dims);
+  EXPECT_EQ(a.voxel_to_world, b.voxel_to_world);
+  EXPECT_EQ(a.frame, b.frame);
+  EXPECT_EQ(a.source_type, b.source_type);
+  // A decoder error crosses the sandbox with its kind.
+  std::vector<std::uint8_t> bad = bytes;
+  std::memcpy(bad.data() + 344, "XXXX", 4);
+  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(bad, medmesh::io::VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 #pragma once
 // One exception type for every failure core/ reports to a caller. The kind maps onto the
-// service's HTTP status (400/413/415/422/499/500) and the CLI's exit line.
+// service's HTTP status (400/413/415/422/500; Cancelled is 504, or 410 for a cancelled job) and the CLI's exit line.
 #include <stdexcept>
 #include <string>
 

@@ -11,6 +11,7 @@
 
 #include "medmesh/limits.hpp"
 #include "medmesh/mesh.hpp"
+#include "medmesh/sandbox.hpp"
 
 namespace medmesh::io {
 
@@ -34,11 +35,7 @@ struct MeshWriteOptions {
   std::vector<std::int32_t> vertex_labels;
 };
 
-struct DecodeOptions {
-  // Decode in a forked child under RLIMIT_AS/RLIMIT_CPU and a wall-clock timeout (see
-  // sandboxed_decode.hpp). Off only where the caller is itself the sandbox (in-process fuzzing).
-  bool sandboxed = true;
-};
+using medmesh::DecodeOptions;  // medmesh/sandbox.hpp
 
 // Decodes bytes; `format` nullopt means sniff. Throws Error (InvalidInput, TooLarge,
 // UnsupportedFormat, Unusable for a mesh with no faces).

@@ -1,18 +1,17 @@
 // NIfTI-1/-2 reading and writing through nifti_clib (NIfTI-1 standard, "method 3 > 2 > 1":
 // sform if sform_code > 0, else qform, else pixdim). nifti_clib only reads named files, so the
 // bytes go to a private temp file: gzip is inflated here, capped at the size the header claims.
-#include <stdlib.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cstring>
 #include <cstdio>
 #include <fstream>
 #include <mutex>
+#include <optional>
 
 #include <nifti2_io.h>
 #include <zlib.h>
 
+#include "medmesh/volume/gzip_stream.hpp"
 #include "medmesh/volume/volume_io.hpp"
 #include "medmesh/volume/volume_io_internal.hpp"
 
@@ -27,27 +26,6 @@ void quiet_nifti() {
   std::call_once(once, [] { nifti_set_debug_level(0); });
 }
 
-// mkdtemp directory holding one file, removed with everything in it on scope exit.
-class PrivateTempFile {
- public:
-  PrivateTempFile() {
-    std::string templ = (std::filesystem::temp_directory_path() / "medmesh-volume-XXXXXX").string();
-    if (!mkdtemp(templ.data())) throw Error(ErrorKind::Internal, "nifti: cannot create a temporary directory");
-    dir_ = templ;
-    path_ = dir_ / "upload.nii";
-  }
-  ~PrivateTempFile() {
-    std::error_code ec;
-    std::filesystem::remove_all(dir_, ec);
-  }
-  PrivateTempFile(const PrivateTempFile&) = delete;
-  PrivateTempFile& operator=(const PrivateTempFile&) = delete;
-  const std::filesystem::path& path() const { return path_; }
-
- private:
-  std::filesystem::path dir_, path_;
-};
-
 struct NiftiImage {
   nifti_image* nim = nullptr;
   ~NiftiImage() {
@@ -55,50 +33,10 @@ struct NiftiImage {
   }
 };
 
-// Streaming gzip inflation that never produces more than asked for.
-class Inflater {
- public:
-  explicit Inflater(std::span<const std::uint8_t> in) {
-    zs_.next_in = const_cast<Bytef*>(in.data());
-    zs_.avail_in = static_cast<uInt>(std::min<std::size_t>(in.size(), UINT32_MAX));
-    if (in.size() > UINT32_MAX) throw Error(ErrorKind::TooLarge, "nifti: compressed input over 4 GiB");
-    if (inflateInit2(&zs_, 15 + 32) != Z_OK) throw Error(ErrorKind::Internal, "nifti: zlib initialisation failed");
-  }
-  ~Inflater() { inflateEnd(&zs_); }
-  Inflater(const Inflater&) = delete;
-  Inflater& operator=(const Inflater&) = delete;
-
-  // Appends up to `n` inflated bytes to `out`; returns false once the stream has ended.
-  bool read(std::size_t n, std::vector<std::uint8_t>& out) {
-    const std::size_t base = out.size();
-    out.resize(base + n);
-    zs_.next_out = out.data() + base;
-    zs_.avail_out = static_cast<uInt>(n);
-    bool more = true;
-    while (zs_.avail_out > 0 && more) {
-      const int rc = inflate(&zs_, Z_NO_FLUSH);
-      if (rc == Z_STREAM_END) {
-        // Concatenated gzip members (pigz, bgzip) continue after a member end.
-        if (zs_.avail_in > 0 && inflateReset(&zs_) == Z_OK) continue;
-        more = false;
-      } else if (rc == Z_BUF_ERROR && zs_.avail_in == 0) {
-        throw Error(ErrorKind::InvalidInput, "nifti: gzip stream is truncated");
-      } else if (rc != Z_OK) {
-        throw Error(ErrorKind::InvalidInput, std::string("nifti: corrupt gzip stream (") + (zs_.msg ? zs_.msg : "zlib") + ")");
-      }
-    }
-    out.resize(base + (n - zs_.avail_out));
-    return more;
-  }
-
- private:
-  z_stream zs_{};
-};
-
-void append_file(const std::filesystem::path& path, std::span<const std::uint8_t> bytes, bool truncate) {
-  std::ofstream out(path, std::ios::binary | (truncate ? std::ios::trunc : std::ios::app));
+void write_file(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-  if (!out) throw Error(ErrorKind::Internal, "nifti: cannot write the temporary file");
+  if (!out) throw Error(ErrorKind::Internal, "nifti: cannot write " + path.string());
 }
 
 VoxelType voxel_type(int datatype) {
@@ -128,6 +66,34 @@ int nifti_datatype(VoxelType type) {
     case VoxelType::Float64: return DT_FLOAT64;
   }
   throw Error(ErrorKind::InvalidArgument, "nifti: unknown voxel type");
+}
+
+// The image description from a single-file NIfTI-1 ("n+1") or NIfTI-2 ("n+2") header in memory,
+// either byte order. Two-file pairs (.hdr/.img) and ANALYZE have no voxels here and are refused.
+nifti_image* header_image(std::span<const std::uint8_t> file) {
+  const int version = file.size() >= sizeof(nifti_1_header)
+                          ? nifti_header_version(reinterpret_cast<const char*>(file.data()), file.size())
+                          : -1;
+  nifti_image* nim = nullptr;
+  if (version == 1) {
+    nifti_1_header h;
+    std::memcpy(&h, file.data(), sizeof h);
+    if (std::memcmp(h.magic, "ni1", 4) == 0)
+      throw Error(ErrorKind::UnsupportedFormat, "nifti: a two-file header (.hdr/.img, magic ni1); send one .nii");
+    if (std::memcmp(h.magic, "n+1", 4) != 0)
+      throw Error(ErrorKind::InvalidInput, "nifti: the NIfTI-1 magic is not \"n+1\" (ANALYZE or a damaged header)");
+    nim = nifti_convert_n1hdr2nim(h, "upload.nii");
+  } else if (version == 2 && file.size() >= sizeof(nifti_2_header)) {
+    nifti_2_header h;
+    std::memcpy(&h, file.data(), sizeof h);
+    if (std::memcmp(h.magic, "ni2", 4) == 0)
+      throw Error(ErrorKind::UnsupportedFormat, "nifti: a two-file header (.hdr/.img, magic ni2); send one .nii");
+    if (std::memcmp(h.magic, "n+2\0\r\n\032\n", 8) != 0)
+      throw Error(ErrorKind::InvalidInput, "nifti: the NIfTI-2 magic is not \"n+2\" with its line-end check bytes");
+    nim = nifti_convert_n2hdr2nim(h, "upload.nii");
+  }
+  if (!nim) throw Error(ErrorKind::InvalidInput, "nifti: not a valid NIfTI-1/-2 header");
+  return nim;
 }
 
 // Header sanity and limits, before any voxel is read.
@@ -190,7 +156,7 @@ void write_nifti2(const nifti_image& nim, const std::filesystem::path& path, boo
     if (f) gzclose(f);
     if (!ok) throw Error(ErrorKind::Internal, "nifti: cannot write " + path.string());
   } else {
-    append_file(path, out, true);
+    write_file(path, out);
   }
 }
 
@@ -200,42 +166,43 @@ namespace detail {
 
 MaskVolume read_nifti(std::span<const std::uint8_t> bytes, const InputLimits& limits) {
   quiet_nifti();
-  PrivateTempFile file;
   const bool gz = bytes.size() >= 2 && bytes[0] == 0x1f && bytes[1] == 0x8b;
-  std::optional<Inflater> inflater;
-  std::uint64_t written = 0;
-  bool stream_more = false;
+  std::optional<GzipStream> inflater;
+  std::vector<std::uint8_t> inflated;
+  std::span<const std::uint8_t> file = bytes;
   if (gz) {
-    inflater.emplace(bytes);
-    std::vector<std::uint8_t> prefix;
-    stream_more = inflater->read(kHeaderPrefixBytes, prefix);
-    append_file(file.path(), prefix, true);
-    written = prefix.size();
-  } else {
-    append_file(file.path(), bytes, true);
-    written = bytes.size();
+    inflater.emplace(bytes, "nifti");
+    inflated.resize(kHeaderPrefixBytes);
+    inflated.resize(inflater->read(inflated.data(), inflated.size()));
+    file = inflated;
   }
   NiftiImage image;
-  image.nim = nifti_image_read(file.path().c_str(), 0);
-  if (!image.nim) throw Error(ErrorKind::InvalidInput, "nifti: not a valid NIfTI-1/-2 header");
+  image.nim = header_image(file);
   const std::uint64_t needed = check_header(*image.nim, limits);
-  if (gz) {
+  if (gz && inflated.size() < needed) {
     // Inflate only what the (validated) header says is there: a gzip bomb stops at `needed`.
-    std::vector<std::uint8_t> chunk;
-    while (stream_more && written < needed) {
-      chunk.clear();
-      stream_more = inflater->read(static_cast<std::size_t>(std::min<std::uint64_t>(needed - written, 16u << 20)), chunk);
-      append_file(file.path(), chunk, false);
-      written += chunk.size();
-    }
+    const std::size_t had = inflated.size();
+    inflated.resize(static_cast<std::size_t>(needed));
+    inflated.resize(had + inflater->read(inflated.data() + had, inflated.size() - had));
+    file = inflated;
   }
-  if (written < needed)
-    throw Error(ErrorKind::InvalidInput, "nifti: voxel data is truncated (" + std::to_string(written) + " of " +
+  if (file.size() < needed)
+    throw Error(ErrorKind::InvalidInput, "nifti: voxel data is truncated (" + std::to_string(file.size()) + " of " +
                                              std::to_string(needed) + " bytes)");
-  if (nifti_image_load(image.nim) != 0 || !image.nim->data)
-    throw Error(ErrorKind::InvalidInput, "nifti: cannot read the voxel data");
+  if (file.size() > needed)
+    throw Error(ErrorKind::InvalidInput, "nifti: " + std::to_string(file.size() - needed) +
+                                             " bytes follow the voxel data (a corrupt or concatenated file)");
+  if (gz) inflater->expect_end();  // also checks the CRC
 
-  const nifti_image& nim = *image.nim;
+  nifti_image& nim = *image.nim;
+  const std::size_t data_bytes = static_cast<std::size_t>(needed - static_cast<std::uint64_t>(nim.iname_offset));
+  std::vector<std::uint8_t> swapped;
+  const void* voxels = file.data() + nim.iname_offset;
+  if (nim.byteorder != nifti_short_order() && nim.swapsize > 1) {
+    swapped.assign(file.begin() + nim.iname_offset, file.begin() + static_cast<std::ptrdiff_t>(needed));
+    nifti_swap_Nbytes(static_cast<std::int64_t>(data_bytes) / nim.swapsize, nim.swapsize, swapped.data());
+    voxels = swapped.data();
+  }
   MaskVolume volume;
   for (int d = 0; d < 3; ++d) volume.dims[d] = d + 1 <= nim.dim[0] ? nim.dim[d + 1] : 1;
   volume.voxel_to_world = world_affine(nim);
@@ -244,13 +211,13 @@ MaskVolume read_nifti(std::span<const std::uint8_t> bytes, const InputLimits& li
   const std::size_t n = volume.num_voxels();
   const double slope = nim.scl_slope, inter = nim.scl_inter;
   switch (volume.source_type) {
-    case VoxelType::UInt8: convert_labels<std::uint8_t>(nim.data, n, slope, inter, volume.labels, "nifti"); break;
-    case VoxelType::Int8: convert_labels<std::int8_t>(nim.data, n, slope, inter, volume.labels, "nifti"); break;
-    case VoxelType::Int16: convert_labels<std::int16_t>(nim.data, n, slope, inter, volume.labels, "nifti"); break;
-    case VoxelType::UInt16: convert_labels<std::uint16_t>(nim.data, n, slope, inter, volume.labels, "nifti"); break;
-    case VoxelType::Int32: convert_labels<std::int32_t>(nim.data, n, slope, inter, volume.labels, "nifti"); break;
-    case VoxelType::Float32: convert_labels<float>(nim.data, n, slope, inter, volume.labels, "nifti"); break;
-    case VoxelType::Float64: convert_labels<double>(nim.data, n, slope, inter, volume.labels, "nifti"); break;
+    case VoxelType::UInt8: convert_labels<std::uint8_t>(voxels, n, slope, inter, volume.labels, "nifti"); break;
+    case VoxelType::Int8: convert_labels<std::int8_t>(voxels, n, slope, inter, volume.labels, "nifti"); break;
+    case VoxelType::Int16: convert_labels<std::int16_t>(voxels, n, slope, inter, volume.labels, "nifti"); break;
+    case VoxelType::UInt16: convert_labels<std::uint16_t>(voxels, n, slope, inter, volume.labels, "nifti"); break;
+    case VoxelType::Int32: convert_labels<std::int32_t>(voxels, n, slope, inter, volume.labels, "nifti"); break;
+    case VoxelType::Float32: convert_labels<float>(voxels, n, slope, inter, volume.labels, "nifti"); break;
+    case VoxelType::Float64: convert_labels<double>(voxels, n, slope, inter, volume.labels, "nifti"); break;
   }
   return volume;
 }

@@ -1,25 +1,23 @@
 // NRRD reading (teem, NRRD0005 format spec: space directions / space origin, raw and gzip
-// encodings) from memory with fmemopen; output frame LPS. A 4-D .seg.nrrd (list axis of layers,
+// encodings only: teem's ASCII reader scans tokens into a fixed stack buffer) from memory with
+// fmemopen; output frame LPS. A 4-D .seg.nrrd (list axis of layers,
 // as 3D Slicer writes overlapping segmentations) is merged into one label map when layers don't overlap.
 #include <stdio.h>
 
 #include <algorithm>
 #include <mutex>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include <teem/nrrd.h>
 
+#include "medmesh/volume/gzip_stream.hpp"
 #include "medmesh/volume/volume_io.hpp"
 #include "medmesh/volume/volume_io_internal.hpp"
 
 namespace medmesh::io {
 namespace {
-
-// teem reports errors through global biff state and is not hardened for concurrency.
-std::mutex& teem_mutex() {
-  static std::mutex m;
-  return m;
-}
 
 std::string biff_message() {
   char* msg = biffGetDone(NRRD);
@@ -42,18 +40,90 @@ struct NrrdHandles {
   }
 };
 
-// Header-level checks on the raw text: detached data ("data file") would make teem open paths
-// named by untrusted input.
-void check_header_text(std::span<const std::uint8_t> bytes) {
-  const std::size_t limit = std::min<std::size_t>(bytes.size(), 1u << 20);
-  std::string header(reinterpret_cast<const char*>(bytes.data()), limit);
-  const std::size_t end = header.find("\n\n");
-  if (end == std::string::npos && limit == bytes.size() && header.find("\r\n\r\n") == std::string::npos)
-    throw Error(ErrorKind::InvalidInput, "nrrd: header has no end (blank line) — truncated or detached");
-  header.resize(std::min(header.size(), end));
-  std::transform(header.begin(), header.end(), header.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  if (header.find("\ndata file:") != std::string::npos || header.find("\ndatafile:") != std::string::npos)
-    throw Error(ErrorKind::UnsupportedFormat, "nrrd: detached data files are not accepted; attach the data (.nrrd)");
+// The header as teem reads it (airOneLine): lines end in "\n", "\r\n" or a lone "\r", and the
+// first empty line ends the header. Scanning it here, with teem's own line rule, is what keeps
+// fields that open files or change where data starts from ever reaching teem.
+struct NrrdHeaderScan {
+  std::size_t data_offset = 0;  // first byte after the blank line
+  std::string encoding = "raw";
+};
+
+std::string field_key(std::string_view line) {
+  std::string key;
+  for (const char c : line.substr(0, line.find(':')))
+    if (c != ' ' && c != '\t') key += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return key;
+}
+
+std::string trimmed_lower(std::string_view text) {
+  const std::size_t a = text.find_first_not_of(" \t"), b = text.find_last_not_of(" \t");
+  std::string out(a == std::string_view::npos ? std::string_view{} : text.substr(a, b - a + 1));
+  std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return out;
+}
+
+NrrdHeaderScan scan_header(std::span<const std::uint8_t> bytes) {
+  const std::string_view text(reinterpret_cast<const char*>(bytes.data()), std::min<std::size_t>(bytes.size(), 1u << 20));
+  NrrdHeaderScan scan;
+  std::size_t at = 0;
+  bool first = true, ended = false;
+  while (at < text.size()) {
+    const std::size_t eol = text.find_first_of("\r\n", at);
+    if (eol == std::string_view::npos) break;  // a line without its end: truncated
+    const std::string_view line = text.substr(at, eol - at);
+    at = eol + (text[eol] == '\r' && eol + 1 < text.size() && text[eol + 1] == '\n' ? 2 : 1);
+    if (line.empty()) {
+      ended = true;
+      break;
+    }
+    if (first || line.front() == '#') {  // magic line, comments
+      first = false;
+      continue;
+    }
+    const std::size_t colon = line.find(':');
+    if (colon == std::string_view::npos || (colon + 1 < line.size() && line[colon + 1] == '=')) continue;  // key:=value
+    const std::string key = field_key(line);
+    const std::string value = trimmed_lower(line.substr(colon + 1));
+    if (key == "datafile")
+      throw Error(ErrorKind::UnsupportedFormat, "nrrd: detached data files are not accepted; attach the data (.nrrd)");
+    if ((key == "lineskip" || key == "byteskip") && value != "0")
+      throw Error(ErrorKind::UnsupportedFormat, "nrrd: '" + key + "' is only meaningful for detached data, which is not accepted");
+    if (key == "encoding") scan.encoding = value;
+  }
+  if (!ended)
+    throw Error(ErrorKind::InvalidInput, "nrrd: the header has no end (blank line) within 1 MiB: truncated or detached");
+  if (scan.encoding != "raw" && scan.encoding != "gzip" && scan.encoding != "gz")
+    throw Error(ErrorKind::UnsupportedFormat, "nrrd: encoding '" + scan.encoding.substr(0, 32) +
+                                                  "' is not accepted; write the mask with raw or gzip encoding");
+  scan.data_offset = at;
+  return scan;
+}
+
+// teem's gzip reader does not check the CRC or what follows the stream, so the data is verified
+// here first: exactly `data_bytes` inflated bytes, a correct CRC, nothing after the stream.
+void check_data(std::span<const std::uint8_t> bytes, const NrrdHeaderScan& scan, std::uint64_t data_bytes) {
+  const std::span<const std::uint8_t> data = bytes.subspan(std::min(scan.data_offset, bytes.size()));
+  if (scan.encoding == "raw") {
+    if (data.size() < data_bytes)
+      throw Error(ErrorKind::InvalidInput, "nrrd: voxel data is truncated (" + std::to_string(data.size()) + " of " +
+                                               std::to_string(data_bytes) + " bytes)");
+    if (data.size() > data_bytes)
+      throw Error(ErrorKind::InvalidInput, "nrrd: " + std::to_string(data.size() - data_bytes) +
+                                               " bytes follow the voxel data (a corrupt or concatenated file)");
+    return;
+  }
+  detail::GzipStream stream(data, "nrrd");
+  std::vector<std::uint8_t> scratch(std::min<std::uint64_t>(data_bytes, 1u << 20) + 1);
+  std::uint64_t total = 0;
+  while (total < data_bytes) {
+    const std::size_t n = stream.read(scratch.data(), static_cast<std::size_t>(std::min<std::uint64_t>(scratch.size(), data_bytes - total)));
+    if (n == 0) break;
+    total += n;
+  }
+  if (total < data_bytes)
+    throw Error(ErrorKind::InvalidInput, "nrrd: gzip data is short (" + std::to_string(total) + " of " +
+                                             std::to_string(data_bytes) + " bytes)");
+  stream.expect_end();
 }
 
 void read_nrrd_locked(std::span<const std::uint8_t> bytes, NrrdHandles& h, bool skip_data) {
@@ -143,9 +213,15 @@ std::vector<std::int32_t> merge_layers(const std::vector<std::int32_t>& raw, std
 
 namespace detail {
 
-MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& limits) {
-  check_header_text(bytes);
-  std::lock_guard<std::mutex> lock(teem_mutex());
+std::mutex& volume_decoder_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& limits, bool lock) {
+  const NrrdHeaderScan scan = scan_header(bytes);
+  std::unique_lock<std::mutex> held;
+  if (lock) held = std::unique_lock<std::mutex>(volume_decoder_mutex());
   nrrdStateVerboseIO = 0;
   {
     NrrdHandles header;
@@ -173,6 +249,7 @@ MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& lim
                                            std::to_string(limits.max_voxels));
     if (data_bytes > limits.max_decompressed_bytes)
       throw Error(ErrorKind::TooLarge, "nrrd: voxel data exceeds the decompressed size limit");
+    check_data(bytes, scan, data_bytes);
   }
   NrrdHandles full;
   read_nrrd_locked(bytes, full, false);

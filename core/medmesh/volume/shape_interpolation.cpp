@@ -1,10 +1,12 @@
 // Shape-based interpolation (Raya & Udupa 1990; Herman et al. 1992): signed 2-D distance per slice
-// (exact EDT, distance_transform.cpp), linear along the slice axis onto slices target_spacing apart
+// (exact EDT, distance_transform.cpp), linear or monotone cubic (PCHIP) along the slice axis onto
+// slices target_spacing apart
 // (default: in-plane spacing), then marching_cubes_field at 0. Distances are clamped to one slice
 // spacing: on spheres sliced 2-5 mm apart that beat 0.5, 2, 4 and no clamp in distance and volume.
 #include "medmesh/volume/shape_interpolation.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 
@@ -14,6 +16,15 @@
 #include "medmesh/volume/marching_cubes.hpp"
 
 namespace medmesh {
+namespace {
+
+// Fritsch–Carlson slope at a knot from the secants on either side (unit spacing): their harmonic
+// mean where they agree in sign, else 0, which keeps the interpolant monotone between knots.
+inline float pchip_slope(float left, float right) {
+  return left * right > 0 ? 2 * left * right / (left + right) : 0.0f;
+}
+
+}  // namespace
 
 InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterpolationParams& params) {
   for (const std::int64_t d : volume.dims)
@@ -63,6 +74,35 @@ InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterp
       },
       1);
 
+  // Per slice k in [-2, n + 1] (stored at k + 2): its signed distances, or none for a constant
+  // -clamp (empty slices, the virtual slices beyond the stack).
+  const float empty = static_cast<float>(-clamp);
+  std::vector<const std::vector<float>*> slice(static_cast<std::size_t>(n + 4), nullptr);
+  for (std::int64_t k = 0; k < n; ++k)
+    if (!sdf[static_cast<std::size_t>(k)].empty()) slice[static_cast<std::size_t>(k + 2)] = &sdf[static_cast<std::size_t>(k)];
+  std::vector<std::vector<float>> domes(static_cast<std::size_t>(n + 4));
+  if (params.dome_caps) {
+    for (std::int64_t k = -1; k <= n; ++k) {
+      if (slice[static_cast<std::size_t>(k + 2)]) continue;
+      // The nearest non-empty slice, within the clamp distance.
+      std::int64_t nearest = -1;
+      for (std::int64_t m = 1; double(m) * spacing[axis] < clamp && nearest < 0; ++m)
+        for (const std::int64_t j : {k - m, k + m})
+          if (j >= 0 && j < n && slice[static_cast<std::size_t>(j + 2)]) nearest = j;
+      if (nearest < 0) continue;
+      const double dz = double(std::abs(nearest - k)) * spacing[axis];
+      const std::vector<float>& from = *slice[static_cast<std::size_t>(nearest + 2)];
+      std::vector<float>& dome = domes[static_cast<std::size_t>(k + 2)];
+      dome.resize(plane);
+      for (std::size_t p = 0; p < plane; ++p) {
+        const double outside = std::max(0.0, -double(from[p]));
+        dome[p] = static_cast<float>(-std::min(clamp, std::sqrt(dz * dz + outside * outside)));
+      }
+    }
+    for (std::size_t k = 0; k < domes.size(); ++k)
+      if (!domes[k].empty()) slice[k] = &domes[k];
+  }
+
   InterpolatedField out;
   out.geometry.dims = volume.dims;
   out.geometry.dims[axis] = fine;
@@ -73,27 +113,35 @@ InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterp
   out.geometry.voxel_to_world = volume.voxel_to_world * fine_to_coarse;
   out.field.resize(static_cast<std::size_t>(fine_voxels));
   const MaskVolume& g = out.geometry;
+  const bool cubic = params.interpolation == SliceInterpolation::Pchip;
   parallel_for(
       static_cast<std::size_t>(fine),
       [&](std::size_t f) {
         const double c = -1.0 + double(f) * step;
         const std::int64_t k0 = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(c)), -1, n - 1);
         const float w = static_cast<float>(std::clamp(c - double(k0), 0.0, 1.0));
-        const auto slice = [&](std::int64_t k) -> const std::vector<float>* {
-          return k >= 0 && k < n && !sdf[static_cast<std::size_t>(k)].empty() ? &sdf[static_cast<std::size_t>(k)] : nullptr;
-        };
-        const std::vector<float>* s0 = slice(k0);
-        const std::vector<float>* s1 = slice(k0 + 1);
-        const float empty = static_cast<float>(-clamp);
+        const auto at = [&](std::int64_t k) { return slice[static_cast<std::size_t>(std::clamp<std::int64_t>(k, -2, n + 1) + 2)]; };
+        const std::vector<float>* sm = at(k0 - 1);
+        const std::vector<float>* s0 = at(k0);
+        const std::vector<float>* s1 = at(k0 + 1);
+        const std::vector<float>* s2 = at(k0 + 2);
+        // Cubic Hermite basis at w (unit knot spacing).
+        const float w2 = w * w, w3 = w2 * w;
+        const float h00 = 2 * w3 - 3 * w2 + 1, h10 = w3 - 2 * w2 + w, h01 = -2 * w3 + 3 * w2, h11 = w3 - w2;
         std::array<std::int64_t, 3> idx{};
         idx[axis] = static_cast<std::int64_t>(f);
         for (std::int64_t v = 0; v < nb; ++v)
           for (std::int64_t u = 0; u < na; ++u) {
             const std::size_t p = static_cast<std::size_t>(u + na * v);
             const float d0 = s0 ? (*s0)[p] : empty, d1 = s1 ? (*s1)[p] : empty;
+            float value = (1 - w) * d0 + w * d1;
+            if (cubic) {
+              const float dm = sm ? (*sm)[p] : empty, d2 = s2 ? (*s2)[p] : empty;
+              value = h00 * d0 + h10 * pchip_slope(d0 - dm, d1 - d0) + h01 * d1 + h11 * pchip_slope(d1 - d0, d2 - d1);
+            }
             idx[a] = u;
             idx[b] = v;
-            out.field[g.index(idx[0], idx[1], idx[2])] = (1 - w) * d0 + w * d1;
+            out.field[g.index(idx[0], idx[1], idx[2])] = value;
           }
       },
       1);

@@ -11,7 +11,17 @@
 
 namespace medmesh {
 
+enum class SliceInterpolation {
+  Linear,  // the classic method: a chord between two slices
+  Pchip,   // monotone cubic Hermite over four slices (Fritsch & Carlson 1980): C1, no overshoot
+};
+
 struct ShapeInterpolationParams {
+  SliceInterpolation interpolation = SliceInterpolation::Linear;
+  // Empty slices near the object take minus the distance (mm) to the nearest non-empty slice's
+  // foreground instead of a flat -clamp, so the surface closes in a dome that follows the last
+  // contour instead of a flat lid half a slice out. Needs clamp_slices > 1 to reach past one slice.
+  bool dome_caps = false;
   std::optional<std::int32_t> label;          // voxels == label; nullopt: all non-zero voxels
   std::optional<double> target_spacing_mm;    // fine slice spacing; default: the finer in-plane spacing
   double clamp_slices = 1.0;                  // |distance| clamp in coarse slice spacings (also the

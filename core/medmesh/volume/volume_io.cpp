@@ -70,8 +70,77 @@ const MaskVolume& LabelLayers::layer_of(std::int32_t label) const {
                                        (list.empty() ? "none" : list));
 }
 
+namespace {
+
+// LabelLayers across the sandbox's pipe: the flag, the layer count, then per layer its grid,
+// frame, source type and labels.
+std::uint64_t layers_bytes(const LabelLayers& l) {
+  std::uint64_t n = 1 + 8;
+  for (const MaskVolume& v : l.layers) n += 3 * 8 + 16 * 8 + 4 + 4 + 8 + v.labels.size() * 4;
+  return n;
+}
+
+void write_layers(SandboxSink& sink, const LabelLayers& l) {
+  sink.value(std::uint8_t{l.per_segment});
+  sink.value(std::uint64_t{l.layers.size()});
+  for (const MaskVolume& v : l.layers) {
+    sink.write(v.dims.data(), sizeof v.dims);
+    sink.write(v.voxel_to_world.data(), 16 * sizeof(double));
+    sink.value(static_cast<std::int32_t>(v.frame));
+    sink.value(static_cast<std::int32_t>(v.source_type));
+    sink.value(std::uint64_t{v.labels.size()});
+    sink.write(v.labels.data(), v.labels.size() * sizeof(std::int32_t));
+  }
+}
+
+LabelLayers read_layers(SandboxReader& r, const InputLimits& limits) {
+  LabelLayers l;
+  l.per_segment = r.value<std::uint8_t>() != 0;
+  const std::uint64_t layers = r.count(limits.max_voxels, 3 * 8 + 16 * 8 + 16);
+  for (std::uint64_t n = 0; n < layers; ++n) {
+    MaskVolume& v = l.layers.emplace_back();
+    r.read(v.dims.data(), sizeof v.dims);
+    r.read(v.voxel_to_world.data(), 16 * sizeof(double));
+    const auto frame = r.value<std::int32_t>(), type = r.value<std::int32_t>();
+    if (frame < 0 || frame > static_cast<int>(WorldFrame::LPS) || type < 0 || type > static_cast<int>(VoxelType::Int8))
+      r.malformed("frame or voxel type out of range");
+    v.frame = static_cast<WorldFrame>(frame);
+    v.source_type = static_cast<VoxelType>(type);
+    v.labels.resize(r.count(limits.max_voxels, sizeof(std::int32_t)));
+    r.read(v.labels.data(), v.labels.size() * sizeof(std::int32_t));
+    if (v.dims[0] < 0 || v.dims[1] < 0 || v.dims[2] < 0 || v.labels.size() != v.num_voxels())
+      r.malformed("labels do not match the dimensions");
+  }
+  if (l.layers.empty()) r.malformed("no layer");
+  return l;
+}
+
+constexpr SandboxCodec<LabelLayers> kLayersCodec{layers_bytes, write_layers, read_layers};
+
+// `in_child`: running in the sandbox, where the decoder mutex was copied locked.
+LabelLayers decode_layers(std::span<const std::uint8_t> bytes, VolumeFormat format, const InputLimits& limits,
+                          bool in_child) {
+  if (format == VolumeFormat::DicomSeg) return detail::read_dicom_seg(bytes, limits);
+  LabelLayers out;
+  out.layers.push_back(format == VolumeFormat::Nrrd ? detail::read_nrrd(bytes, limits, !in_child)
+                                                    : detail::read_nifti(bytes, limits));
+  return out;
+}
+
+const char* format_name(VolumeFormat format) {
+  switch (format) {
+    case VolumeFormat::Nifti: return "nifti";
+    case VolumeFormat::NiftiGz: return "nifti (gzip)";
+    case VolumeFormat::Nrrd: return "nrrd";
+    case VolumeFormat::DicomSeg: return "dicom seg";
+  }
+  return "volume";
+}
+
+}  // namespace
+
 LabelLayers read_volume_layers(std::span<const std::uint8_t> bytes, std::optional<VolumeFormat> format,
-                               const InputLimits& limits) {
+                               const InputLimits& limits, const DecodeOptions& options) {
   if (bytes.empty()) throw Error(ErrorKind::InvalidInput, "volume: empty input");
   if (bytes.size() > limits.max_input_bytes)
     throw Error(ErrorKind::TooLarge, "volume: input of " + std::to_string(bytes.size()) +
@@ -82,15 +151,16 @@ LabelLayers read_volume_layers(std::span<const std::uint8_t> bytes, std::optiona
   if (!chosen)
     throw Error(ErrorKind::UnsupportedFormat,
                 "volume: not a NIfTI (.nii, .nii.gz), NRRD (.nrrd) or DICOM Segmentation (.dcm) file");
-  if (*chosen == VolumeFormat::DicomSeg) return detail::read_dicom_seg(bytes, limits);
-  LabelLayers out;
-  out.layers.push_back(*chosen == VolumeFormat::Nrrd ? detail::read_nrrd(bytes, limits) : detail::read_nifti(bytes, limits));
-  return out;
+  const VolumeFormat f = *chosen;
+  if (!options.sandboxed) return decode_layers(bytes, f, limits, false);
+  // The child's labels (int32 per voxel, a few layers at most) never exceed its memory cap.
+  return run_sandboxed<LabelLayers>([&] { return decode_layers(bytes, f, limits, true); }, kLayersCodec, limits,
+                                    limits.max_decode_memory_bytes, format_name(f), &detail::volume_decoder_mutex());
 }
 
 MaskVolume read_volume(std::span<const std::uint8_t> bytes, std::optional<VolumeFormat> format,
-                       const InputLimits& limits) {
-  LabelLayers layers = read_volume_layers(bytes, format, limits);
+                       const InputLimits& limits, const DecodeOptions& options) {
+  LabelLayers layers = read_volume_layers(bytes, format, limits, options);
   if (layers.layers.size() > 1)
     throw Error(ErrorKind::Unusable, "volume: the segmentation's segments overlap (" +
                                          std::to_string(layers.layers.size()) +

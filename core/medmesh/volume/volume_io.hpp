@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "medmesh/limits.hpp"
+#include "medmesh/sandbox.hpp"
 #include "medmesh/volume/mask_volume.hpp"
 
 namespace medmesh::io {
@@ -43,12 +44,14 @@ struct LabelLayers {
 // Slice Thickness), empty frames omitted between present ones filled (the grid spans the first to
 // the last frame present), LPS affine from Image Orientation/Position (Patient) and Pixel Spacing
 // (oblique is fine); labels = Segment Numbers. One stack of parallel planes on one grid only.
+// The decoders (nifti_clib, teem, DCMTK) run in the sandbox of medmesh/sandbox.hpp unless
+// `options.sandboxed` is false, so a library crash or bomb fails one call, not the process.
 LabelLayers read_volume_layers(std::span<const std::uint8_t> bytes, std::optional<VolumeFormat> format,
-                               const InputLimits& limits = {});
+                               const InputLimits& limits = {}, const DecodeOptions& options = {});
 LabelLayers read_volume_layers_file(const std::filesystem::path& path, const InputLimits& limits = {});
 // The single layer; a SEG with overlapping segments throws Error(Unusable) (use the layers).
 MaskVolume read_volume(std::span<const std::uint8_t> bytes, std::optional<VolumeFormat> format,
-                       const InputLimits& limits = {});
+                       const InputLimits& limits = {}, const DecodeOptions& options = {});
 MaskVolume read_volume_file(const std::filesystem::path& path, const InputLimits& limits = {});
 
 // Writes NIfTI-1 (.nii or .nii.gz by extension) with sform and qform from the affine; labels as

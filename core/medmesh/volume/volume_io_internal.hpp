@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <mutex>
 #include <span>
 #include <string>
 #include <vector>
@@ -45,8 +46,12 @@ inline bool checked_mul(std::uint64_t a, std::uint64_t b, std::uint64_t& out) {
   return !__builtin_mul_overflow(a, b, &out);
 }
 
+// teem keeps global state (biff errors) and is not safe to call from two threads: in-process reads
+// lock this; a sandboxed read holds it across fork() and its child (single-threaded) does not lock.
+std::mutex& volume_decoder_mutex();
+
 MaskVolume read_nifti(std::span<const std::uint8_t> bytes, const InputLimits& limits);
-MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& limits, bool lock);
 LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimits& limits);
 
 }  // namespace medmesh::io::detail
