@@ -8,11 +8,13 @@
 #include "commands.hpp"
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/metrics/evaluate.hpp"
+#include "medmesh/metrics/slice_error_bins.hpp"
+#include "medmesh/volume/volume_io.hpp"
 
 namespace {
 
 struct EvalOptions {
-  std::string result, reference, input;
+  std::string result, reference, input, slices;
   bool json = false;
   std::size_t samples = medmesh::metrics::SurfaceDistanceParams{}.samples;
   std::uint64_t seed = medmesh::metrics::SurfaceDistanceParams{}.seed;
@@ -75,6 +77,18 @@ void print_table(const medmesh::metrics::EvalReport& r) {
   if (r.flipped_faces) std::printf("  flipped faces against the input   %zu\n", *r.flipped_faces);
 }
 
+void print_bins(const medmesh::metrics::SliceErrorBins& b) {
+  using medmesh::metrics::SliceErrorBins;
+  std::printf("reference->result distance by height between kept slices (0 = on a slice, 0.5 = half-way)\n");
+  for (std::size_t i = 0; i < SliceErrorBins::kHeightBins; ++i)
+    std::printf("  t [%.1f, %.1f)  %12.6g mm  (%zu vertices)\n", 0.5 * double(i) / SliceErrorBins::kHeightBins,
+                0.5 * double(i + 1) / SliceErrorBins::kHeightBins, b.height_mean[i], b.height_count[i]);
+  std::printf("reference->result distance by |n.d| (0 = wall, 1 = cap)\n");
+  for (std::size_t i = 0; i < 4; ++i)
+    std::printf("  |n.d| [%.1f, %.1f)  %12.6g mm  (%zu vertices)\n", SliceErrorBins::kOrientationEdges[i],
+                SliceErrorBins::kOrientationEdges[i + 1], b.orientation_mean[i], b.orientation_count[i]);
+}
+
 const medmesh::cli::CommandRegistration registration{
     "eval", "Quality metrics of a result mesh against a reference mesh (mm, degrees)",
     [](CLI::App& app) {
@@ -91,6 +105,10 @@ const medmesh::cli::CommandRegistration registration{
       app.add_flag("--same-connectivity", options->same_connectivity,
                    "also compare normals face by face when the face counts match");
       app.add_flag("--no-self-intersections", options->no_self_intersections, "skip the slowest metric");
+      app.add_option("--slices", options->slices,
+                     "thick-slice mask the result was reconstructed from: also bin the reference-to-result "
+                     "distance by height between its kept slices and by |n.d| (walls to caps)")
+          ->check(CLI::ExistingFile);
       return [options] {
         const auto result = medmesh::io::read_mesh_file(options->result);
         const auto reference = medmesh::io::read_mesh_file(options->reference);
@@ -107,10 +125,18 @@ const medmesh::cli::CommandRegistration registration{
         });
         const auto report =
             medmesh::metrics::evaluate(result, reference, params, input ? &*input : nullptr, progress);
-        if (options->json)
-          std::cout << medmesh::metrics::to_json(report).dump(2) << "\n";
-        else
+        std::optional<medmesh::metrics::SliceErrorBins> bins;
+        if (!options->slices.empty())
+          bins = medmesh::metrics::slice_error_bins(medmesh::metrics::TriangleIndex(result), reference,
+                                                    medmesh::metrics::slice_grid(medmesh::io::read_volume_file(options->slices)));
+        if (options->json) {
+          nlohmann::json j = medmesh::metrics::to_json(report);
+          if (bins) j["slice_bins"] = medmesh::metrics::to_json(*bins);
+          std::cout << j.dump(2) << "\n";
+        } else {
           print_table(report);
+          if (bins) print_bins(*bins);
+        }
       };
     }};
 

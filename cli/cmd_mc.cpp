@@ -10,8 +10,10 @@
 
 #include "commands.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/filters/displacement_clamp.hpp"
 #include "medmesh/smoothing/smoothing_registry.hpp"
 #include "medmesh/io/mesh_io.hpp"
+#include "medmesh/reconstruction/slice_aware_surface.hpp"
 #include "medmesh/volume/label_surfaces.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
@@ -27,6 +29,7 @@ struct McArgs {
   std::optional<double> interp_spacing;
   double clamp_slices = 1.0;
   bool dome_caps = false;
+  bool consistency_clamp = false;
   std::string smooth;
   std::string frame;
   std::string slice_direction;
@@ -55,12 +58,22 @@ void run(const McArgs& args) {
   std::vector<std::int32_t> vertex_labels;
   medmesh::Mesh mesh = medmesh::layered_surface(
       layers, args.label, [&](const medmesh::MaskVolume& layer, std::optional<std::int32_t> label) {
+        if (args.interpolate == "slice-aware") {
+          medmesh::reconstruction::SliceAwareParams p;
+          p.interpolation.label = label;
+          p.interpolation.target_spacing_mm = args.interp_spacing;
+          medmesh::Mesh m = medmesh::reconstruction::slice_aware_surface(layer, p);
+          if (direction) m.slice_direction = direction;
+          return m;
+        }
         if (args.interpolate != "none") {
           medmesh::ShapeInterpolationParams p;
           p.label = label;
           p.target_spacing_mm = args.interp_spacing;
-          p.interpolation = args.interpolate == "pchip" ? medmesh::SliceInterpolation::Pchip
-                                                        : medmesh::SliceInterpolation::Linear;
+          p.interpolation = args.interpolate == "pchip"         ? medmesh::SliceInterpolation::Pchip
+                            : args.interpolate == "catmull-rom" ? medmesh::SliceInterpolation::CatmullRom
+                            : args.interpolate == "spline"      ? medmesh::SliceInterpolation::NaturalSpline
+                                                                : medmesh::SliceInterpolation::Linear;
           p.clamp_slices = args.clamp_slices;
           p.dome_caps = args.dome_caps;
           medmesh::Mesh m = medmesh::shape_interpolated_surface(layer, p);
@@ -73,11 +86,18 @@ void run(const McArgs& args) {
         return medmesh::marching_cubes(layer, p);
       }, vertex_labels);
   medmesh::cli::print_progress("surface", 1.0);
+  const medmesh::Positions unsmoothed = mesh.vertices;
   if (!args.smooth.empty())
     medmesh::smoothing::apply_filter(mesh, args.smooth, {}, medmesh::Progress([](std::string_view stage, double f) {
                                      medmesh::cli::print_progress(stage, f);
                                      return true;
                                    }));
+  if (args.consistency_clamp) {
+    const double in_plane = medmesh::reconstruction::in_plane_spacing(volume);
+    medmesh::filters::clamp_displacement(mesh, unsmoothed,
+                                         medmesh::reconstruction::slice_aligned_box(
+                                             volume, 0.5 * in_plane, 0.5 * args.interp_spacing.value_or(in_plane)));
+  }
   if (!args.frame.empty()) {
     const auto target = medmesh::parse_world_frame(args.frame);
     if (mesh.frame == medmesh::WorldFrame::Unknown)
@@ -139,11 +159,16 @@ const medmesh::cli::CommandRegistration registration{
           ->excludes(label);
       app.add_option("--interpolate", args->interpolate,
                      "none: MC of the mask; sdf: shape-based slice interpolation (Raya & Udupa 1990), linear "
-                     "between slices, then MC; pchip: the same with a monotone cubic over four slices")
-          ->check(CLI::IsMember({"none", "sdf", "pchip"}));
+                     "between slices, then MC; pchip: the same with a monotone cubic over four slices; catmull-rom: a cubic with "
+                     "central-difference slopes; spline: a natural cubic spline; slice-aware: medmesh's "
+                     "slice-aware reconstruction (Catmull-Rom, domed caps, windowed sinc, consistency clamp)")
+          ->check(CLI::IsMember({"none", "sdf", "pchip", "catmull-rom", "spline", "slice-aware"}));
       app.add_option("--clamp-slices", args->clamp_slices,
                      "clamp of the slice distance maps, in slice spacings (default 1)")
           ->check(CLI::PositiveNumber);
+      app.add_flag("--consistency-clamp", args->consistency_clamp,
+                   "after --smooth, move every vertex back within half a pixel in-plane and half a fine step "
+                   "along the slice axis of where the interpolation put it");
       app.add_flag("--dome-caps", args->dome_caps,
                    "empty slices next to the object continue the last contour's distance (domed caps)");
       app.add_option("--interp-spacing", args->interp_spacing,

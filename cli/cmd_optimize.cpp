@@ -19,7 +19,7 @@
 namespace {
 
 struct OptimizeArgs {
-  std::string input, output, model, slice_direction;
+  std::string input, output, model, slice_direction, pipeline = "slice-aware";
   std::optional<int> stages;
   std::optional<std::int32_t> label;
   bool json = false;
@@ -34,6 +34,7 @@ void run(const OptimizeArgs& args) {
   const cascade::CascadeModel model = cascade::load_model_file(model_path);
   cascade::OptimizeParams params;
   params.stages = args.stages;
+  params.mask_pipeline = *cascade::parse_mask_pipeline(args.pipeline);  // checked by the option
   if (!args.slice_direction.empty()) params.slice_direction = cli::parse_direction(args.slice_direction);
   const Progress progress([](std::string_view stage, double fraction) {
     cli::print_progress(stage, fraction);
@@ -55,7 +56,7 @@ void run(const OptimizeArgs& args) {
       return m;
     }, vertex_labels);
     // Several segments: totals over them, stage and direction details of the first.
-    report = reports.front().second;
+    report = reports.front().second;  // pipeline too
     for (std::size_t i = 1; i < reports.size(); ++i) {
       const cascade::OptimizeReport& r = reports[i].second;
       report.volume_before += r.volume_before;
@@ -88,6 +89,7 @@ void run(const OptimizeArgs& args) {
     stages.push_back({{"seconds", s.seconds}, {"volume_after", s.volume_after}, {"flips_prevented", s.flips_prevented}});
   const nlohmann::json j = {{"input", args.input},
                             {"output", args.output},
+                            {"pipeline", cascade::to_string(report.pipeline)},
                             {"model", model.name},
                             {"model_checksum", model.checksum},
                             {"vertices", mesh.num_vertices()},
@@ -108,9 +110,10 @@ void run(const OptimizeArgs& args) {
     return;
   }
   const double change = report.volume_before != 0.0 ? 100.0 * (report.volume_after / report.volume_before - 1.0) : 0.0;
-  std::fprintf(stderr, "%s: %zu faces, volume %+.2f %%, slice direction (%.3f, %.3f, %.3f)%s, model %s\n",
+  std::fprintf(stderr, "%s: %zu faces, volume %+.2f %%, slice direction (%.3f, %.3f, %.3f)%s, pipeline %s, model %s\n",
                args.output.c_str(), mesh.num_faces(), change, report.slice_direction[0], report.slice_direction[1],
-               report.slice_direction[2], report.slice_direction_estimated ? " estimated" : "", model.name.c_str());
+               report.slice_direction[2], report.slice_direction_estimated ? " estimated" : "",
+               cascade::to_string(report.pipeline), model.name.c_str());
   std::fprintf(stderr, "  surface %.2f s, detection %.2f s", report.surface_seconds, report.detection_seconds);
   for (std::size_t s = 0; s < report.stages.size(); ++s)
     std::fprintf(stderr, ", stage %zu %.2f s", s + 1, report.stages[s].seconds);
@@ -128,6 +131,10 @@ const medmesh::cli::CommandRegistration registration{
       app.add_option("OUT", args->output, "output mesh; format from the extension")->required();
       app.add_option("--model", args->model, "cascade model file (default: $MEDMESH_MODEL, else the shipped model)");
       app.add_option("--stages", args->stages, "run only the first N stages");
+      app.add_option("--pipeline", args->pipeline,
+                     "mask inputs: slice-aware (default: reconstruction between the kept slices) or cascade "
+                     "(the paper's: MC, then the learned stages); mesh inputs always run the cascade")
+          ->check(CLI::IsMember({"slice-aware", "cascade"}));
       app.add_option("--slice-direction", args->slice_direction, "x | y | z | X,Y,Z (default: known or estimated)");
       app.add_option("--label", args->label, "mask inputs: extract voxels with this label (DICOM SEG: segment number; default: all "
                      "non-zero, a SEG's every segment)");

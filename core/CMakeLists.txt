@@ -26,20 +26,22 @@ medmesh_module(io io PUBLIC medmesh_topology PRIVATE OpenMeshCore draco::draco)
 find_package(DCMTK CONFIG REQUIRED)
 medmesh_module(volume volume PUBLIC medmesh_base PRIVATE medmesh_nifti medmesh_teem ZLIB::ZLIB DCMTK::dcmseg)
 medmesh_module(filters filters PUBLIC medmesh_topology)
-medmesh_module(metrics metrics PUBLIC medmesh_topology PRIVATE CGAL::CGAL nanoflann::nanoflann)
+medmesh_module(metrics metrics PUBLIC medmesh_topology medmesh_volume PRIVATE CGAL::CGAL nanoflann::nanoflann)
 medmesh_module(synth synth PUBLIC medmesh_volume medmesh_io medmesh_filters)
 medmesh_module(staircase staircase PUBLIC medmesh_filters PRIVATE nanoflann::nanoflann)
 # Name-based access to every smoothing method (comparison filters and staircase-aware ones).
 medmesh_module(smoothing smoothing PUBLIC medmesh_filters medmesh_staircase)
+# Slice-aware reconstruction of thick-slice masks: interpolation, smoothing, consistency clamp.
+medmesh_module(reconstruction reconstruction PUBLIC medmesh_volume medmesh_filters)
 # k-means + RBF networks + L-BFGS training (LBFGS++ is header-only, in /usr/include).
 medmesh_module(regression regression PUBLIC medmesh_base)
 # The learned cascade: uFND, training pairs, model files, runtime optimisation, training.
-medmesh_module(cascade cascade PUBLIC medmesh_staircase medmesh_regression medmesh_volume medmesh_metrics
+medmesh_module(cascade cascade PUBLIC medmesh_staircase medmesh_regression medmesh_volume medmesh_reconstruction medmesh_metrics
   medmesh_io PRIVATE OpenSSL::Crypto)
 target_compile_definitions(medmesh_cascade PRIVATE MEDMESH_SOURCE_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")
 
 add_library(medmesh_core INTERFACE)
 add_library(medmesh::core ALIAS medmesh_core)
 target_link_libraries(medmesh_core INTERFACE medmesh_base medmesh_topology medmesh_io
-  medmesh_volume medmesh_filters medmesh_metrics medmesh_synth medmesh_staircase medmesh_smoothing
+  medmesh_volume medmesh_reconstruction medmesh_filters medmesh_metrics medmesh_synth medmesh_staircase medmesh_smoothing
   medmesh_regression medmesh_cascade)

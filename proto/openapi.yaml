@@ -37,7 +37,8 @@ info:
     the surfaces share one file without labels, so `labels=all` is accepted with any `format` for
     a SEG. SEG results are in DICOM's LPS unless `frame=ras`.
 
-    **Provenance** travels in response headers: `X-Medmesh-Model`, `X-Medmesh-Model-Checksum`,
+    **Provenance** travels in response headers: `X-Medmesh-Pipeline` (which path ran:
+    `slice-aware` or `cascade`), `X-Medmesh-Model`, `X-Medmesh-Model-Checksum`,
     `X-Medmesh-Version`, `X-Medmesh-Frame`, `X-Medmesh-Faces`, `X-Medmesh-Vertices`,
     `X-Medmesh-Volume-Before`, `X-Medmesh-Volume-After` (mm³), `X-Medmesh-Slice-Direction`,
     `X-Medmesh-Slice-Direction-Estimated`, `Server-Timing` (decode, clean, surface, detect, cascade,
@@ -76,6 +77,7 @@ paths:
         cancelled at the next stage boundary.
       parameters:
         - $ref: '#/components/parameters/model'
+        - $ref: '#/components/parameters/pipeline'
         - $ref: '#/components/parameters/stages'
         - $ref: '#/components/parameters/label'
         - $ref: '#/components/parameters/labels'
@@ -118,6 +120,7 @@ paths:
       description: Same body and query as `POST /v1/optimize`; validation errors answer at once.
       parameters:
         - $ref: '#/components/parameters/model'
+        - $ref: '#/components/parameters/pipeline'
         - $ref: '#/components/parameters/stages'
         - $ref: '#/components/parameters/label'
         - $ref: '#/components/parameters/labels'
@@ -450,6 +453,17 @@ components:
       description: Model name from `GET /v1/models` (default the default model).
       schema:
         type: string
+    pipeline:
+      name: pipeline
+      in: query
+      description: >-
+        Mask volumes: `slice-aware` (default; reconstruction between the kept slices — cubic
+        signed-distance interpolation with domed caps, windowed sinc, slice-consistency clamp,
+        voxel-volume restore) or `cascade` (the paper's: Marching Cubes, then the learned stages).
+        Meshes always run the cascade; `slice-aware` with a mesh is a 400.
+      schema:
+        type: string
+        enum: [slice-aware, cascade]
     stages:
       name: stages
       in: query
@@ -628,6 +642,11 @@ components:
           description: The model file's `sha256:<hex>`.
           schema:
             type: string
+        X-Medmesh-Pipeline:
+          description: The path that ran, `slice-aware` (mask volumes, default) or `cascade`.
+          schema:
+            type: string
+            enum: [slice-aware, cascade]
         X-Medmesh-Frame:
           description: World frame of the output (RAS, LPS or unknown for plain mesh inputs).
           schema:
@@ -783,6 +802,9 @@ components:
       type: object
       description: Empty until the job succeeds.
       properties:
+        pipeline:
+          type: string
+          enum: [slice-aware, cascade]
         model:
           type: string
         model_checksum:

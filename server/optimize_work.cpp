@@ -69,6 +69,7 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
 
   cascade::OptimizeParams params;
   params.stages = request.stages;
+  params.mask_pipeline = request.pipeline;
   params.slice_direction = request.slice_direction;
 
   std::vector<Mesh> surfaces;
@@ -194,6 +195,7 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
   h.emplace("X-Medmesh-Version", MEDMESH_VERSION);
   h.emplace("X-Medmesh-Model", request.model->name);
   h.emplace("X-Medmesh-Model-Checksum", model.checksum);
+  h.emplace("X-Medmesh-Pipeline", cascade::to_string(first.pipeline));
   h.emplace("X-Medmesh-Frame", to_string(frame));
   h.emplace("X-Medmesh-Faces", std::to_string(out.num_faces()));
   h.emplace("X-Medmesh-Vertices", std::to_string(out.num_vertices()));
@@ -218,7 +220,8 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
   for (std::size_t i = 0; i < reports.size(); ++i)
     per_label.push_back({{"label", labels[i]}, {"faces", reports[i].faces}, {"volume_before", reports[i].volume_before},
                          {"volume_after", reports[i].volume_after}});
-  result.stats = {{"model", request.model->name},
+  result.stats = {{"pipeline", cascade::to_string(first.pipeline)},
+                  {"model", request.model->name},
                   {"model_checksum", model.checksum},
                   {"version", MEDMESH_VERSION},
                   {"frame", to_string(frame)},

@@ -152,7 +152,7 @@ InputType classify_upload(const Upload& upload) {
 }
 
 OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRegistry& models) {
-  static const std::set<std::string> known{"model", "stages", "label", "labels", "slice_direction", "format",
+  static const std::set<std::string> known{"model", "pipeline", "stages", "label", "labels", "slice_direction", "format",
                                            "quantization", "frame", "decimate", "decimate_error"};
   for (const auto& [key, value] : request.query) {
     if (!known.count(key))
@@ -173,6 +173,13 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
   if (const auto s = request.query_value("stages")) {
     const auto total = static_cast<long long>(r.model->model.stages.size());
     r.stages = static_cast<int>(parse_integer("stages", *s, 0, total));
+  }
+  if (const auto p = request.query_value("pipeline")) {
+    const auto pipeline = cascade::parse_mask_pipeline(*p);
+    if (!pipeline) throw Error(ErrorKind::InvalidArgument, "pipeline must be slice-aware or cascade, got '" + *p + "'");
+    if (!r.input.volume && *pipeline != cascade::MaskPipeline::Cascade)
+      throw Error(ErrorKind::InvalidArgument, "meshes run the cascade; pipeline=slice-aware applies to mask volumes");
+    r.pipeline = *pipeline;
   }
   const auto label = request.query_value("label");
   const auto labels = request.query_value("labels");

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "http.hpp"
+#include "medmesh/cascade/optimize.hpp"
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/mesh.hpp"
 #include "medmesh/volume/volume_io.hpp"
@@ -34,6 +35,7 @@ struct OptimizeRequest {
   InputType input;
   const LoadedModel* model = nullptr;
   std::optional<int> stages;
+  cascade::MaskPipeline pipeline = cascade::MaskPipeline::SliceAware;  // mask volumes only
   std::optional<std::int32_t> label;   // masks: one label (DICOM SEG: the Segment Number)
   bool all_labels = false;             // masks: every label, one surface each (a SEG's default)
   std::optional<Vec3> slice_direction; // nullopt: the volume's axis for masks, estimated for meshes

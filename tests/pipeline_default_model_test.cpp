@@ -1,5 +1,6 @@
 // The shipped default model (models/default.mmodel.json): it loads, and on the bundled example (a
-// blob phantom at 2.5 mm slices, never trained on) it beats the MC input on distance and normals.
+// blob phantom at 2.5 mm slices, never trained on) both mask pipelines, the paper's cascade and
+// the default slice-aware reconstruction, beat the MC input on distance and normals.
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -30,7 +31,10 @@ TEST(DefaultModel, ImprovesTheBundledExample) {
   const Mesh reference = io::read_mesh_file(kExamples / "blob_reference.drc");
   const Mesh input = marching_cubes(mask);
   cascade::OptimizeReport report;
-  const Mesh result = cascade::optimize_mask(mask, {}, model, {}, &report);
+  cascade::OptimizeParams params;
+  params.mask_pipeline = cascade::MaskPipeline::Cascade;
+  const Mesh result = cascade::optimize_mask(mask, {}, model, params, &report);
+  EXPECT_EQ(report.pipeline, cascade::MaskPipeline::Cascade);
   metrics::EvalParams eval;
   eval.self_intersections = false;
   const auto before = metrics::evaluate(input, reference, eval);
@@ -41,6 +45,27 @@ TEST(DefaultModel, ImprovesTheBundledExample) {
   EXPECT_EQ(metrics::count_flipped_faces(result, input), 0u);
   EXPECT_FALSE(report.slice_direction_estimated);  // from the NIfTI affine
   EXPECT_NEAR(report.slice_direction.z(), 1.0, 1e-9);
+}
+
+TEST(DefaultPipeline, SliceAwareImprovesTheBundledExample) {
+  const auto model = cascade::load_model_file(cascade::default_model_path());
+  const MaskVolume mask = io::read_volume_file(kExamples / "blob_coarse_mask.nii.gz");
+  const Mesh reference = io::read_mesh_file(kExamples / "blob_reference.drc");
+  cascade::OptimizeReport report;
+  const Mesh result = cascade::optimize_mask(mask, {}, model, {}, &report);
+  EXPECT_EQ(report.pipeline, cascade::MaskPipeline::SliceAware);
+  metrics::EvalParams eval;
+  eval.self_intersections = false;
+  const auto before = metrics::evaluate(marching_cubes(mask), reference, eval);
+  const auto after = metrics::evaluate(result, reference, eval);
+  // Measured: 0.099 mm against 0.230 for MC, 7.0 against 34.5 degrees.
+  EXPECT_LT(after.distance.symmetric.mean, 0.5 * before.distance.symmetric.mean);
+  EXPECT_LT(after.normals.mean_deg, 0.25 * before.normals.mean_deg);
+  EXPECT_NEAR(after.volume.ratio, 1.0, 0.02);
+  EXPECT_LE(after.distance.symmetric.max, before.distance.symmetric.max);  // Hausdorff no worse than MC's
+  EXPECT_NEAR(report.slice_direction.z(), 1.0, 1e-9);
+  const MeshTopology topo = MeshTopology::build(result);
+  EXPECT_EQ(std::count(topo.boundary_vertex.begin(), topo.boundary_vertex.end(), 1), 0);
 }
 
 }  // namespace

@@ -295,6 +295,23 @@ TEST_F(ServerApi, DecoderBombIsContained) {
   EXPECT_EQ(server_->client().Get("/healthz")->status, 200);
 }
 
+// Masks take the slice-aware reconstruction unless pipeline=cascade; the path is in the provenance.
+TEST_F(ServerApi, PipelineIsSelectableAndReported) {
+  const std::string nii = nifti_bytes(sphere_mask(8.0));
+  const auto standard = post("/v1/optimize", nii, "application/x-nifti");
+  ASSERT_EQ(standard->status, 200);
+  EXPECT_EQ(standard->get_header_value("X-Medmesh-Pipeline"), "slice-aware");
+  const auto cascade = post("/v1/optimize?pipeline=cascade", nii, "application/x-nifti");
+  ASSERT_EQ(cascade->status, 200);
+  EXPECT_EQ(cascade->get_header_value("X-Medmesh-Pipeline"), "cascade");
+  EXPECT_NE(standard->body, cascade->body);
+  const std::string ply = as_string(io::write_mesh(icosphere(5.0, 3), io::MeshFormat::Ply));
+  const auto mesh = post("/v1/optimize", ply, "application/x-ply");
+  EXPECT_EQ(mesh->get_header_value("X-Medmesh-Pipeline"), "cascade");
+  expect_problem(post("/v1/optimize?pipeline=slice-aware", ply, "application/x-ply"), 400, "/v1/optimize", "POST");
+  expect_problem(post("/v1/optimize?pipeline=best", nii, "application/x-nifti"), 400, "/v1/optimize", "POST");
+}
+
 // Reliability finding 8: lengths that are not one decimal number are refused before the body
 // (two different values were accepted, first wins: request smuggling behind a proxy taking the last).
 TEST_F(ServerApi, ContentLengthMustBeOneDecimalNumber) {

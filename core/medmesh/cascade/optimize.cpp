@@ -3,6 +3,7 @@
 #include "medmesh/cascade/surface_guards.hpp"
 #include "medmesh/error.hpp"
 #include "medmesh/filters/filter_progress.hpp"
+#include "medmesh/reconstruction/slice_aware_surface.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
 
@@ -15,6 +16,16 @@ double seconds_since(Clock::time_point start) {
 }
 
 }  // namespace
+
+const char* to_string(MaskPipeline pipeline) noexcept {
+  return pipeline == MaskPipeline::SliceAware ? "slice-aware" : "cascade";
+}
+
+std::optional<MaskPipeline> parse_mask_pipeline(const std::string& name) {
+  if (name == "slice-aware") return MaskPipeline::SliceAware;
+  if (name == "cascade") return MaskPipeline::Cascade;
+  return std::nullopt;
+}
 
 Positions regressed_normals(const Mesh& mesh, const MeshTopology& topo, const regression::NormalRegressor& stage,
                             const UfndParams& descriptor, const Vec3& slice_direction, const Progress& progress) {
@@ -97,6 +108,32 @@ OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const Optimi
 Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, const CascadeModel& model,
                    const OptimizeParams& params, OptimizeReport* report, const Progress& progress) {
   const auto start = Clock::now();
+  std::size_t inside = 0;
+  for (const auto label : volume.labels) inside += surface.label ? label == *surface.label : label != 0;
+  const double voxel_volume = std::abs(volume.voxel_to_world.topLeftCorner<3, 3>().determinant());
+  const double target_volume = params.target_volume.value_or(static_cast<double>(inside) * voxel_volume);
+  if (params.mask_pipeline == MaskPipeline::SliceAware) {
+    reconstruction::SliceAwareParams reconstruction;
+    reconstruction.interpolation.label = surface.label;
+    Mesh mesh = reconstruction::slice_aware_surface(volume, reconstruction, filters::sub_progress(progress, 0.0, 0.95));
+    if (params.slice_direction) mesh.slice_direction = params.slice_direction->normalized();
+    OptimizeReport r;
+    r.pipeline = MaskPipeline::SliceAware;
+    r.vertices = mesh.num_vertices();
+    r.faces = mesh.num_faces();
+    r.volume_before = signed_volume(mesh);
+    r.slice_direction = mesh.slice_direction.value_or(volume.slice_direction());
+    r.surface_seconds = seconds_since(start);
+    const Positions before = mesh.vertices;
+    const Positions input_normals = face_normals(mesh);
+    r.volume_offset_mm = restore_volume(mesh, MeshTopology::build(mesh), target_volume);
+    revert_flipped_faces(mesh, before, input_normals);
+    r.volume_after = signed_volume(mesh);
+    r.seconds = seconds_since(start);
+    progress.report("done", 1.0);
+    if (report) *report = std::move(r);
+    return mesh;
+  }
   Mesh mesh;
   if (model.settings.mask_start == MaskStart::ShapeInterpolation) {
     ShapeInterpolationParams interpolation;
@@ -110,12 +147,7 @@ Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, c
   if (params.slice_direction) mesh.slice_direction = params.slice_direction->normalized();
   const double surface_seconds = seconds_since(start);
   OptimizeParams with_volume = params;
-  if (!with_volume.target_volume) {
-    std::size_t inside = 0;
-    for (const auto label : volume.labels) inside += surface.label ? label == *surface.label : label != 0;
-    const double voxel_volume = std::abs(volume.voxel_to_world.topLeftCorner<3, 3>().determinant());
-    with_volume.target_volume = static_cast<double>(inside) * voxel_volume;
-  }
+  with_volume.target_volume = target_volume;
   OptimizeReport r = optimize_mesh(mesh, model, with_volume, progress);
   r.surface_seconds = surface_seconds;
   r.seconds += surface_seconds;

@@ -28,7 +28,15 @@ filters::VertexUpdateReport update_to_regressed_normals(Mesh& mesh, const MeshTo
                                                         const Positions& orientation_guard,
                                                         const Progress& progress = {});
 
+// What a mask input goes through. SliceAware (the default) reconstructs between the kept slices
+// (reconstruction/slice_aware_surface.hpp) and restores the voxel volume; Cascade is the paper's
+// pipeline: the model's starting surface, then its learned stages.
+enum class MaskPipeline { SliceAware, Cascade };
+const char* to_string(MaskPipeline pipeline) noexcept;
+std::optional<MaskPipeline> parse_mask_pipeline(const std::string& name);
+
 struct OptimizeParams {
+  MaskPipeline mask_pipeline = MaskPipeline::SliceAware;
   std::optional<int> stages;            // run the first N of the model's stages (default: all)
   std::optional<Vec3> slice_direction;  // overrides Mesh::slice_direction and the estimate
   // Volume (mm³) the final restore aims at (settings.restore_volume); default: the input surface's.
@@ -55,6 +63,7 @@ struct OptimizeReport {
   double detection_seconds = 0.0;
   double surface_seconds = 0.0;        // mask inputs: surface extraction
   double volume_offset_mm = 0.0;       // δ of the final volume restore
+  MaskPipeline pipeline = MaskPipeline::Cascade;  // mesh inputs always run the cascade
   std::vector<StageReport> stages;
   double seconds = 0.0;
 };
@@ -68,8 +77,8 @@ struct MaskSurfaceParams {
   std::optional<std::int32_t> label;  // nullopt: every non-zero voxel
 };
 
-// Mask input: the model's starting surface (settings.mask_start) from the voxels, then optimize_mesh
-// restoring the mask's voxel volume. The slice direction is the volume's largest-spacing axis unless
+// Mask input, by params.mask_pipeline: the slice-aware reconstruction, or the model's starting
+// surface (settings.mask_start) then optimize_mesh; both restore the mask's voxel volume. The slice direction is the volume's largest-spacing axis unless
 // params override it.
 Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, const CascadeModel& model,
                    const OptimizeParams& params = {}, OptimizeReport* report = nullptr,

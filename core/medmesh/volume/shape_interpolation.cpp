@@ -24,6 +24,8 @@ inline float pchip_slope(float left, float right) {
   return left * right > 0 ? 2 * left * right / (left + right) : 0.0f;
 }
 
+inline float central_slope(float left, float right) { return 0.5f * (left + right); }
+
 }  // namespace
 
 InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterpolationParams& params) {
@@ -103,6 +105,37 @@ InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterp
       if (!domes[k].empty()) slice[k] = &domes[k];
   }
 
+  // Natural spline: per column the second derivatives m_k at knots -1..n (m = 0 at both ends,
+  // where the virtual empty slices are), by the Thomas algorithm on 4 m_k + m_{k-1} + m_{k+1} = 6 Δ²y_k.
+  std::vector<std::vector<float>> second(static_cast<std::size_t>(n + 4));
+  if (params.interpolation == SliceInterpolation::NaturalSpline) {
+    for (auto& m : second) m.assign(plane, 0.0f);
+    parallel_for(
+        plane,
+        [&](std::size_t p) {
+          const auto y = [&](std::int64_t k) {
+            const std::vector<float>* s = slice[static_cast<std::size_t>(k + 2)];
+            return s ? double((*s)[p]) : double(empty);
+          };
+          const std::int64_t knots = n + 2;  // -1 .. n; interior -0 .. n-1
+          std::vector<double> c(static_cast<std::size_t>(knots), 0.0), d(static_cast<std::size_t>(knots), 0.0);
+          for (std::int64_t k = 0; k < n; ++k) {
+            const std::size_t i = static_cast<std::size_t>(k + 1);
+            const double rhs = 6.0 * (y(k + 1) - 2.0 * y(k) + y(k - 1));
+            const double denom = 4.0 - (k > 0 ? c[i - 1] : 0.0);
+            c[i] = 1.0 / denom;
+            d[i] = (rhs - (k > 0 ? d[i - 1] : 0.0)) / denom;
+          }
+          double next = 0.0;
+          for (std::int64_t k = n - 1; k >= 0; --k) {
+            const std::size_t i = static_cast<std::size_t>(k + 1);
+            next = d[i] - c[i] * next;
+            second[static_cast<std::size_t>(k + 2)][p] = static_cast<float>(next);
+          }
+        },
+        1024);
+  }
+
   InterpolatedField out;
   out.geometry.dims = volume.dims;
   out.geometry.dims[axis] = fine;
@@ -113,7 +146,9 @@ InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterp
   out.geometry.voxel_to_world = volume.voxel_to_world * fine_to_coarse;
   out.field.resize(static_cast<std::size_t>(fine_voxels));
   const MaskVolume& g = out.geometry;
-  const bool cubic = params.interpolation == SliceInterpolation::Pchip;
+  const bool spline = params.interpolation == SliceInterpolation::NaturalSpline;
+  const bool cubic = !spline && params.interpolation != SliceInterpolation::Linear;
+  const auto slope = params.interpolation == SliceInterpolation::Pchip ? pchip_slope : central_slope;
   parallel_for(
       static_cast<std::size_t>(fine),
       [&](std::size_t f) {
@@ -128,6 +163,10 @@ InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterp
         // Cubic Hermite basis at w (unit knot spacing).
         const float w2 = w * w, w3 = w2 * w;
         const float h00 = 2 * w3 - 3 * w2 + 1, h10 = w3 - 2 * w2 + w, h01 = -2 * w3 + 3 * w2, h11 = w3 - w2;
+        // Spline: y = (1-w) y0 + w y1 + ((1-w)^3 - (1-w)) m0 / 6 + (w^3 - w) m1 / 6.
+        const float omw = 1 - w, c0 = (omw * omw * omw - omw) / 6, c1 = (w3 - w) / 6;
+        const std::vector<float>& m0 = second[static_cast<std::size_t>(std::clamp<std::int64_t>(k0, -2, n + 1) + 2)];
+        const std::vector<float>& m1 = second[static_cast<std::size_t>(std::clamp<std::int64_t>(k0 + 1, -2, n + 1) + 2)];
         std::array<std::int64_t, 3> idx{};
         idx[axis] = static_cast<std::int64_t>(f);
         for (std::int64_t v = 0; v < nb; ++v)
@@ -135,9 +174,10 @@ InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterp
             const std::size_t p = static_cast<std::size_t>(u + na * v);
             const float d0 = s0 ? (*s0)[p] : empty, d1 = s1 ? (*s1)[p] : empty;
             float value = (1 - w) * d0 + w * d1;
+            if (spline) value += c0 * m0[p] + c1 * m1[p];
             if (cubic) {
               const float dm = sm ? (*sm)[p] : empty, d2 = s2 ? (*s2)[p] : empty;
-              value = h00 * d0 + h10 * pchip_slope(d0 - dm, d1 - d0) + h01 * d1 + h11 * pchip_slope(d1 - d0, d2 - d1);
+              value = h00 * d0 + h10 * slope(d0 - dm, d1 - d0) + h01 * d1 + h11 * slope(d1 - d0, d2 - d1);
             }
             idx[a] = u;
             idx[b] = v;

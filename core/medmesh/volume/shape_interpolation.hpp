@@ -14,6 +14,8 @@ namespace medmesh {
 enum class SliceInterpolation {
   Linear,  // the classic method: a chord between two slices
   Pchip,   // monotone cubic Hermite over four slices (Fritsch & Carlson 1980): C1, no overshoot
+  CatmullRom,     // cubic Hermite with central-difference slopes (Keys 1981): C1, third order
+  NaturalSpline,  // interpolating cubic spline through every slice of the column: C2, fourth order
 };
 
 struct ShapeInterpolationParams {

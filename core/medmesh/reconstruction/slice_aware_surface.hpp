@@ -1,0 +1,46 @@
+#pragma once
+// Slice-aware reconstruction of a thick-slice mask (docs/algorithms.md, "Slice-aware
+// reconstruction"): exact 2-D signed distances per kept slice, a cubic along the slice axis over
+// four slices with domed caps, Marching Cubes on a grid refined to the in-plane spacing, windowed
+// sinc in millimetres, then every vertex clamped back into its consistency box so the kept
+// slices' pixel centres stay on their side. Defaults chosen on held-out pairs (bench/README.md).
+#include "medmesh/filters/displacement_clamp.hpp"
+#include "medmesh/filters/windowed_sinc.hpp"
+#include "medmesh/mesh.hpp"
+#include "medmesh/progress.hpp"
+#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/volume/shape_interpolation.hpp"
+
+namespace medmesh::reconstruction {
+
+struct SliceAwareParams {
+  ShapeInterpolationParams interpolation = [] {
+    ShapeInterpolationParams p;
+    p.interpolation = SliceInterpolation::CatmullRom;
+    p.dome_caps = true;
+    p.clamp_slices = 2.0;
+    return p;
+  }();
+  filters::WindowedSincParams smoothing = [] {
+    filters::WindowedSincParams p;
+    p.iterations = 40;
+    p.pass_band = 0.05;
+    return p;
+  }();
+  bool smooth = true;
+  bool consistency_clamp = true;  // needs smooth
+};
+
+// The consistency box of a mask's grid: axes = the slice direction and two in-plane directions
+// orthogonal to it, half extents `in_plane_mm` in-plane and `axial_mm` along the slice axis.
+filters::DisplacementBox slice_aligned_box(const MaskVolume& volume, double in_plane_mm, double axial_mm);
+
+// The smaller in-plane spacing (mm) of a mask: the spacing of the fine grid by default.
+double in_plane_spacing(const MaskVolume& volume);
+
+// Closed surface of the selected voxels (params.interpolation.label) in the volume's frame, with its
+// slice direction. Throws as shape_interpolated_surface; Cancelled via `progress`.
+Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& params = {},
+                         const Progress& progress = {});
+
+}  // namespace medmesh::reconstruction
