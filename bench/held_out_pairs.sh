@@ -1,20 +1,22 @@
 #!/usr/bin/env bash
 # Writes the held-out evaluation pairs of bench/quality_table.sh: 10 rotated phantoms (a seed never
 # used in training) and the held-out real structures of models/splits.sh.
-# Usage: bench/held_out_pairs.sh WORKDIR   (MEDMESH=path/to/medmesh, REAL=path/to/real masks)
+# Usage: bench/held_out_pairs.sh WORKDIR   (MEDMESH=path/to/medmesh, REAL=path/to/real masks,
+# K=slice factors, default 3..6: slices 3-6x the in-plane spacing, where thick-slice masks hurt)
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)
 BIN=${MEDMESH:-$HERE/../build/cli/medmesh}
 REAL=${REAL:-$HERE/../../shared/data/real}
 WORK=$1
+K=${K:-3..6}
 source "$HERE/../models/splits.sh"
 mkdir -p "$WORK"
 rm -rf "$WORK/held-phantoms" "$WORK/held-real"
-"$BIN" synth "$WORK/held-phantoms" --count 10 --seed 2026 --k 2..6 --noise 0.5 --rotate > /dev/null
+"$BIN" synth "$WORK/held-phantoms" --count 10 --seed 2026 --k "$K" --noise 0.5 --rotate > /dev/null
 if [[ -d $REAL ]]; then
   masks=()
   for c in "${HELD_OUT_REAL[@]}"; do masks+=(--from-mask "$REAL/$c/hr_mask.nii.gz"); done
-  "$BIN" synth "$WORK/held-real" "${masks[@]}" --k 2..5 --seed 2100 > /dev/null
+  "$BIN" synth "$WORK/held-real" "${masks[@]}" --k "$K" --seed 2100 > /dev/null
 else
   echo "held_out_pairs: no real masks at $REAL; phantoms only" >&2
 fi

@@ -2,7 +2,10 @@
 # The quality benchmark of the learned cascade against every comparison method, on held-out pairs
 # (folders written by `medmesh synth`, never used in training), both ways a user calls medmesh:
 #   mesh mode: medmesh optimize coarse.ply   vs the mesh filters on the same MC mesh
-#   mask mode: medmesh optimize coarse_mask.nii.gz   vs the filters and mask-side shape interpolation
+#   mask mode: medmesh optimize coarse_mask.nii.gz (the slice-aware default; "medmesh cascade" is
+#              --pipeline cascade)   vs the filters and mask-side shape interpolation (linear and cubic)
+# and an oracle row: the pair's high-resolution mask through Marching Cubes and the same windowed
+# sinc, i.e. what is left when nothing is missing between the slices.
 # Usage: bench/quality_table.sh WORKDIR PAIRS_DIR... [-- optimize flags, e.g. --model FILE]
 # (MEDMESH=path/to/medmesh). Prints per-mode Markdown tables (means) and the per-case ratio of the
 # cascade's mean distance to the best other method's on that case.
@@ -56,12 +59,21 @@ for dir in "${dirs[@]}"; do
     t0=$(now); "$BIN" smooth "$input" "$WORK/$c/$m.ply" --method "$m" 2>/dev/null; t1=$(now)
     run_eval mesh,mask "$m" "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/$m.ply" "$input"
   done
-  for smooth in none windowed-sinc; do
-    name="sdf-interpolation"; extra=()
-    if [[ $smooth != none ]]; then name="sdf-interpolation+$smooth"; extra=(--smooth "$smooth"); fi
-    t0=$(now); "$BIN" mc "$dir/coarse_mask.nii.gz" "$WORK/$c/$name.ply" --interpolate sdf "${extra[@]}" 2>/dev/null; t1=$(now)
-    run_eval mask "$name" "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/$name.ply"
+  for interpolation in sdf catmull-rom; do
+    for smooth in none windowed-sinc; do
+      name="$interpolation-interpolation"; extra=()
+      [[ $interpolation == sdf ]] || name="cubic-sdf-interpolation"
+      if [[ $smooth != none ]]; then name="$name+$smooth"; extra=(--smooth "$smooth"); fi
+      t0=$(now); "$BIN" mc "$dir/coarse_mask.nii.gz" "$WORK/$c/$name.ply" --interpolate "$interpolation" "${extra[@]}" 2>/dev/null; t1=$(now)
+      run_eval mask "$name" "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/$name.ply"
+    done
   done
+  if [[ -f $dir/hr_mask.nii.gz ]]; then
+    "$BIN" mc "$dir/hr_mask.nii.gz" "$WORK/$c/oracle.ply" --smooth windowed-sinc 2>/dev/null
+    run_eval mask "oracle (high-res mask)" "$c" 0 "$WORK/$c/oracle.ply"
+  fi
+  t0=$(now); "$BIN" optimize "$dir/coarse_mask.nii.gz" "$WORK/$c/medmesh-cascade-mask.ply" --pipeline cascade "${OPTIMIZE_FLAGS[@]}" 2>/dev/null; t1=$(now)
+  run_eval mask "medmesh cascade" "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/medmesh-cascade-mask.ply"
   t0=$(now); "$BIN" optimize "$input" "$WORK/$c/medmesh-mesh.ply" "${OPTIMIZE_FLAGS[@]}" 2>/dev/null; t1=$(now)
   run_eval mesh medmesh "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/medmesh-mesh.ply" "$input"
   t0=$(now); "$BIN" optimize "$dir/coarse_mask.nii.gz" "$WORK/$c/medmesh-mask.ply" "${OPTIMIZE_FLAGS[@]}" 2>/dev/null; t1=$(now)
@@ -82,13 +94,15 @@ for mode in mesh mask; do
     "| \(.m) | \(.mean*1000|round/1000) | \(.p95*1000|round/1000) | \(.h*1000|round/1000) | \(.v*10000|round/10000) | \(.deg*100|round/100) | \(.flips)\(if .unchecked > 0 then " (\(.unchecked) unchecked)" else "" end) | \(.q*1000|round/1000) | \(.t*100|round/100) |"' "$results"
   echo
   echo "per case: medmesh mean / best other mean (method), medmesh normal / best other normal, medmesh volume ratio"
+  echo "  (oracle: medmesh mean / oracle mean)"
   jq -rs --arg mode "$mode" 'map(select(.mode == $mode and .method != "input (MC)")) | group_by(.case) | .[] |
-    (map(select(.method == "medmesh"))[0]) as $me | (map(select(.method != "medmesh")) | min_by(.mean)) as $best |
-    (map(select(.method != "medmesh")) | min_by(.normal_deg)) as $bestn |
-    "  \(.[0].case): \($me.mean/$best.mean*1000|round/1000) (\($best.method)), \($me.normal_deg/$bestn.normal_deg*1000|round/1000) (\($bestn.method)), \($me.volume_ratio*10000|round/10000)"' "$results"
+    (map(select(.method == "medmesh"))[0]) as $me | (map(select(.method != "medmesh" and (.method | startswith("oracle") | not))) | min_by(.mean)) as $best |
+    (map(select(.method != "medmesh" and (.method | startswith("oracle") | not))) | min_by(.normal_deg)) as $bestn |
+    (map(select(.method | startswith("oracle")))[0]) as $oracle |
+    "  \(.[0].case): \($me.mean/$best.mean*1000|round/1000) (\($best.method)), \($me.normal_deg/$bestn.normal_deg*1000|round/1000) (\($bestn.method)), \($me.volume_ratio*10000|round/10000)\(if $oracle then ", oracle \($me.mean/$oracle.mean*100|round/100)" else "" end)"' "$results"
   jq -rs --arg mode "$mode" 'map(select(.mode == $mode and .method != "input (MC)")) | group_by(.case) |
-    map((map(select(.method == "medmesh"))[0]) as $me | (map(select(.method != "medmesh")) | min_by(.mean)) as $best |
-        (map(select(.method != "medmesh")) | min_by(.normal_deg)) as $bestn |
+    map((map(select(.method == "medmesh"))[0]) as $me | (map(select(.method != "medmesh" and (.method | startswith("oracle") | not))) | min_by(.mean)) as $best |
+        (map(select(.method != "medmesh" and (.method | startswith("oracle") | not))) | min_by(.normal_deg)) as $bestn |
         {d: ($me.mean/$best.mean), n: ($me.normal_deg/$bestn.normal_deg), worse: ($me.mean > $best.mean)}) |
     "  mean over cases: distance ratio \(map(.d)|add/length*1000|round/1000), normal ratio \(map(.n)|add/length*1000|round/1000), cases worse than the best: \(map(select(.worse))|length)"' "$results"
 done

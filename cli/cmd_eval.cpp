@@ -8,6 +8,7 @@
 #include "commands.hpp"
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/metrics/evaluate.hpp"
+#include "medmesh/metrics/slice_consistency.hpp"
 #include "medmesh/metrics/slice_error_bins.hpp"
 #include "medmesh/volume/volume_io.hpp"
 
@@ -107,7 +108,8 @@ const medmesh::cli::CommandRegistration registration{
       app.add_flag("--no-self-intersections", options->no_self_intersections, "skip the slowest metric");
       app.add_option("--slices", options->slices,
                      "thick-slice mask the result was reconstructed from: also bin the reference-to-result "
-                     "distance by height between its kept slices and by |n.d| (walls to caps)")
+                     "distance by height between its kept slices and by |n.d| (walls to caps), and count the kept-slice "
+                     "pixel centres on the wrong side of the result")
           ->check(CLI::ExistingFile);
       return [options] {
         const auto result = medmesh::io::read_mesh_file(options->result);
@@ -126,16 +128,26 @@ const medmesh::cli::CommandRegistration registration{
         const auto report =
             medmesh::metrics::evaluate(result, reference, params, input ? &*input : nullptr, progress);
         std::optional<medmesh::metrics::SliceErrorBins> bins;
-        if (!options->slices.empty())
-          bins = medmesh::metrics::slice_error_bins(medmesh::metrics::TriangleIndex(result), reference,
-                                                    medmesh::metrics::slice_grid(medmesh::io::read_volume_file(options->slices)));
+        std::optional<medmesh::metrics::SliceConsistency> consistency;
+        if (!options->slices.empty()) {
+          const medmesh::MaskVolume mask = medmesh::io::read_volume_file(options->slices);
+          const medmesh::metrics::TriangleIndex index(result);
+          bins = medmesh::metrics::slice_error_bins(index, reference, medmesh::metrics::slice_grid(mask));
+          consistency = medmesh::metrics::slice_consistency(index, result, mask);
+        }
         if (options->json) {
           nlohmann::json j = medmesh::metrics::to_json(report);
           if (bins) j["slice_bins"] = medmesh::metrics::to_json(*bins);
+          if (consistency) j["slice_consistency"] = medmesh::metrics::to_json(*consistency);
           std::cout << j.dump(2) << "\n";
         } else {
           print_table(report);
           if (bins) print_bins(*bins);
+          if (consistency)
+            std::printf("slice consistency\n  interior pixels on the wrong side   %zu of %zu\n"
+                        "  boundary pixels agreeing with the mask  %zu of %zu\n",
+                        consistency->interior_wrong, consistency->interior_pixels, consistency->boundary_agree,
+                        consistency->boundary_pixels);
         }
       };
     }};

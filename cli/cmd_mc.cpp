@@ -30,6 +30,7 @@ struct McArgs {
   double clamp_slices = 1.0;
   bool dome_caps = false;
   bool consistency_clamp = false;
+  double clamp_pixels = medmesh::reconstruction::SliceAwareParams{}.clamp_in_plane_pixels;
   std::string smooth;
   std::string frame;
   std::string slice_direction;
@@ -62,6 +63,7 @@ void run(const McArgs& args) {
           medmesh::reconstruction::SliceAwareParams p;
           p.interpolation.label = label;
           p.interpolation.target_spacing_mm = args.interp_spacing;
+          p.clamp_in_plane_pixels = args.clamp_pixels;
           medmesh::Mesh m = medmesh::reconstruction::slice_aware_surface(layer, p);
           if (direction) m.slice_direction = direction;
           return m;
@@ -96,7 +98,7 @@ void run(const McArgs& args) {
     const double in_plane = medmesh::reconstruction::in_plane_spacing(volume);
     medmesh::filters::clamp_displacement(mesh, unsmoothed,
                                          medmesh::reconstruction::slice_aligned_box(
-                                             volume, 0.5 * in_plane, 0.5 * args.interp_spacing.value_or(in_plane)));
+                                             volume, args.clamp_pixels * in_plane, 0.5 * args.interp_spacing.value_or(in_plane)));
   }
   if (!args.frame.empty()) {
     const auto target = medmesh::parse_world_frame(args.frame);
@@ -169,6 +171,9 @@ const medmesh::cli::CommandRegistration registration{
       app.add_flag("--consistency-clamp", args->consistency_clamp,
                    "after --smooth, move every vertex back within half a pixel in-plane and half a fine step "
                    "along the slice axis of where the interpolation put it");
+      app.add_option("--clamp-pixels", args->clamp_pixels,
+                     "in-plane half-extent of the consistency box, in pixels (slice-aware and --consistency-clamp)")
+          ->check(CLI::Range(0.0, 10.0))->capture_default_str();
       app.add_flag("--dome-caps", args->dome_caps,
                    "empty slices next to the object continue the last contour's distance (domed caps)");
       app.add_option("--interp-spacing", args->interp_spacing,

@@ -868,6 +868,15 @@ components:
             $ref: '#/components/schemas/Model'
         defaults:
           type: object
+          properties:
+            pipeline:
+              type: object
+              description: The path each input takes without `pipeline=`.
+              properties:
+                mask:
+                  enum: [slice-aware, cascade]
+                mesh:
+                  const: cascade
         limits:
           type: object
           properties:

@@ -1,4 +1,4 @@
-// Exact closest point on a triangle surface through CGAL's AABB tree (algorithm-notes §7.2, §4.6).
+// Exact closest point on a triangle surface through CGAL's AABB tree, and inside tests by ray parity.
 // The only TU that instantiates the tree: CGAL compiles slowly, everything else uses TriangleIndex.
 #include "medmesh/metrics/triangle_index.hpp"
 
@@ -66,6 +66,17 @@ ClosestPoint TriangleIndex::closest_point(const Vec3& query) const {
   const Vec3 p(point.x(), point.y(), point.z());
   const auto i = static_cast<std::size_t>(primitive - impl_->triangles.cbegin());
   return {p, impl_->face_of[i], (p - query).norm()};
+}
+
+bool TriangleIndex::encloses(const Vec3& query) const {
+  // Three rays in fixed, irrational-looking directions; a ray through an edge or vertex can miscount
+  // its crossings, so the majority of the three parities decides.
+  static const Kernel::Vector_3 directions[3] = {{0.5773, 0.6133, 0.5392}, {-0.3719, 0.8468, -0.3805},
+                                                 {0.7071, -0.2236, -0.6708}};
+  const Point q(query.x(), query.y(), query.z());
+  int odd = 0;
+  for (const auto& d : directions) odd += impl_->tree.number_of_intersected_primitives(Kernel::Ray_3(q, d)) % 2;
+  return odd >= 2;
 }
 
 std::size_t TriangleIndex::num_indexed_faces() const { return impl_->triangles.size(); }

@@ -26,6 +26,8 @@ class TriangleIndex {
   TriangleIndex& operator=(TriangleIndex&&) noexcept;
 
   ClosestPoint closest_point(const Vec3& query) const;
+  // Whether a closed surface encloses the point (ray-crossing parity, majority of three rays).
+  bool encloses(const Vec3& query) const;
   std::size_t num_indexed_faces() const;
 
  private:

@@ -35,7 +35,8 @@ Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& param
   if (params.consistency_clamp) {
     const double in_plane = in_plane_spacing(volume);
     const double fine = params.interpolation.target_spacing_mm.value_or(in_plane);
-    filters::clamp_displacement(mesh, interpolated, slice_aligned_box(volume, 0.5 * in_plane, 0.5 * fine));
+    filters::clamp_displacement(mesh, interpolated,
+                                slice_aligned_box(volume, params.clamp_in_plane_pixels * in_plane, 0.5 * fine));
   }
   progress.report("slice-aware: done", 1.0);
   return mesh;

@@ -29,6 +29,9 @@ struct SliceAwareParams {
   }();
   bool smooth = true;
   bool consistency_clamp = true;  // needs smooth
+  // Half-extent of the consistency box in-plane, in pixels. Half a pixel reaches the pixel centres
+  // themselves; a little less keeps label-boundary pixels on their side as often as the truth does.
+  double clamp_in_plane_pixels = 0.5;
 };
 
 // The consistency box of a mask's grid: axes = the slice direction and two in-plane directions
