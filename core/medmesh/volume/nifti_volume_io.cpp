@@ -186,12 +186,7 @@ MaskVolume read_nifti(std::span<const std::uint8_t> bytes, const InputLimits& li
     inflated.resize(had + inflater->read(inflated.data() + had, inflated.size() - had));
     file = inflated;
   }
-  if (file.size() < needed)
-    throw Error(ErrorKind::InvalidInput, "nifti: voxel data is truncated (" + std::to_string(file.size()) + " of " +
-                                             std::to_string(needed) + " bytes)");
-  if (file.size() > needed)
-    throw Error(ErrorKind::InvalidInput, "nifti: " + std::to_string(file.size() - needed) +
-                                             " bytes follow the voxel data (a corrupt or concatenated file)");
+  check_data_length("nifti", file.size(), needed);
   if (gz) inflater->expect_end();  // also checks the CRC
 
   nifti_image& nim = *image.nim;

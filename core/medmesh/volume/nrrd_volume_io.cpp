@@ -103,15 +103,7 @@ NrrdHeaderScan scan_header(std::span<const std::uint8_t> bytes) {
 // here first: exactly `data_bytes` inflated bytes, a correct CRC, nothing after the stream.
 void check_data(std::span<const std::uint8_t> bytes, const NrrdHeaderScan& scan, std::uint64_t data_bytes) {
   const std::span<const std::uint8_t> data = bytes.subspan(std::min(scan.data_offset, bytes.size()));
-  if (scan.encoding == "raw") {
-    if (data.size() < data_bytes)
-      throw Error(ErrorKind::InvalidInput, "nrrd: voxel data is truncated (" + std::to_string(data.size()) + " of " +
-                                               std::to_string(data_bytes) + " bytes)");
-    if (data.size() > data_bytes)
-      throw Error(ErrorKind::InvalidInput, "nrrd: " + std::to_string(data.size() - data_bytes) +
-                                               " bytes follow the voxel data (a corrupt or concatenated file)");
-    return;
-  }
+  if (scan.encoding == "raw") return detail::check_data_length("nrrd", data.size(), data_bytes);
   detail::GzipStream stream(data, "nrrd");
   std::vector<std::uint8_t> scratch(std::min<std::uint64_t>(data_bytes, 1u << 20) + 1);
   std::uint64_t total = 0;
@@ -120,9 +112,7 @@ void check_data(std::span<const std::uint8_t> bytes, const NrrdHeaderScan& scan,
     if (n == 0) break;
     total += n;
   }
-  if (total < data_bytes)
-    throw Error(ErrorKind::InvalidInput, "nrrd: gzip data is short (" + std::to_string(total) + " of " +
-                                             std::to_string(data_bytes) + " bytes)");
+  detail::check_data_length("nrrd", total, data_bytes);
   stream.expect_end();
 }
 

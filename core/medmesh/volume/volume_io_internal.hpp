@@ -46,6 +46,17 @@ inline bool checked_mul(std::uint64_t a, std::uint64_t b, std::uint64_t& out) {
   return !__builtin_mul_overflow(a, b, &out);
 }
 
+// Refuses voxel data that is shorter or longer than the header says: truncation, or bytes after
+// the image (corrupt, concatenated or smuggled data).
+inline void check_data_length(const char* what, std::uint64_t have, std::uint64_t needed) {
+  if (have < needed)
+    throw Error(ErrorKind::InvalidInput, std::string(what) + ": voxel data is truncated (" + std::to_string(have) +
+                                             " of " + std::to_string(needed) + " bytes)");
+  if (have > needed)
+    throw Error(ErrorKind::InvalidInput, std::string(what) + ": " + std::to_string(have - needed) +
+                                             " bytes follow the voxel data (a corrupt or concatenated file)");
+}
+
 // teem keeps global state (biff errors) and is not safe to call from two threads: in-process reads
 // lock this; a sandboxed read holds it across fork() and its child (single-threaded) does not lock.
 std::mutex& volume_decoder_mutex();
