@@ -85,6 +85,15 @@ std::vector<Malformed> corpus() {
                     "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"),
                std::nullopt, std::nullopt});
 
+  // Reliability finding 6: non-finite ASCII values sent OpenMesh's reader on with stale counts.
+  for (const char* value : {"nan", "inf", "-inf", "1e999"})
+    c.push_back({std::string("ply_ascii_") + (value[0] == '-' ? "minus_inf" : value[0] == '1' ? "overflow" : value),
+                 text(std::string("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                  "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                                  "end_header\n") + value + " 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+                 std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"obj_nan_vertex", text("v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"obj_short_vertex", text("v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"ply_ascii_huge_list_count",
                text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                     "property float z\nelement face 1\nproperty list uint int vertex_indices\n"

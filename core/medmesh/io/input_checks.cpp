@@ -3,6 +3,7 @@
 // and InputLimits first (ecosystem-notes §3.3).
 #include <algorithm>
 #include <charconv>
+#include <cmath>
 #include <cstring>
 #include <string>
 #include <string_view>
@@ -42,9 +43,14 @@ std::vector<std::string_view> tokens(std::string_view line) {
   return out;
 }
 
+// Floating-point values must be finite: from_chars accepts "nan" and "inf", OpenMesh's stream
+// readers do not, and after that failed extraction they read on with stale counts (a 200-byte
+// ASCII PLY with nan took 10 s and 1.25 GB in the decoder child, depending on what memory held).
 template <class T>
 bool parse_number(std::string_view s, T& value) {
   const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if constexpr (std::is_floating_point_v<T>)
+    if (!std::isfinite(value)) return false;
   return ec == std::errc() && ptr == s.data() + s.size();
 }
 
@@ -196,7 +202,7 @@ std::uint64_t walk_ply_body(Bytes bytes, std::size_t offset, const std::vector<P
               bad_ply("face " + std::to_string(item) + " has invalid vertex index '" + std::string(t) + "'");
           } else {
             double value = 0;
-            if (!parse_number(t, value)) bad_ply(std::string("value '").append(t).append("' is not a number"));
+            if (!parse_number(t, value)) bad_ply(std::string("value '").append(t).append("' is not a finite number"));
           }
         }
       }
@@ -335,8 +341,13 @@ std::string check_obj(Bytes bytes, const InputLimits& limits) {
     ++line_no;
     const auto t = tokens(line);
     if (t.empty()) continue;
-    if (t[0] == "v") ++v;
-    else if (t[0] == "vt") ++vt;
+    if (t[0] == "v") {
+      double x = 0;
+      if (t.size() < 4 || !parse_number(t[1], x) || !parse_number(t[2], x) || !parse_number(t[3], x))
+        throw Error(ErrorKind::InvalidInput, "OBJ line " + std::to_string(line_no) +
+                                                 ": a vertex needs three finite coordinates");
+      ++v;
+    } else if (t[0] == "vt") ++vt;
     else if (t[0] == "vn") ++vn;
     else if (t[0] == "mtllib" || t[0] == "usemtl") {
       out[static_cast<std::size_t>(line_start - base)] = '#';
