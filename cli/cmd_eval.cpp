@@ -1,4 +1,4 @@
-// `medmesh eval RESULT REFERENCE`: every quality metric of algorithm-notes §7 (distances in mm)
+// `medmesh eval RESULT REFERENCE`: every quality metric of docs/algorithms.md, "Metrics" (distances in mm)
 // as a table, or as exactly one JSON object on stdout with --json.
 #include <cstdio>
 #include <iostream>

@@ -67,7 +67,7 @@ void run(const TrainArgs& args) {
       args.frame == "tensor" ? cascade::DescriptorFrame::NeighbourhoodTensor : cascade::DescriptorFrame::SliceAware;
   if (!args.thresholds.empty()) settings.descriptor.thresholds = args.thresholds;
   if (args.descriptor_iterations) settings.descriptor.iterations = *args.descriptor_iterations;
-  if (args.laplacian_floor) {  // notes §3's local falloff: every vertex smoothed at least this much
+  if (args.laplacian_floor) {  // the Laplacian's local falloff (docs/algorithms.md, "Cascade guards"): every vertex smoothed at least this much
     settings.laplacian.falloff = staircase::StaircaseFalloff::Local;
     settings.laplacian.local_floor = *args.laplacian_floor;
   }

@@ -34,7 +34,7 @@ Positions regressed_normals(const Mesh& mesh, const MeshTopology& topo, const re
   Positions out = from_frame(d.frames, regression::predict(stage, d.features));
   for (Eigen::Index f = 0; f < out.rows(); ++f) {
     const double len = out.row(f).norm();
-    // A vanished network output keeps the facet's input normal (notes §4.5 guard).
+    // A vanished network output keeps the facet's input normal (docs/algorithms.md, "Cascade guards").
     out.row(f) = len > 1e-9 ? Vec3(out.row(f) / len) : Vec3(input.row(f));
   }
   return out;

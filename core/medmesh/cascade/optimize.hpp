@@ -1,5 +1,5 @@
 #pragma once
-// The runtime pipeline of seed §4.3: staircase detection once, then per cascade stage the
+// The runtime pipeline of the paper (Wei et al. 2018, Learning-based mesh optimization for medical data, §4.3): staircase detection once, then per cascade stage the
 // staircase-sensitive Laplacian → uFND → nearest cluster → network → rotate back → vertex update (eq. 14).
 #include <chrono>
 #include <cstddef>

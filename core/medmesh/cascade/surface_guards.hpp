@@ -1,5 +1,5 @@
 #pragma once
-// Guards of the runtime cascade that the seed leaves out (notes §5 pitfalls): no face may end turned
+// Guards of the runtime cascade that the paper leaves out (docs/algorithms.md, "Cascade guards"): no face may end turned
 // against its input normal, and a closed surface keeps its input volume (uniform normal offset).
 #include "medmesh/mesh.hpp"
 

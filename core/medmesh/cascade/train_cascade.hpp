@@ -1,5 +1,5 @@
 #pragma once
-// Offline cascade training (seed §4.2.2–4.3; notes §4.6): per stage, the staircase Laplacian, uFND and
+// Offline cascade training (the paper's §4.2.2–4.3; training pairs in docs/algorithms.md, "Metrics"): per stage, the staircase Laplacian, uFND and
 // reference pairs are recomputed on the output of the stages before; stages are added while they lower
 // the held-out validation distance by ≥ 1 % (at most 3).
 #include <filesystem>

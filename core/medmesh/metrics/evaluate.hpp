@@ -1,5 +1,5 @@
 #pragma once
-// One call for every quality metric of algorithm-notes §7 (distance, E_v, volume, normal error,
+// One call for every quality metric of docs/algorithms.md, "Metrics" (distance, E_v, volume, normal error,
 // aspect ratio, flips, self-intersections, smoothness) and its JSON form for the CLI and service.
 #include <optional>
 

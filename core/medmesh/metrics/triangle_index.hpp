@@ -1,6 +1,6 @@
 #pragma once
 // Exact closest point on a triangle surface through CGAL's AABB tree (Simple_cartesian<double>),
-// the spatial index behind every distance metric (algorithm-notes §7.2) and training pairs (§4.6).
+// the spatial index behind every distance metric (docs/algorithms.md, "Metrics") and training pairs.
 #include <cstdint>
 #include <memory>
 

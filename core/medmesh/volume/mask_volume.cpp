@@ -1,4 +1,4 @@
-// MaskVolume geometry helpers: voxel spacing, the slice axis rule of design.md §3 (largest spacing,
+// MaskVolume geometry helpers: voxel spacing, the slice axis rule of the README's "Coordinates and frames" (largest spacing,
 // ties to the highest axis) and label inventory.
 #include "medmesh/volume/mask_volume.hpp"
 
