@@ -1,4 +1,4 @@
-// One job's pipeline (design.md §3): bytes → Mesh (or mask label layers → one surface per label,
+// One job's pipeline (README, "Architecture"): bytes → Mesh (or mask label layers → one surface per label,
 // per segment for a DICOM SEG) → clean_mesh → cascade::optimize_mesh / optimize_mask →
 // decimate_mesh → frame → write_mesh.
 #include "optimize_work.hpp"

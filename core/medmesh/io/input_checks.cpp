@@ -1,6 +1,6 @@
 // Header pre-parsers for the OpenMesh formats: OpenMesh allocates what a header claims (a PLY
 // header claiming 4e9 vertices throws bad_alloc), so counts are checked against the payload size
-// and InputLimits first (ecosystem-notes §3.3).
+// and InputLimits first (docs/architecture.md, "Untrusted input").
 #include <algorithm>
 #include <charconv>
 #include <cmath>
