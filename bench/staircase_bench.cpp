@@ -1,6 +1,6 @@
-// Staircase detection (seed §4.1) plus the staircase-sensitive Laplacian (eq. 4–7) on a ~1M-face MC
+// Staircase detection (the paper's §4.1) plus the staircase-sensitive Laplacian (eq. 4–7) on a ~1M-face MC
 // mesh of a thick-slice ellipsoid mask, on one thread and on all cores (tbb::global_control); the
-// crease test of detection (slice_crease_detection, not in the seed) alone.
+// crease test of detection (slice_crease_detection, not in the paper) alone.
 #include <benchmark/benchmark.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// `medmesh staircase IN`: staircase detection of seed §4.1 on a mesh or a mask (MC first); reports the
+// `medmesh staircase IN`: staircase detection of the paper's §4.1 on a mesh or a mask (MC first); reports the
 // slice direction (known or estimated), its confidence and the vertex classes; optional labelled PLY.
 #include <iostream>
 #include <memory>

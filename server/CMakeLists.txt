@@ -1,7 +1,7 @@
-# server/: medmeshd, the HTTP service over medmesh::core (design.md §5–§6).
+# server/: medmeshd, the HTTP service over medmesh::core (README, "Service"; docs/architecture.md).
 # cpp-httplib is Debian's split build: link it through pkg-config so every TU that sees httplib.h
-# gets the same CPPHTTPLIB_* defines as the .so (ecosystem-notes §1.1). Only http_server.cpp
-# includes it, because <resolv.h> breaks Eigen headers that follow it.
+# gets the same CPPHTTPLIB_* defines as the .so (docs/architecture.md, "Third-party libraries").
+# Only http_server.cpp includes it, because <resolv.h> breaks Eigen headers that follow it.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 # libyaml: the integration tests read proto/openapi.yaml to check responses against it.
 pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)

@@ -1,7 +1,8 @@
-// The web viewer (ecosystem-notes §6): GET / is web/index.html, GET /web/{file} the page's own
+// The web viewer (README, "Web viewer"): GET / is web/index.html, GET /web/{file} the page's own
 // files, GET /vendor/three/… the parts of web/node_modules/three it imports (build/, examples/jsm/),
 // so nothing is loaded from the internet. Files are confined to their folder after canonicalisation
-// and served only with an allow-listed extension; the page carries the §6 CSP with its import map's hash.
+// and served only with an allow-listed extension; the page carries the viewer's CSP with its import
+// map's hash.
 #include <fstream>
 #include <sstream>
 
@@ -127,8 +128,8 @@ std::string import_map_hash(const std::string& html) {
   return "'sha256-" + to_base64(sha256_digest(std::string_view(html).substr(body, end - body))) + "'";
 }
 
-// The minimum ecosystem-notes §6 verified for three's DRACOLoader: WebAssembly compilation
-// ('wasm-unsafe-eval') and a worker built from a Blob URL; everything else same-origin or off.
+// The minimum three's DRACOLoader needs (docs/architecture.md, "Third-party libraries"): WebAssembly
+// compilation ('wasm-unsafe-eval') and a worker built from a Blob URL; everything else same-origin or off.
 std::string page_policy(const std::string& import_map, const std::vector<std::string>& api_origins) {
   std::string connect = "'self'";
   for (const std::string& o : api_origins) connect += " " + o;

@@ -1,7 +1,7 @@
 #pragma once
 // The service's own request/response/route types. Handlers see only these; http_server.cpp is the
 // one adapter that talks to cpp-httplib (its <resolv.h> breaks Eigen, and its API drifts between
-// versions: ecosystem-notes §1.1, §1.5).
+// versions: docs/architecture.md, "Third-party libraries").
 #include <chrono>
 #include <functional>
 #include <map>

@@ -1,7 +1,8 @@
 #pragma once
-// JSON-lines logs on stderr through an asynchronous spdlog logger (pattern %v: we build and escape
-// the record ourselves, ecosystem-notes §7.4). Records carry ids and timings, never mesh or
-// volume contents, file names or DICOM identifiers.
+// JSON-lines logs on stderr through an asynchronous spdlog logger (pattern %v: spdlog's patterns do
+// not JSON-escape, so we build and escape the record ourselves; docs/architecture.md, "Third-party
+// libraries"). Records carry ids and timings, never mesh or volume contents, file names or DICOM
+// identifiers.
 #include <string>
 
 #include <nlohmann/json.hpp>

@@ -1,6 +1,6 @@
 #pragma once
-// Prometheus text exposition 0.0.4, hand-written (no Prometheus client in Debian 12,
-// ecosystem-notes §7.2): labelled counters, gauges and fixed-bucket histograms.
+// Prometheus text exposition 0.0.4, hand-written (no Prometheus client in Debian 12;
+// docs/architecture.md, "Third-party libraries"): labelled counters, gauges and fixed-bucket histograms.
 #include <atomic>
 #include <map>
 #include <mutex>

@@ -1,6 +1,6 @@
 #pragma once
 // The models the service runs: loaded and validated once at start, immutable afterwards and
-// shared read-only by every worker (design.md §4, §6).
+// shared read-only by every worker (docs/architecture.md, "Concurrency").
 #include <filesystem>
 #include <map>
 #include <memory>

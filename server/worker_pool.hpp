@@ -1,7 +1,7 @@
 #pragma once
-// A fixed pool of compute workers fed by a bounded queue (design.md §6). Each job runs inside its
-// own tbb::task_arena of threads_per_job slots, so compute threads never exceed
-// workers × threads_per_job; a full queue is refused at once (the caller answers 503).
+// A fixed pool of compute workers fed by a bounded queue (docs/architecture.md, "Concurrency").
+// Each job runs inside its own tbb::task_arena of threads_per_job slots, so compute threads never
+// exceed workers × threads_per_job; a full queue is refused at once (the caller answers 503).
 #include <atomic>
 #include <condition_variable>
 #include <deque>

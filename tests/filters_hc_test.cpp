@@ -1,5 +1,5 @@
 // HC-Laplacian (Vollmer 1999) on a noisy sphere and on a staircase (voxelised sphere) surface: the
-// uniform variant improves the staircase, the cotangent variant diverges (algorithm notes §6.2).
+// uniform variant improves the staircase, the cotangent variant diverges (measurement in hc_smoothing.cpp).
 #include <gtest/gtest.h>
 
 #include "filters_test_meshes.hpp"

@@ -1,5 +1,5 @@
-// Face-normal filters (Sun 2007 unilateral, Zheng 2011 bilateral) and the vertex update of seed
-// eq. 14, on a cube (sharp 90° edges) and a sphere (analytic normals).
+// Face-normal filters (Sun 2007 unilateral, Zheng 2011 bilateral) and the vertex update of the
+// paper's eq. 14, on a cube (sharp 90° edges) and a sphere (analytic normals).
 #include <gtest/gtest.h>
 
 #include <cmath>

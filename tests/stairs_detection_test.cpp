@@ -119,7 +119,7 @@ TEST(StairsDetection, PrecisionAndRecallOnFeaturelessPhantoms) {
 
 // The bone's longitudinal creases (two cut planes meeting at 100-120 deg, plane/cylinder rims) run
 // across the slices and must come out as real features, not stairs, as read and turned by a random
-// rotation. The seed's 1-ring tensor finds few of them: at 1 mm the MC grid turns a 60-80 deg crease
+// rotation. The paper's 1-ring tensor finds few of them: at 1 mm the MC grid turns a 60-80 deg crease
 // into 45 deg pixel steps that the unilateral filter (T = 0.6 < cos 45 deg) blends, so most crease
 // vertices look like plain face vertices; the wider crease tensor (slice_crease_detection) finds them.
 TEST(StairsDetection, RealRidgesStayFeatures) {

@@ -40,7 +40,7 @@ Row score(const Mesh& m, const synth::SynthPair& pair, const metrics::TriangleIn
   return {metrics::normal_error(m, pair.reference, index).mean_deg / e0, metrics::volume_ratio(m, pair.reference).ratio};
 }
 
-// paper: the seed's own configuration, eq. 7 alone in world-frame cotangents (slice_stretch 1, restore_volume
+// paper: the configuration the paper describes, eq. 7 alone in world-frame cotangents (slice_stretch 1, restore_volume
 // off); default: StaircaseLaplacianParams{} (voxel-frame cotangents, volume restored).
 void compare(synth::PhantomKind kind, int k, double hr_spacing, bool assert_paper, bool assert_default) {
   const int iterations = StaircaseLaplacianParams{}.iterations;
@@ -167,7 +167,7 @@ TEST(StairsLaplacian, RealMasks) {
     Mesh paper = pair.coarse, restored = pair.coarse;
     StaircaseLaplacianParams eq7;
     eq7.restore_volume = false;
-    eq7.slice_stretch = 1.0;  // the seed's configuration
+    eq7.slice_stretch = 1.0;  // the paper's configuration
     staircase_laplacian(paper, topo, eq7, det.staircase);
     staircase_laplacian(restored, topo, {}, det.staircase);
     const Row a = score(paper, pair, index, e0), b = score(restored, pair, index, e0);
@@ -189,7 +189,7 @@ TEST(StairsLaplacian, RealMasks) {
               median(default_volume));
   // 0.6x holds on the 0.5 mm atlases (2 mm slices) but not on the frog masks (6 mm slices, hand-traced):
   // their walls keep 22-25 deg of error (thalamus: 9 deg), slice-to-slice tracing noise no smoothing of
-  // the coarse mesh recovers. World-frame cotangents (the seed) give a median of 0.72, voxel-frame 0.65.
+  // the coarse mesh recovers. World-frame cotangents (the paper's) give a median of 0.72, voxel-frame 0.65.
   EXPECT_LE(median(default_error), 0.7);
 }
 

@@ -58,7 +58,7 @@ struct MeshTopology {
   static MeshTopology build(const Mesh& mesh);
 };
 
-// Per-face geometry (conventions of algorithm-notes §1).
+// Per-face geometry (conventions: docs/algorithms.md, "Mesh conventions").
 Positions face_normals(const Mesh& mesh);    // unit; zero rows for degenerate faces
 Eigen::VectorXd face_areas(const Mesh& mesh);
 Positions face_centroids(const Mesh& mesh);

@@ -1,5 +1,5 @@
 #pragma once
-// A trained cascade (seed §4.3): every setting needed to run it, one regressor per stage, and its
+// A trained cascade (the paper's §4.3): every setting needed to run it, one regressor per stage, and its
 // provenance. The file format (JSON, versioned, SHA-256 checksummed) is proto/cascade-model.schema.json.
 #include <filesystem>
 #include <string>
@@ -24,11 +24,12 @@ enum class MaskStart { MarchingCubes, ShapeInterpolation };
 struct CascadeSettings {
   staircase::StaircaseParams detection;
   staircase::StaircaseLaplacianParams laplacian;
-  bool laplacian_every_stage = true;  // seed §4.3: B → C → D per stage; false: the Laplacian in stage 1 only
+  // The paper's §4.3: Laplacian, regression, vertex update in every stage; false: the Laplacian in stage 1 only.
+  bool laplacian_every_stage = true;
   UfndParams descriptor;
-  filters::VertexUpdateParams vertex_update;  // 10 iterations [seed]
+  filters::VertexUpdateParams vertex_update;  // 10 iterations [paper]
   MaskStart mask_start = MaskStart::MarchingCubes;
-  // Not in the seed: after the last stage, a uniform normal offset restores the input's enclosed
+  // Not in the paper: after the last stage, a uniform normal offset restores the input's enclosed
   // volume (the vertex update and Laplacian shrink thin tubes by 5-6 % otherwise).
   bool restore_volume = true;
 };

@@ -1,7 +1,7 @@
 #pragma once
-// Offline cascade training (the paper's §4.2.2–4.3; training pairs in docs/algorithms.md, "Metrics"): per stage, the staircase Laplacian, uFND and
-// reference pairs are recomputed on the output of the stages before; stages are added while they lower
-// the held-out validation distance by ≥ 1 % (at most 3).
+// Offline cascade training (the paper's §4.2.2–4.3; training pairs in docs/algorithms.md, "Training pairs"):
+// per stage, the staircase Laplacian, uFND and reference pairs are recomputed on the output of the stages
+// before; stages are added while they lower the held-out validation distance by ≥ 1 % (at most 3).
 #include <filesystem>
 #include <string>
 #include <vector>

@@ -1,6 +1,7 @@
 #pragma once
-// Training correspondences (seed §4.2.2; notes §4.6): each coarse facet ↔ the reference normal at the
-// exact closest point of its centroid, area-averaged within ē_coarse; pairs beyond 3 ē rejected.
+// Training correspondences (the paper's §4.2.2; docs/algorithms.md, "Training pairs"): each coarse facet ↔
+// the reference normal at the exact closest point of its centroid, area-averaged within ē_coarse; pairs
+// beyond 3 ē rejected.
 #include <cstdint>
 #include <vector>
 
@@ -10,8 +11,8 @@
 namespace medmesh::cascade {
 
 struct PairParams {
-  double average_radius_edges = 1.0;  // anti-aliasing radius, in coarse mean edge lengths [notes §4.6]
-  double max_distance_edges = 3.0;    // reject farther pairs (≈ 2–3 voxels) [notes §4.6]
+  double average_radius_edges = 1.0;  // anti-aliasing radius, in coarse mean edge lengths [proposal]
+  double max_distance_edges = 3.0;    // reject farther pairs (≈ 2–3 voxels) [proposal]
   int max_average_faces = 64;         // bound on the reference faces averaged per pair
 };
 

@@ -11,8 +11,9 @@ namespace {
 
 using Mat3 = Eigen::Matrix3d;
 
-// A unit vector perpendicular to e1 from the voted-normal tensor of the face's neighbourhood
-// (notes §4.1, GCN-Denoiser's element-based voting): the eigenvector of the second-largest eigenvalue.
+// A unit vector perpendicular to e1 from the voted-normal tensor of the face's neighbourhood (GCN-Denoiser's
+// element-based voting; docs/algorithms.md, "uFND descriptor"): the eigenvector of the second-largest
+// eigenvalue.
 Vec3 tensor_second_axis(std::size_t face, const Positions& centroids, const Positions& normals,
                         const Eigen::VectorXd& areas, const MeshTopology& topo, double falloff, const Vec3& e1) {
   const Vec3 ci = centroids.row(face);

@@ -1,6 +1,7 @@
 #pragma once
-// uFND (seed §4.2.2, notes §4.2–4.3): S_i = (n_i(H_T1), …, n_i(H_TL)) unilateral-filtered normals,
-// each in a per-facet rotation-invariant frame R_i; defaults L = 8, T ∈ {0.2 … 0.9}, 3 its, raw normal first.
+// uFND (the paper's §4.2.2): S_i = (n_i(H_T1), …, n_i(H_TL)) unilateral-filtered normals, each in a per-facet
+// rotation-invariant frame R_i; defaults L = 8, T ∈ {0.2 … 0.9}, 3 its, raw normal first. The paper leaves the
+// defaults and the frame open: docs/algorithms.md, "uFND descriptor".
 #include <optional>
 #include <vector>
 
@@ -11,7 +12,7 @@
 namespace medmesh::cascade {
 
 enum class DescriptorFrame {
-  NeighbourhoodTensor,  // notes §4.3 option A: voted-normal tensor over faces within radius
+  NeighbourhoodTensor,  // option A: voted-normal tensor (GCN-Denoiser) over faces within radius
   SliceAware            // option B: e1 = mean descriptor normal, e2 = slice direction ⟂ e1
 };
 

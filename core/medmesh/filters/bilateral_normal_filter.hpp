@@ -1,6 +1,7 @@
 #pragma once
-// Zheng et al. 2011 bilateral filter (notes §6.3): n_i ← normalize(Σ_{N_V(i)} A_j W_c W_s n_j);
-// σ_c = mean edge-adjacent centroid distance, σ_s = 0.35, n1 = 20 normal its, n2 = 10 vertex its.
+// Zheng et al. 2011 bilateral filter, the paper's eq. 8: n_i ← normalize(Σ_{N_V(i)} A_j W_c W_s n_j) (eq. 8 divides
+// by W_i, which only scales: same direction); σ_c = mean edge-adjacent centroid distance, σ_s = 0.35, n1 = 20 normal
+// its, n2 = 10 vertex its (docs/algorithms.md, "Comparison filters").
 #include <string_view>
 
 #include "medmesh/filters/vertex_update.hpp"

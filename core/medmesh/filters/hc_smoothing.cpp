@@ -5,7 +5,7 @@
 // MC of a sphere mask, 1×1×2.5 mm voxels: input 27.0°; hc-cot 17.3° (5 its), 30.2° (10), 32.3°
 // (300, volume 0.62); uniform hc 4.4°. Isotropic voxels: 20.1° → hc-cot 8.3° (5), 15.0° (40,
 // volume 0.98), uniform hc 2.3°. So hc-cot gets worse with iterations and ends above the input
-// error on thick-slice data; it is kept as the seed's baseline, not corrected.
+// error on thick-slice data; it is kept as the paper's baseline (cotangent weights), not corrected.
 #include "medmesh/filters/hc_smoothing.hpp"
 
 #include <vector>

@@ -1,6 +1,7 @@
 #pragma once
 // HC-Laplacian (Vollmer, Mencl, Müller 1999): p = W q, b = p − (α o + (1−α) q), p ← p − (β b +
-// (1−β) W b) (notes §6.2); defaults α = 0, β = 0.2 (seed), 40 iterations (seed, portal vein).
+// (1−β) W b); defaults α = 0, β = 0.2, 40 iterations, the paper's portal-vein setting
+// (docs/algorithms.md, "Comparison filters").
 #include <span>
 #include <string_view>
 

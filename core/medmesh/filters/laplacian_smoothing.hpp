@@ -1,5 +1,5 @@
 #pragma once
-// Laplacian smoothing x_v ← x_v + λ s_v (Σ_u w_uv x_u − x_v) (seed eq. 4 with s_v = λ_v of eq. 7;
+// Laplacian smoothing x_v ← x_v + λ s_v (Σ_u w_uv x_u − x_v) (the paper's eq. 4 with s_v = λ_v of eq. 7;
 // s_v = 1 when no step weights are given); Jacobi, boundary fixed; defaults λ = 0.5, 10 iterations.
 #include <cstdint>
 #include <span>

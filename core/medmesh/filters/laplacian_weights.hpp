@@ -1,6 +1,7 @@
 #pragma once
-// Laplacian weights over the 1-ring: uniform, or cotangent ω_uv = cot α_uv + cot β_uv (seed eq. 5)
-// each cot clamped to [0, c_max] (c_max = 10), uniform fallback when Σω ≤ 1e-8 (notes §3).
+// Laplacian weights over the 1-ring: uniform (the paper's eq. 5), or cotangent ω_uv = cot α_uv + cot β_uv (eq. 6)
+// with each cot clamped to [0, c_max] (c_max = 10) and a uniform fallback when Σω ≤ 1e-8, because MC meshes are full
+// of obtuse angles and slivers (docs/algorithms.md, "Staircase-sensitive Laplacian").
 #include <cstddef>
 #include <cstdint>
 #include <span>

@@ -1,6 +1,7 @@
 #pragma once
-// Taubin 1995 λ|μ smoothing: a λ pass then a μ pass per iteration, pass band 1/λ + 1/μ ≈ 0.113
-// (notes §6.1); defaults λ = 0.5, μ = −0.53, 30 pairs (seed Figs. 8–9), uniform weights.
+// Taubin 1995 λ|μ smoothing: a λ pass then a μ pass per iteration, pass band 1/λ + 1/μ ≈ 0.113;
+// defaults λ = 0.5, μ = −0.53, 30 pairs (the paper's Figs. 8–9), uniform weights
+// (docs/algorithms.md, "Comparison filters").
 #include <span>
 #include <string_view>
 

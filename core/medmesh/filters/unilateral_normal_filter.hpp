@@ -1,5 +1,5 @@
 #pragma once
-// Sun, Rosin, Martin, Langbein 2007 (seed eq. 9–10): n_i ← normalize(Σ_{j∈N_V(i)∪{i}} w_ij n_j),
+// Sun, Rosin, Martin, Langbein 2007 (the paper's eq. 9–10): n_i ← normalize(Σ_{j∈N_V(i)∪{i}} w_ij n_j),
 // w_ij = (n_i·n_j − T)² where n_i·n_j > T; defaults T = 0.5, 20 normal its, 50 vertex its (Sun).
 #include <string_view>
 
@@ -10,7 +10,7 @@
 namespace medmesh::filters {
 
 struct UnilateralNormalParams {
-  double threshold = 0.5;  // T; the seed's staircase detection uses 0.6 with 6 iterations
+  double threshold = 0.5;  // T; the paper's staircase detection uses 0.6 with 6 iterations
   int iterations = 20;
 };
 
@@ -23,7 +23,7 @@ Positions unilateral_normal_filter(const Positions& normals, const MeshTopology&
 
 struct UnilateralDenoisingParams {
   UnilateralNormalParams normal;
-  // 50 as in the public reference implementation of Sun 2007 (GuidedDenoising), not the seed's 10.
+  // 50 as in the public reference implementation of Sun 2007 (GuidedDenoising), not the paper's 10.
   VertexUpdateParams vertex{.iterations = 50};
 };
 

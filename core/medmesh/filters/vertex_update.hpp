@@ -1,6 +1,6 @@
 #pragma once
-// Vertex update towards target face normals (seed eq. 14 = Sun et al. 2007):
-// x_i ← x_i + 1/|F(i)| Σ_{k∈F(i)} n_k (n_k·(c_k − x_i)); Jacobi, 10 its (seed), boundary fixed.
+// Vertex update towards target face normals (the paper's eq. 14 = Sun et al. 2007), in its equivalent centroid form
+// x_i ← x_i + 1/|F(i)| Σ_{k∈F(i)} n_k (n_k·(c_k − x_i)) (docs/paper-map.md); Jacobi, 10 its [paper], boundary fixed.
 #include <cstddef>
 #include <string_view>
 

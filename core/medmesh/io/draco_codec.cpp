@@ -1,5 +1,5 @@
-// Draco .drc through libdraco 1.5.5 (ecosystem-notes §2): positions (plus optional per-vertex
-// labels), Edgebreaker set explicitly (speed 10 would silently pick sequential), 16-bit positions.
+// Draco .drc through libdraco 1.5.5 (docs/architecture.md, "Third-party libraries"): positions (plus optional
+// per-vertex labels), Edgebreaker set explicitly (speed 10 would silently pick sequential), 16-bit positions.
 #include <draco/compression/decode.h>
 #include <draco/compression/encode.h>
 #include <draco/mesh/mesh.h>

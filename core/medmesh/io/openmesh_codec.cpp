@@ -1,5 +1,5 @@
-// PLY/OBJ/STL/OFF through OpenMesh 9 streams. OpenMesh's readers and writers are singletons with
-// per-call state (ecosystem-notes §3.4), so every call holds one global mutex.
+// PLY/OBJ/STL/OFF through OpenMesh 9 streams. OpenMesh's readers and writers are singletons with per-call
+// state (docs/architecture.md, "Third-party libraries"), so every call holds one global mutex.
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 

@@ -1,4 +1,4 @@
-// Triangle quality of algorithm-notes §7.5 (seed Fig. 11): q = 2r/R, the reciprocal of Verdict's
+// Triangle quality (docs/algorithms.md, "Metrics"; the paper's Fig. 11): q = 2r/R, the reciprocal of Verdict's
 // radius ratio, in 0.1 bins with the share below 0.2, and q' = 4√3A/(a²+b²+c²).
 #include "medmesh/metrics/aspect_ratio.hpp"
 

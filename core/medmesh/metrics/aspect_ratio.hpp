@@ -1,5 +1,5 @@
 #pragma once
-// Triangle quality of seed Fig. 11 (algorithm-notes §7.5): normalised radius ratio
+// Triangle quality of the paper's Fig. 11 (docs/algorithms.md, "Metrics"): normalised radius ratio
 // q = 2r/R = (b+c−a)(c+a−b)(a+b−c)/(abc) and shape measure q' = 4√3A/(a²+b²+c²), both in [0, 1].
 #include <array>
 

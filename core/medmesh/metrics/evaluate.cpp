@@ -1,4 +1,4 @@
-// Every quality metric of algorithm-notes §7 on one result/reference pair, sharing the two
+// Every quality metric of docs/algorithms.md ("Metrics") on one result/reference pair, sharing the two
 // triangle indexes, and the report's JSON form (distances in mm, angles in degrees).
 #include "medmesh/metrics/evaluate.hpp"
 

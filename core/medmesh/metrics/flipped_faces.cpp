@@ -1,5 +1,5 @@
-// Flipped-face count of algorithm-notes §7.7: n_f(result)·n_f(input) < 0 for filters that keep
-// connectivity (the check Stage D needs after every vertex update, §5).
+// Flipped-face count (docs/algorithms.md, "Metrics"): n_f(result)·n_f(input) < 0 for filters that keep
+// connectivity (what the vertex update, eq. 14, must avoid after every iteration).
 #include "medmesh/metrics/flipped_faces.hpp"
 
 #include "medmesh/error.hpp"

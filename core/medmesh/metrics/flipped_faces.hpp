@@ -1,5 +1,5 @@
 #pragma once
-// Flipped triangles of algorithm-notes §7.7: faces whose normal turned by more than 90° between
+// Flipped triangles (docs/algorithms.md, "Metrics"): faces whose normal turned by more than 90° between
 // the input and the result of a filter that keeps connectivity, n_f(result)·n_f(input) < 0.
 #include <cstddef>
 

@@ -1,4 +1,4 @@
-// Discrete mean curvature of algorithm-notes §7.6: H_i = ‖K(x_i)‖/2 with
+// Discrete mean curvature (docs/algorithms.md, "Metrics"): H_i = ‖K(x_i)‖/2 with
 // K(x_i) = (1/2A_mixed) Σ_j (cot α_ij + cot β_ij)(x_i − x_j) (Meyer et al. 2003, eq. 8 and Fig. 4).
 #include "medmesh/metrics/mean_curvature.hpp"
 

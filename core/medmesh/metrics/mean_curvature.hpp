@@ -1,5 +1,5 @@
 #pragma once
-// Smoothness as the RMS of discrete mean curvature H_i = ‖Δ_LB x_i‖/2 (algorithm-notes §7.6),
+// Smoothness as the RMS of discrete mean curvature H_i = ‖Δ_LB x_i‖/2 (docs/algorithms.md, "Metrics"),
 // cotangent Laplace–Beltrami over mixed Voronoi areas (Meyer, Desbrun, Schröder, Barr 2003).
 #include <Eigen/Core>
 

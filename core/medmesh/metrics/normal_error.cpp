@@ -1,5 +1,5 @@
-// Mean angular error θ̄ of algorithm-notes §7.4: acos of n_f·n_gt in degrees, n_gt from the
-// reference triangle nearest the result centroid (§4.6) or from the same face index.
+// Mean angular error θ̄ (docs/algorithms.md, "Metrics"): acos of n_f·n_gt in degrees, n_gt from the
+// reference triangle nearest the result centroid (as for training pairs) or from the same face index.
 #include "medmesh/metrics/normal_error.hpp"
 
 #include <algorithm>

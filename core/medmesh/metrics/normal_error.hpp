@@ -1,6 +1,7 @@
 #pragma once
-// Mean angular normal error θ̄ in degrees (algorithm-notes §7.4): against the normal of the
-// reference triangle nearest each result face centroid (§4.6), or face by face for equal connectivity.
+// Mean angular normal error θ̄ in degrees (docs/algorithms.md, "Metrics"): against the normal of the
+// reference triangle nearest each result face centroid (as for training pairs), or face by face for equal
+// connectivity.
 #include "medmesh/mesh.hpp"
 #include "medmesh/metrics/triangle_index.hpp"
 

@@ -1,4 +1,4 @@
-// Self-intersection count of algorithm-notes §7.7 via CGAL PMP::self_intersections (box
+// Self-intersection count (docs/algorithms.md, "Metrics") via CGAL PMP::self_intersections (box
 // intersection plus exact triangle-triangle predicates, Epick kernel); capped by SelfIntersectionParams.
 #include "medmesh/metrics/self_intersections.hpp"
 

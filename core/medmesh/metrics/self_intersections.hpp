@@ -1,5 +1,5 @@
 #pragma once
-// Self-intersecting face pairs (algorithm-notes §7.7) with CGAL Polygon_mesh_processing::
+// Self-intersecting face pairs (docs/algorithms.md, "Metrics") with CGAL Polygon_mesh_processing::
 // self_intersections on exact predicates; capped at 5M faces and 1M reported pairs by default.
 #include <cstddef>
 

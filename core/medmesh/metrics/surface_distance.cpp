@@ -1,4 +1,4 @@
-// Surface distance of algorithm-notes §7.2-7.3 (seed Fig. 10; Sun et al. 2007 E_v), exact
+// Surface distance (docs/algorithms.md, "Metrics"; the paper's Fig. 10; Sun et al. 2007 E_v), exact
 // point-to-triangle distances from vertices plus area-uniform samples (default 100k per mesh).
 #include "medmesh/metrics/surface_distance.hpp"
 

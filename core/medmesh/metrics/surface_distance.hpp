@@ -1,5 +1,5 @@
 #pragma once
-// Surface distance between two meshes (algorithm-notes §7.2-7.3, seed Fig. 10): one-sided and
+// Surface distance between two meshes (docs/algorithms.md, "Metrics"; the paper's Fig. 10): one-sided and
 // symmetric mean/RMS/p95/Hausdorff over vertices plus 100k area-uniform samples, and Sun 2007's E_v.
 #include <cstdint>
 #include <span>
@@ -14,7 +14,7 @@ namespace medmesh::metrics {
 struct SurfaceDistanceParams {
   std::size_t samples = 100'000;   // area-uniform samples per mesh, on top of its vertices
   std::uint64_t seed = 1;          // sampling seed (deterministic results)
-  int histogram_bins = 10;         // vertex-distance histogram of seed Fig. 10
+  int histogram_bins = 10;         // vertex-distance histogram of the paper's Fig. 10
   double histogram_max_mm = 0.0;   // upper edge of the last bin; 0: the largest vertex distance
 };
 

@@ -1,4 +1,4 @@
-// Area-uniform surface samples (algorithm-notes §7.2: Metro-style sampling beyond vertices).
+// Area-uniform surface samples (Metro-style sampling beyond vertices; docs/algorithms.md, "Metrics").
 // Face by cumulative area, point by the sqrt barycentric map (Osada et al. 2002).
 #include "medmesh/metrics/surface_sampling.hpp"
 

@@ -1,6 +1,6 @@
 #pragma once
 // Area-uniform random points on a triangle surface (uniform barycentric sqrt trick), the samples
-// that complement vertices in surface distances as Metro/MeshLab do (algorithm-notes §7.2).
+// that complement vertices in surface distances as Metro/MeshLab do (docs/algorithms.md, "Metrics").
 #include <cstdint>
 
 #include "medmesh/mesh.hpp"

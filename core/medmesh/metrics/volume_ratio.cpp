@@ -1,4 +1,4 @@
-// Volume ratio of algorithm-notes §7.1 (seed Table 1): |V_result| / |V_reference| with
+// Volume ratio (docs/algorithms.md, "Metrics"; the paper's Table 1): |V_result| / |V_reference| with
 // V = (1/6) Σ x_a·(x_b × x_c); a negative V flags an inward-oriented (flipped) mesh.
 #include "medmesh/metrics/volume_ratio.hpp"
 

@@ -1,5 +1,5 @@
 #pragma once
-// Enclosed volume and volume ratio result/reference (algorithm-notes §7.1, seed Table 1, where
+// Enclosed volume and volume ratio result/reference (docs/algorithms.md, "Metrics"; the paper's Table 1, where
 // every method must stay within [0.85, 1.02]); the sign of the signed volume checks orientation.
 #include "medmesh/mesh.hpp"
 

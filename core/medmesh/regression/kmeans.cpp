@@ -1,5 +1,6 @@
-// k-means of seed eq. 13 / notes §4.4: k-means++ seeding (Arthur & Vassilvitskii 2007), Lloyd
-// iterations on a ≤ 200k-row subsample, best of 4 restarts, K = 4; then all rows assigned.
+// k-means of the paper's §4.2.2 (docs/algorithms.md, "Clustering, networks and training"): k-means++
+// seeding (Arthur & Vassilvitskii 2007), Lloyd iterations on a ≤ 200k-row subsample, best of 4 restarts,
+// K = 4; then all rows assigned.
 #include "medmesh/regression/kmeans.hpp"
 
 #include <algorithm>

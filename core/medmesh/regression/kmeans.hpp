@@ -1,6 +1,6 @@
 #pragma once
-// k-means clustering of the uFND descriptors (seed eq. 13; algorithm-notes §4.4): k-means++ seeding
-// (Arthur & Vassilvitskii 2007), Lloyd iterations, best of several restarts; K = 4 [seed].
+// k-means clustering of the uFND descriptors (the paper's §4.2.2; eq. 13 picks a network by the nearest centre):
+// k-means++ seeding (Arthur & Vassilvitskii 2007), Lloyd iterations, best of several restarts; K = 4 [paper].
 #include <cstdint>
 #include <vector>
 
@@ -14,7 +14,7 @@ namespace medmesh::regression {
 using Samples = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 struct KMeansParams {
-  int clusters = 4;          // K [seed]
+  int clusters = 4;          // K [paper]
   int restarts = 4;          // best inertia wins [proposal]
   int max_iterations = 100;  // Lloyd iterations per restart
   double tolerance = 1e-6;   // relative inertia change that ends a restart

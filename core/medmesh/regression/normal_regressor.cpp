@@ -1,4 +1,4 @@
-// One cascade stage's regressor (seed eq. 11–13): k-means (K = 4) of the descriptors, then one RBF
+// One cascade stage's regressor (the paper's eq. 11–13): k-means (K = 4) of the descriptors, then one RBF
 // network per cluster trained in sequence (each parallel inside); the nearest centroid picks it.
 #include "medmesh/regression/normal_regressor.hpp"
 

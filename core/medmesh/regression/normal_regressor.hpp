@@ -1,6 +1,6 @@
 #pragma once
-// One cascade stage's regressor (seed eq. 11–13): K k-means clusters of the descriptors, one RBF
-// network per cluster; at runtime the nearest centroid picks the network (K = 4 [seed]).
+// One cascade stage's regressor (the paper's eq. 11–13): K k-means clusters of the descriptors, one RBF
+// network per cluster; at runtime the nearest centroid picks the network (K = 4 [paper]).
 #include <vector>
 
 #include "medmesh/regression/kmeans.hpp"

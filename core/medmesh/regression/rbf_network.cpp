@@ -1,4 +1,5 @@
-// Seed eq. 11–12 with the gradient of notes §4.5: z = S̄Wᵀ − b, h = exp(−z²), y = hA, ŷ = y/‖y‖.
+// The paper's eq. 11–12 with the analytic gradient (chain rule through Λ and the Gaussians):
+// z = S̄Wᵀ − b, h = exp(−z²), y = hA, ŷ = y/‖y‖.
 // Rows go in blocks of 1024 through float GEMMs in parallel; per-block sums are added in block order.
 #include "medmesh/regression/rbf_network.hpp"
 

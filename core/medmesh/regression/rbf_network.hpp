@@ -1,6 +1,7 @@
 #pragma once
-// One cluster's regressor (seed eq. 11): y = Σ_k exp(−(w_kᵀ S̄ − b_k)²) a_k, output Λ(y) = y/‖y‖,
-// S̄ the descriptor standardised with the cluster's mean and deviation (seed eq. 13; notes §4.4–4.5).
+// One cluster's regressor (the paper's eq. 11): y = Σ_k exp(−(w_kᵀ S̄ − b_k)²) a_k, output Λ(y) = y/‖y‖, S̄
+// the descriptor standardised with the cluster's mean and deviation (also eq. 11; docs/algorithms.md,
+// "Clustering, networks and training").
 #include <Eigen/Core>
 
 #include "medmesh/regression/kmeans.hpp"
@@ -22,7 +23,7 @@ struct RbfNetwork {
 // A row whose ‖y‖ < 1e-12 comes back as zeros: the caller keeps its input normal there.
 Samples evaluate(const RbfNetwork& network, const Samples& descriptors);
 
-// Loss of seed eq. 12 as normalised in notes §4.5, on standardised rows:
+// Loss of the paper's eq. 12 with the data term as a mean over samples (docs/algorithms.md), on standardised rows:
 // E = (1/N) Σ ‖Λ(y_i) − n_i‖² + λ (Σ‖w_k‖² + b_k² + ‖a_k‖²). Fills the gradient in
 // parameter order [weights row-major, bias, output row-major] when `gradient` is not null.
 double rbf_loss(const RbfNetwork& network, const Samples& standardised, const Samples& targets, double lambda,
@@ -38,7 +39,7 @@ double rbf_loss(const RbfNetwork& network, const Samples& standardised, const Sa
 Samples standardise(const RbfNetwork& network, const Samples& descriptors);
 
 // Sets the output layer a to the ridge least-squares solution of H a ≈ targets on standardised
-// rows, minimising (1/N)‖H a − n‖² + ridge ‖a‖² (notes §4.5 initialisation); W and b stay.
+// rows, minimising (1/N)‖H a − n‖² + ridge ‖a‖² (train_rbf_network's initialisation); W and b stay.
 void fit_output_weights(RbfNetwork& network, const Samples& standardised, const Samples& targets, double ridge);
 
 // Parameter vector ↔ network (same order as the gradient); mean/scale untouched.

@@ -1,5 +1,5 @@
-// Seed eq. 12 training (notes §4.5): full-batch L-BFGS (m = 10) on W, b, a jointly with λ = 0.02,
-// validation on 20 % of the rows every iteration, patience 5, the best validation iterate restored.
+// Training for the paper's eq. 12 (docs/algorithms.md): full-batch L-BFGS (m = 10) on W, b, a jointly with
+// λ = 0.02, validation on 20 % of the rows every iteration, patience 5, the best validation iterate restored.
 #include "medmesh/regression/train_rbf_network.hpp"
 
 #include <algorithm>
@@ -32,7 +32,7 @@ Samples gather(const Samples& rows, const std::vector<std::size_t>& index) {
   return out;
 }
 
-// Per-dimension mean and 1 / max(σ, 1e-8) of the training rows (notes §4.4), two passes in double.
+// Per-dimension mean and 1 / max(σ, 1e-8) of the training rows (the S̄ of eq. 11), two passes in double.
 void fit_standardisation(const Samples& rows, RbfNetwork& network) {
   const double n = static_cast<double>(rows.rows());
   Eigen::VectorXd mean = Eigen::VectorXd::Zero(rows.cols());

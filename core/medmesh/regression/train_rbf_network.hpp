@@ -1,5 +1,5 @@
 #pragma once
-// Training of one RBF network (seed eq. 12): all of W, b, a jointly by full-batch L-BFGS (LBFGS++,
+// Training of one RBF network (the paper's eq. 12): all of W, b, a jointly by full-batch L-BFGS (LBFGS++,
 // m = 10), λ = 0.02, 20 % validation split, early stopping with patience 5, best parameters restored.
 #include <cstdint>
 #include <vector>
@@ -11,8 +11,8 @@ namespace medmesh::regression {
 
 struct RbfTrainingParams {
   int hidden = 32;                   // N_r [proposal: 32–64, chosen by validation]
-  double lambda = 0.02;              // [seed], with the mean-over-samples data term (notes §4.5)
-  double validation_fraction = 0.2;  // [seed]
+  double lambda = 0.02;              // [paper], with the mean-over-samples data term (docs/algorithms.md)
+  double validation_fraction = 0.2;  // [paper]
   int max_iterations = 200;          // L-BFGS iterations
   int patience = 5;                  // consecutive iterations without a new best validation loss that stop training
   int lbfgs_memory = 10;
@@ -38,9 +38,9 @@ struct TrainValidationSplit {
 TrainValidationSplit split_train_validation(std::size_t samples, double validation_fraction, std::uint64_t seed);
 
 // descriptors: raw rows (this function fits mean/scale), targets: unit rows, same count.
-// Initialisation: w ~ N(0, 1/dims), b ~ U(−1, 1), a by one ridge solve (notes §4.5).
-// Progress is reported per L-BFGS iteration. Deterministic for a seed. Throws InvalidArgument on
-// mismatched sizes or fewer than 10 samples.
+// Initialisation: w ~ N(0, 1/dims), b ~ U(−1, 1), a by one ridge solve (docs/algorithms.md, "Clustering,
+// networks and training"). Progress is reported per L-BFGS iteration. Deterministic for a seed. Throws
+// InvalidArgument on mismatched sizes or fewer than 10 samples.
 RbfNetwork train_rbf_network(const Samples& descriptors, const Samples& targets, const RbfTrainingParams& params,
                              RbfTrainingReport* report = nullptr, const Progress& progress = {});
 

@@ -171,7 +171,7 @@ Entry windowed_sinc_entry() {
           }};
 }
 
-// Staircase detection (seed §4.1) on the mesh, then the staircase-sensitive Laplacian (eq. 4-7).
+// Staircase detection (the paper's §4.1) on the mesh, then the staircase-sensitive Laplacian (eq. 4-7).
 // The slice direction is the mesh's own (from its mask) when known, else estimated.
 Entry staircase_laplacian_entry() {
   const staircase::StaircaseLaplacianParams d;

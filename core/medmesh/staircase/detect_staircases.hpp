@@ -1,6 +1,7 @@
 #pragma once
-// Staircase-vertex identification, seed §4.1: unilateral normal filter (T = 0.6, 6 its), tensor voting + k-means,
-// slice direction (known axis preferred, else estimated), decoupling; added (not seed): creases across the slices.
+// Staircase-vertex identification, the paper's §4.1: unilateral normal filter (T = 0.6, 6 its), tensor voting +
+// k-means, slice direction (known axis preferred, else estimated), decoupling; added (not in the paper): creases
+// across the slices. Choices the paper leaves open: docs/algorithms.md, "Staircase detection".
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -17,11 +18,11 @@
 namespace medmesh::staircase {
 
 struct StaircaseParams {
-  filters::UnilateralNormalParams normal_filter{.threshold = 0.6, .iterations = 6};  // [seed]
+  filters::UnilateralNormalParams normal_filter{.threshold = 0.6, .iterations = 6};  // [paper]
   TensorVotingParams voting;
   SliceDirectionParams direction;
   DecouplingParams decoupling;
-  SliceCreaseParams creases;  // not in the seed: real features the 1-ring tensor misses
+  SliceCreaseParams creases;  // not in the paper: real features the 1-ring tensor misses
   // The axis to use (the user's); else Mesh::slice_direction; else the estimate.
   std::optional<Vec3> slice_direction;
   bool force_estimate = false;  // estimate even when an axis is known
@@ -42,7 +43,7 @@ struct StaircaseDetection {
   std::size_t count(VertexClass c) const;
   std::size_t staircase_count() const;
   std::size_t crease_count() const;
-  // Staircase wins; else a feature of the seed's tensor voting or a crease is a real feature.
+  // Staircase wins; else a feature of the paper's tensor voting or a crease is a real feature.
   VertexLabel label(std::size_t v) const;
 };
 

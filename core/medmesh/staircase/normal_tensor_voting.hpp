@@ -1,6 +1,7 @@
 #pragma once
-// Normal voting tensor T_v = Σ μ_i n_i n_iᵀ over the 1-ring (seed eq. 1–2), μ_i = (A_i/A_max)·exp(−3‖c_i − v‖/σ),
-// σ = largest ‖c_i − v‖ in the ring (Kim et al. 2009, notes §2.2); normalised eigenvalue triples, k-means k = 3.
+// Normal voting tensor T_v = Σ μ_i n_i n_iᵀ over the 1-ring (the paper's eq. 1–2),
+// μ_i = (A_i/A_max)·exp(−3‖c_i − v‖/σ), σ = largest ‖c_i − v‖ in the ring (after Kim et al. 2009;
+// docs/algorithms.md, "Staircase detection"); normalised eigenvalue triples, k-means k = 3.
 #include <array>
 #include <cstdint>
 #include <vector>

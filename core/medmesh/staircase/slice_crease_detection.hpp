@@ -1,6 +1,7 @@
 #pragma once
-// Real creases across the slices (not in the seed): seed eq. 1–2's voting tensor over the faces within 3 edges,
-// a crease where λ2/λ1 ≥ tan²(φ/2) for a dihedral φ ≥ 35° and its axis e3 within 45° of the slice axis.
+// Real creases across the slices (not in the paper): the paper's eq. 1–2 voting tensor over the faces within
+// 3 edges, a crease where λ2/λ1 ≥ tan²(φ/2) for a dihedral φ ≥ 35° and its axis e3 within 45° of the slice
+// axis.
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -11,7 +12,7 @@ namespace medmesh::staircase {
 
 // Why a wider tensor: on a 1 mm grid Marching Cubes turns a 60-80° crease running across the slices
 // into 45° pixel turns that the unilateral filter (T = 0.6 < cos 45°) blends, so the 1-ring tensor of
-// seed eq. 1 sees a plane there. Over a few rings the two sides reappear. Why the axis test: a stair
+// eq. 1 sees a plane there. Over a few rings the two sides reappear. Why the axis test: a stair
 // step is an edge lying in a slice plane (treads face ±d), so its axis e3 is ⟂ d; an edge along d
 // is shape, which the slicing leaves intact.
 struct SliceCreaseParams {

@@ -1,6 +1,7 @@
 #pragma once
-// Slice-direction estimate on the Gauss sphere (seed §4.1 after Moench et al. 2011, notes §2.3): density
-// radius r = 0.1, region growing, candidates scored by eq. 3 θ_f = 1 − |n_f·n_p| < ε (ε = 0.03), ±n merged.
+// Slice-direction estimate on the Gauss sphere (the paper's §4.1 after Moench et al. 2011;
+// docs/algorithms.md, "Staircase detection"): density radius r = 0.1, region growing, candidates scored by
+// eq. 3 θ_f = 1 − |n_f·n_p| < ε (ε = 0.03), ±n merged.
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -15,7 +16,7 @@ namespace medmesh::staircase {
 inline constexpr double kPerpendicularEpsilon = 0.03;
 
 struct SliceDirectionParams {
-  double density_radius = 0.1;     // r, Euclidean on the unit sphere [seed]
+  double density_radius = 0.1;     // r, Euclidean on the unit sphere [paper]
   double density_fraction = 0.1;   // samples below this share of the largest density are dropped
   double epsilon = kPerpendicularEpsilon;
   std::size_t max_samples = 5000;   // deterministic stride subsample for density and clustering (cost ∝ samples²)

@@ -1,6 +1,8 @@
 #pragma once
-// Staircase-sensitive Laplacian (seed eq. 4–7): v' = v + λ_v Σ ω_uv (u − v) / Σ ω_uv, cotangent ω (eq. 6), λ_v = 1 − d_v/d_max
-// (eq. 7, kd-tree d_v), 5 iterations; not in the seed: ω in the voxel frame (slice axis squeezed), volume restored.
+// Staircase-sensitive Laplacian (the paper's eq. 4–7): v' = v + λ_v Σ ω_uv (u − v) / Σ ω_uv,
+// cotangent ω (eq. 6), λ_v = 1 − d_v/d_max (eq. 7, kd-tree d_v), 5 iterations; not in the paper: ω in the
+// voxel frame (slice axis squeezed), volume restored. Clamping, fallback and the local falloff:
+// docs/algorithms.md, "Staircase-sensitive Laplacian".
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -14,31 +16,31 @@
 namespace medmesh::staircase {
 
 enum class StaircaseFalloff {
-  Global,  // eq. 7: λ_v = 1 − d_v / d_max over the whole mesh [seed]
-  Local    // Moench et al.: λ_v = b + (1 − b) max(0, 1 − d_v / t) (notes §3)
+  Global,  // eq. 7: λ_v = 1 − d_v / d_max over the whole mesh [paper]
+  Local    // Moench et al. 2010: λ_v = b + (1 − b) max(0, 1 − d_v / t) (docs/algorithms.md)
 };
 
 struct StaircaseLaplacianParams {
-  int iterations = 5;  // [seed]
-  filters::LaplacianWeighting weighting = filters::LaplacianWeighting::Cotangent;  // eq. 6 [seed]
-  filters::CotangentParams cot;  // clamped to [0, 10], uniform fallback for vanishing rows (notes §3)
+  int iterations = 5;  // [paper]
+  filters::LaplacianWeighting weighting = filters::LaplacianWeighting::Cotangent;  // eq. 6 [paper]
+  filters::CotangentParams cot;  // clamped to [0, 10], uniform fallback for vanishing rows
   StaircaseFalloff falloff = StaircaseFalloff::Global;
   double local_radius_mm = 3.0;  // t of the local falloff (InVesalius t_max = 3)
   double local_floor = 0.0;      // b of the local falloff: 0 leaves vertices beyond t untouched
-  bool fix_boundary = true;      // open-mesh boundary vertices never move (notes §3)
+  bool fix_boundary = true;      // open-mesh boundary vertices never move
   // A step that turns a face normal against its pre-step direction is undone at that face's corners.
   bool guard_flips = true;
-  // Not in the seed: afterwards, offset every vertex by δ·λ_v along its normal, δ chosen so that a
+  // Not in the paper: afterwards, offset every vertex by δ·λ_v along its normal, δ chosen so that a
   // closed mesh encloses its input volume again (undoes the Laplacian's shrinkage where it acted).
   // On by default: eq. 7 alone loses 2-3 % of an organ phantom's volume at 1 mm / 4 mm slices
   // (tests/stairs_laplacian_test.cpp), outside the [0.98, 1.02] target; normals are unaffected.
   bool restore_volume = true;
-  // Not in the seed: the cotangents of eq. 6 are taken with the mesh squeezed along the slice axis by
+  // Not in the paper: the cotangents of eq. 6 are taken with the mesh squeezed along the slice axis by
   // h/s (in-plane over slice spacing), the frame where an MC voxel is a cube. In world space a wall
   // between slices s = 6 mm apart is made of 1 × 6 mm slivers whose cotangents weight a vertex's
   // in-plane neighbours some 60 times above those across the step, so the step hardly moves (real
   // 1 × 1 × 6 mm masks kept 0.71× of their normal error). 0: h/s from the input's MC lattice
-  // (estimate_slice_stretch; 1 where it shows none); 1: world frame, as in the seed; else the factor.
+  // (estimate_slice_stretch; 1 where it shows none); 1: world frame, as in the paper; else the factor.
   double slice_stretch = 0.0;
   // The axis for slice_stretch; else Mesh::slice_direction; with neither the world frame is used.
   std::optional<Vec3> slice_direction;

@@ -1,6 +1,7 @@
 #pragma once
-// Separable Gaussian blur of a mask's binary indicator, the "lightly smoothed HR mask" whose 0.5
-// iso-surface serves as reference for real masks (algorithm-notes §4.6); zero outside the grid.
+// Separable Gaussian blur of a mask's binary indicator, the "lightly smoothed HR mask" whose 0.5 iso-surface
+// serves as reference for real masks (docs/algorithms.md, "Training pairs and phantoms"); zero outside the
+// grid.
 #include <vector>
 
 #include "medmesh/volume/mask_volume.hpp"

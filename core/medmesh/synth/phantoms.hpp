@@ -1,6 +1,7 @@
 #pragma once
-// Analytic anatomy-like phantoms for training and test pairs (algorithm-notes §4.6): implicit
-// functions in world mm, f < 0 inside, signed-distance-like near the surface, randomised by a seed.
+// Analytic anatomy-like phantoms for training and test pairs (docs/algorithms.md, "Training pairs and
+// phantoms"): implicit functions in world mm, f < 0 inside, signed-distance-like near the surface, randomised
+// by a seed.
 #include <cstdint>
 #include <memory>
 #include <optional>

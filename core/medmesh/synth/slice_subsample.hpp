@@ -1,6 +1,6 @@
 #pragma once
-// Thick-slice inputs from high-resolution masks (algorithm-notes §4.6 dataset sketch): keep every
-// k-th slice (nearest subsampling), optionally with slice-by-slice contour jitter like manual tracing.
+// Thick-slice inputs from high-resolution masks (docs/algorithms.md, "Training pairs and phantoms"): keep
+// every k-th slice (nearest subsampling), optionally with slice-by-slice contour jitter like manual tracing.
 #include <cstddef>
 #include <cstdint>
 

@@ -1,5 +1,5 @@
-// Pair generation for phantoms and real HR masks (algorithm-notes §4.6; defaults in PairParams:
-// k = 4, HR 0.5 mm, reference grid 0.25 mm projected onto f = 0, mask blur sigma 0.75 voxel).
+// Pair generation for phantoms and real HR masks (docs/algorithms.md, "Training pairs and phantoms"; defaults
+// in PairParams: k = 4, HR 0.5 mm, reference grid 0.25 mm projected onto f = 0, mask blur sigma 0.75 voxel).
 #include "medmesh/synth/synth_pair.hpp"
 
 #include <algorithm>

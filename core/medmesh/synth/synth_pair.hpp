@@ -1,6 +1,7 @@
 #pragma once
-// Training and test pairs (algorithm-notes §4.6): a coarse stair-stepped MC mesh from every k-th
-// slice of a high-resolution mask, and a staircase-free reference surface in the same RAS frame.
+// Training and test pairs (docs/algorithms.md, "Training pairs and phantoms"): a coarse stair-stepped MC mesh
+// from every k-th slice of a high-resolution mask, and a staircase-free reference surface in the same RAS
+// frame.
 //
 // Phantom pairs: HR mask = (f < 0) at hr_spacing; reference = MC of -f on a ref_spacing grid,
 // vertices Newton-projected onto f = 0 (|f| at reference vertices ~1e-6 mm).

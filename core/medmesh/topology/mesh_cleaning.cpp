@@ -1,6 +1,6 @@
-// Mesh cleaning on compact arrays: tolerance vertex merge, degenerate/duplicate face removal,
-// edge/vertex manifoldness, BFS orientation and outward flips by signed volume (algorithm-notes §1
-// conventions: CCW seen from outside). Defaults in CleaningParams (tolerance 1e-9 of the diagonal).
+// Mesh cleaning on compact arrays: tolerance vertex merge, degenerate/duplicate face removal, edge/vertex
+// manifoldness, BFS orientation and outward flips by signed volume (docs/algorithms.md, "Mesh conventions":
+// CCW seen from outside). Defaults in CleaningParams (tolerance 1e-9 of the diagonal).
 #include "medmesh/topology/mesh_cleaning.hpp"
 
 #include <algorithm>
