@@ -1,6 +1,6 @@
 // Flags and environment (CLI11 envname), and the compute budget: workers × threads per job never
-// exceeds the cores given to the process (design.md §6), counted from the affinity mask and the
-// cgroup quota because hardware_concurrency() sees the whole node (ecosystem-notes §1.2).
+// exceeds the cores given to the process, counted from the affinity mask and the cgroup quota
+// because hardware_concurrency() sees the whole node (docs/architecture.md, "Concurrency").
 #include "config.hpp"
 
 #include <sched.h>
@@ -18,6 +18,21 @@
 
 namespace medmesh::server {
 
+namespace {
+
+// The token's first line, trailing CR/whitespace trimmed; the message never quotes the contents.
+std::string read_token_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!in || !std::getline(in, line))
+    throw Error(ErrorKind::InvalidArgument, "--token-file " + path + " cannot be read");
+  while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+  if (line.empty()) throw Error(ErrorKind::InvalidArgument, "--token-file " + path + " has an empty first line");
+  return line;
+}
+
+}  // namespace
+
 InputLimits ServerConfig::input_limits() const {
   InputLimits limits;
   limits.max_input_bytes = max_body_bytes();
@@ -30,6 +45,15 @@ InputLimits ServerConfig::input_limits() const {
   limits.max_decode_memory_bytes = static_cast<std::uint64_t>(max_decode_mb * 1024 * 1024);
   limits.decode_timeout_seconds = deadline_s;
   return limits;
+}
+
+ConnectionGateLimits ServerConfig::gate_limits() const {
+  ConnectionGateLimits g;
+  g.header_timeout_s = header_timeout_s;
+  g.max_header_bytes = static_cast<std::size_t>(max_header_kb * 1024);
+  g.max_connections_per_client = max_connections_per_client;
+  g.max_waiting_connections = max_waiting_connections;
+  return g;
 }
 
 std::optional<std::filesystem::path> default_web_root() {
@@ -112,6 +136,14 @@ std::optional<ServerConfig> parse_config(int argc, char** argv) {
   opt("job-ttl-s", c.job_ttl_s, "seconds finished jobs are kept")->check(CLI::PositiveNumber);
   opt("grace-s", c.grace_s, "SIGTERM grace period in seconds")->check(CLI::NonNegativeNumber);
   opt("read-timeout-s", c.read_timeout_s, "total time allowed to upload a body")->check(CLI::PositiveNumber);
+  opt("header-timeout-s", c.header_timeout_s, "time allowed to send the request line and headers")
+      ->check(CLI::Range(0.1, 600.0));
+  // The gate peeks at the headers in the socket's receive buffer, which holds at least 64 KiB.
+  opt("max-header-kb", c.max_header_kb, "largest request line + headers in KiB")->check(CLI::Range(1.0, 64.0));
+  opt("max-connections-per-client", c.max_connections_per_client, "open connections one client address may hold")
+      ->check(CLI::Range(1, 65536));
+  opt("max-waiting-connections", c.max_waiting_connections, "connections that may be sending their headers at once")
+      ->check(CLI::Range(1, 65536));
   opt("cors-origin", c.cors_origins, "allowed browser origin(s), comma separated; * for any")->delimiter(',');
   std::string web_root;
   opt("web-root", web_root, "folder of the web viewer (index.html, node_modules/three; default: found beside the executable)");
@@ -123,7 +155,10 @@ std::optional<ServerConfig> parse_config(int argc, char** argv) {
         static const std::regex re("https?://[A-Za-z0-9.-]+(:[0-9]{1,5})?|https?://\\[[0-9A-Fa-f:.]+\\](:[0-9]{1,5})?");
         return std::regex_match(origin, re) ? std::string() : "'" + origin + "' is not an origin like http://host:port";
       });
+  std::string token_file;
   opt("token", c.token, "bearer token required on /v1/* (empty: none)");
+  opt("token-file", token_file, "read the bearer token from this file's first line (e.g. a mounted secret)")
+      ->excludes("--token");
   opt("log-level", c.log_level, "trace|debug|info|warn|error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   try {
@@ -140,6 +175,7 @@ std::optional<ServerConfig> parse_config(int argc, char** argv) {
   }
   if (!models_dir.empty()) c.models_dir = models_dir;
   if (!port_file.empty()) c.port_file = port_file;
+  if (!token_file.empty()) c.token = read_token_file(token_file);
   c.web_root = web_root.empty() ? default_web_root() : std::optional<std::filesystem::path>(web_root);
   resolve_compute_budget(c);
   return c;

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "connection_gate.hpp"
 #include "medmesh/limits.hpp"
 
 namespace medmesh::server {
@@ -30,16 +31,22 @@ struct ServerConfig {
   double job_ttl_s = 3600;           // finished jobs (and their results) are kept this long
   double grace_s = 30;               // SIGTERM: in-flight work gets this long to finish
   double read_timeout_s = 10;        // an upload must arrive within this total time
+  double header_timeout_s = 10;      // request line and headers must arrive within this time
+  double max_header_kb = 32;         // request line and headers together; beyond it 431
+  int max_connections_per_client = 256;  // open connections per client address; beyond it 429
+  int max_waiting_connections = 512;     // connections still sending headers; beyond it 503
   std::vector<std::string> cors_origins;  // empty: no CORS headers; "*" any origin
   std::optional<std::filesystem::path> web_root;  // the viewer's web/ folder (parse_config: --web-root,
                                                   // else default_web_root()); nullopt: none found
   std::vector<std::string> web_api_origins;  // other medmeshd origins the page may call (CSP connect-src)
   std::string token;                 // non-empty: /v1/* need "Authorization: Bearer <token>"
+                                     // (--token, or --token-file: the file's first line)
   std::string log_level = "info";
 
   std::uint64_t max_body_bytes() const { return static_cast<std::uint64_t>(max_body_mb * 1024 * 1024); }
   // Limits handed to core's decoders (decode timeout shortened per request to its deadline).
   InputLimits input_limits() const;
+  ConnectionGateLimits gate_limits() const;
 };
 
 // Parses argv and the environment; throws Error(InvalidArgument) with a clear message for bad

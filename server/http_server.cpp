@@ -1,14 +1,21 @@
-// cpp-httplib 0.11.4 (Debian) behind our own types. Order of one request: expect-100 check (same
+// cpp-httplib 0.11.4 (Debian) behind our own types. Order of one request: the connection gate
+// (whole header block within its deadline and size, connections per client; connection_gate.hpp)
+// → an HTTP thread, or the probe lane for /healthz and /readyz → expect-100 check (same
 // checks as pre-routing, before the client sends the body) → pre-routing (request id, CORS,
 // 404/405, token, Content-Length/Transfer-Encoding/Content-Encoding/type checks) → our handler
 // (a counting receiver reads the body) → logger (JSON log line and request metrics).
 #include "http_server.hpp"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <regex>
 
+#include "connection_gate.hpp"
 #include "logging.hpp"
 #include "medmesh/error.hpp"
 #include "problem.hpp"
@@ -19,11 +26,97 @@
 namespace medmesh::server {
 namespace {
 
+// A blocking socket as httplib's Stream, with per-call read and write timeouts (httplib's own
+// SocketStream is not part of the Debian package's headers).
+class ConnectionStream : public httplib::Stream {
+ public:
+  ConnectionStream(int fd, int read_timeout_ms, int write_timeout_ms)
+      : fd_(fd), read_timeout_ms_(read_timeout_ms), write_timeout_ms_(write_timeout_ms) {}
+  bool is_readable() const override { return wait(POLLIN, read_timeout_ms_); }
+  bool is_writable() const override { return wait(POLLOUT, write_timeout_ms_); }
+  ssize_t read(char* ptr, size_t size) override {
+    if (!is_readable()) return -1;
+    ssize_t n;
+    while ((n = ::recv(fd_, ptr, size, 0)) < 0 && errno == EINTR) {}
+    return n;
+  }
+  ssize_t write(const char* ptr, size_t size) override {
+    if (!is_writable()) return -1;
+    ssize_t n;
+    while ((n = ::send(fd_, ptr, size, MSG_NOSIGNAL)) < 0 && errno == EINTR) {}
+    return n;
+  }
+  void get_remote_ip_and_port(std::string& ip, int& port) const override { address(::getpeername, ip, port); }
+  void get_local_ip_and_port(std::string& ip, int& port) const override { address(::getsockname, ip, port); }
+  socket_t socket() const override { return fd_; }
+
+ private:
+  bool wait(short events, int timeout_ms) const {
+    pollfd p{fd_, events, 0};
+    int n;
+    while ((n = ::poll(&p, 1, timeout_ms)) < 0 && errno == EINTR) {}
+    return n > 0 && (p.revents & (events | POLLHUP)) != 0 && (p.revents & (POLLERR | POLLNVAL)) == 0;
+  }
+  void address(int (*get)(int, sockaddr*, socklen_t*), std::string& ip, int& port) const {
+    sockaddr_storage addr{};
+    socklen_t len = sizeof addr;
+    ip.clear();
+    port = 0;
+    if (get(fd_, reinterpret_cast<sockaddr*>(&addr), &len) != 0) return;
+    char text[INET6_ADDRSTRLEN] = {};
+    if (addr.ss_family == AF_INET) {
+      const auto* a = reinterpret_cast<const sockaddr_in*>(&addr);
+      ::inet_ntop(AF_INET, &a->sin_addr, text, sizeof text);
+      port = ntohs(a->sin_port);
+    } else if (addr.ss_family == AF_INET6) {
+      const auto* a = reinterpret_cast<const sockaddr_in6*>(&addr);
+      ::inet_ntop(AF_INET6, &a->sin6_addr, text, sizeof text);
+      port = ntohs(a->sin6_port);
+    }
+    ip = text;
+  }
+
+  int fd_, read_timeout_ms_, write_timeout_ms_;
+};
+
 // Exposes the listening socket so the backlog can be raised from 0.11.4's fixed 5 (bursts of new
-// connections would otherwise be dropped and retried by the client a second later).
+// connections would otherwise be dropped and retried by the client a second later), and hands
+// each accepted connection to `on_accept` (the gate) instead of straight to an HTTP thread.
 class Server : public httplib::Server {
  public:
   void set_backlog(int backlog) { ::listen(svr_sock_, backlog); }
+  // Reads, answers and closes one connection whose header block has arrived (one request per
+  // connection: keep-alive is off).
+  void serve_connection(int fd) {
+    {
+      ConnectionStream stream(fd, static_cast<int>(read_timeout_sec_ * 1000 + read_timeout_usec_ / 1000),
+                              static_cast<int>(write_timeout_sec_ * 1000 + write_timeout_usec_ / 1000));
+      bool closed = false;
+      process_request(stream, true, closed, nullptr);
+    }
+    ::shutdown(fd, SHUT_RDWR);
+    ::close(fd);
+  }
+  std::function<void(int)> on_accept;
+
+ private:
+  bool process_and_close_socket(socket_t sock) override {
+    on_accept(sock);
+    return true;
+  }
+};
+
+// The task queue httplib's accept loop feeds: it runs each task at once on the accepting thread,
+// where the task (Server::process_and_close_socket above) only parks the socket in the gate.
+// shutdown() is the end of the accept loop: drain what the gate and the threads still hold.
+class AcceptedConnections : public httplib::TaskQueue {
+ public:
+  explicit AcceptedConnections(std::function<void()> drain) : drain_(std::move(drain)) {}
+  void enqueue(std::function<void()> task) override { task(); }
+  void shutdown() override { drain_(); }
+
+ private:
+  std::function<void()> drain_;
 };
 
 // Per-request bookkeeping from pre-routing to the logger; one connection = one thread, and
@@ -76,6 +169,11 @@ struct HttpServer::Impl {
   Service& service;
   Router router;
   Server server;
+  std::unique_ptr<httplib::ThreadPool> http_threads;
+  // Probes get a thread of their own so that they answer while every HTTP thread holds a
+  // synchronous request waiting for a worker.
+  std::unique_ptr<httplib::ThreadPool> probe_threads;
+  std::unique_ptr<ConnectionGate> gate;
   std::string expose_headers =
       "X-Request-Id, Content-Length, ETag, Server-Timing, Location, Retry-After, Content-Disposition, "
       "X-Medmesh-Version, X-Medmesh-Model, "
@@ -93,6 +191,18 @@ struct HttpServer::Impl {
                                      [](const std::string& o) { return o != "*"; })) {}
 
   static std::string request_id(const httplib::Response& res) { return res.get_header_value("X-Request-Id"); }
+
+  // A whole response for a connection refused before its request was read (no route, no path).
+  static std::string refusal(int status, const std::string& detail) {
+    HttpResponse out;
+    const std::string id = random_id();
+    write_problem(out, make_problem(status, detail), id, "");
+    std::string text = "HTTP/1.1 " + std::to_string(status) + " " + reason_phrase(status) + "\r\n" +
+                       "Content-Type: " + out.content_type + "\r\nContent-Length: " + std::to_string(out.body.size()) +
+                       "\r\nConnection: close\r\nX-Request-Id: " + id + "\r\n";
+    if (status == 429 || status == 503) text += "Retry-After: 1\r\n";
+    return text + "\r\n" + out.body;
+  }
 
   void problem(httplib::Response& res, const httplib::Request& req, const Problem& p) {
     HttpResponse out;
@@ -350,7 +460,26 @@ struct HttpServer::Impl {
   void configure() {
     const auto& c = service.config;
     const int threads = c.http_threads;
-    server.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
+    server.new_task_queue = [this, threads] {
+      http_threads = std::make_unique<httplib::ThreadPool>(static_cast<std::size_t>(threads));
+      probe_threads = std::make_unique<httplib::ThreadPool>(1);
+      gate = std::make_unique<ConnectionGate>(
+          service.config.gate_limits(),
+          [this](int fd, bool probe, std::shared_ptr<ClientSlot> slot) {
+            (probe ? probe_threads : http_threads)->enqueue([this, fd, slot = std::move(slot)] { server.serve_connection(fd); });
+          },
+          [](int status, const std::string& detail) { return refusal(status, detail); },
+          [this](int status, const std::string& reason, const std::string& remote) {
+            service.metrics.add_counter("medmesh_rejected_total", {{"reason", reason}});
+            log_event("warn", {{"msg", "connection refused"}, {"status", status}, {"reason", reason}, {"remote", remote}});
+          });
+      return new AcceptedConnections([this] {
+        gate->stop();
+        http_threads->shutdown();
+        probe_threads->shutdown();
+      });
+    };
+    server.on_accept = [this](int fd) { gate->admit(fd); };
     server.set_keep_alive_max_count(1);
     server.set_read_timeout(5, 0);
     server.set_write_timeout(30, 0);

@@ -1,9 +1,10 @@
 #pragma once
 // The cpp-httplib adapter: the only file that includes httplib.h. It hardens 0.11.4 as
-// ecosystem-notes §1.9 lists (chunked and compressed bodies refused, sizes checked before a body is
-// read, bodies read through a counting receiver with a total deadline, one request per connection,
-// an explicit pool, an exception handler, the socket's peer address instead of REMOTE_ADDR headers)
-// and turns every request into an HttpRequest for the Router.
+// docs/architecture.md ("HTTP framing") lists: the connection gate before any thread, chunked and
+// compressed bodies refused, sizes checked before a body is read, bodies read through a counting
+// receiver with a total deadline, one request per connection, an explicit pool, an exception
+// handler, the socket's peer address instead of REMOTE_ADDR headers; every request becomes an
+// HttpRequest for the Router.
 #include <functional>
 #include <memory>
 

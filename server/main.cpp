@@ -1,8 +1,9 @@
 // medmeshd: load models (fail fast), start the worker pool and the HTTP server; SIGTERM/SIGINT:
 // readiness off, no new work, in-flight work gets --grace-s, then the listener closes and exit 0.
-// Signals are blocked before any thread starts and taken by one sigwait thread (ecosystem-notes
-// §7.6): a thread with them unblocked would take the default action and kill the process.
+// Signals are blocked before any thread starts and taken by one sigwait thread (docs/architecture.md,
+// "Concurrency"): a thread with them unblocked would take the default action and kill the process.
 #include <signal.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -31,10 +32,21 @@ void write_port_file(const std::filesystem::path& path, int port) {
   std::filesystem::rename(tmp, path);
 }
 
+// Connections waiting in the gate each hold a descriptor; the usual soft limit of 1024 would run
+// out before --max-waiting-connections does, so take what the hard limit allows.
+void raise_descriptor_limit() {
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) == 0 && limit.rlim_cur < limit.rlim_max) {
+    limit.rlim_cur = limit.rlim_max;
+    setrlimit(RLIMIT_NOFILE, &limit);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace medmesh::server;
+  raise_descriptor_limit();
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);

@@ -11,29 +11,32 @@ struct StatusInfo {
   int status;
   const char* slug;
   const char* title;
+  const char* reason;  // the status line's reason phrase (RFC 9110 §15)
 };
 
 constexpr StatusInfo kStatuses[] = {
-    {400, "bad-request", "Malformed request"},
-    {401, "unauthorized", "Missing or wrong bearer token"},
-    {404, "not-found", "Not found"},
-    {405, "method-not-allowed", "Method not allowed"},
-    {408, "request-timeout", "Upload too slow"},
-    {409, "conflict", "Not in the state the request needs"},
-    {410, "cancelled", "Cancelled: the job will have no result"},
-    {411, "length-required", "Content-Length required"},
-    {413, "payload-too-large", "Input too large"},
-    {415, "unsupported-media-type", "Unsupported media type"},
-    {422, "unprocessable", "Valid input that cannot be processed"},
-    {500, "internal", "Internal error"},
-    {503, "unavailable", "Service saturated or shutting down"},
-    {504, "deadline-exceeded", "Deadline exceeded"},
+    {400, "bad-request", "Malformed request", "Bad Request"},
+    {401, "unauthorized", "Missing or wrong bearer token", "Unauthorized"},
+    {404, "not-found", "Not found", "Not Found"},
+    {405, "method-not-allowed", "Method not allowed", "Method Not Allowed"},
+    {408, "request-timeout", "Request too slow", "Request Timeout"},
+    {409, "conflict", "Not in the state the request needs", "Conflict"},
+    {410, "cancelled", "Cancelled: the job will have no result", "Gone"},
+    {411, "length-required", "Content-Length required", "Length Required"},
+    {413, "payload-too-large", "Input too large", "Content Too Large"},
+    {415, "unsupported-media-type", "Unsupported media type", "Unsupported Media Type"},
+    {422, "unprocessable", "Valid input that cannot be processed", "Unprocessable Content"},
+    {429, "too-many-connections", "Too many connections from this client", "Too Many Requests"},
+    {431, "headers-too-large", "Request headers too large", "Request Header Fields Too Large"},
+    {500, "internal", "Internal error", "Internal Server Error"},
+    {503, "unavailable", "Service saturated or shutting down", "Service Unavailable"},
+    {504, "deadline-exceeded", "Deadline exceeded", "Gateway Timeout"},
 };
 
 const StatusInfo& info(int status) {
   for (const StatusInfo& s : kStatuses)
     if (s.status == status) return s;
-  static const StatusInfo internal{500, "internal", "Internal error"};
+  static const StatusInfo internal{500, "internal", "Internal error", "Internal Server Error"};
   return internal;
 }
 
@@ -61,6 +64,8 @@ Problem make_problem(int status, std::string detail) {
   p.detail = std::move(detail);
   return p;
 }
+
+std::string reason_phrase(int status) { return info(status).reason; }
 
 Problem problem_from_error(const Error& error) {
   // Internal errors carry environment details (paths, errno text) that are not the client's business.

@@ -23,6 +23,8 @@ int http_status(ErrorKind kind) noexcept;
 Problem problem_from_error(const Error& error);
 // The standard problems, so titles and slugs are written once.
 Problem make_problem(int status, std::string detail);
+// The status line's reason phrase ("Request Header Fields Too Large").
+std::string reason_phrase(int status);
 
 nlohmann::json problem_json(const Problem& problem, const std::string& request_id, const std::string& instance);
 // Fills status, body and headers of `response`.

@@ -1,4 +1,4 @@
-// medmeshd's viewer routes over loopback: the page carries the CSP of ecosystem-notes §6 with the
+// medmeshd's viewer routes over loopback: the page carries the CSP of docs/architecture.md ("Third-party libraries") with the
 // hash of its import map, files come with their allow-listed types and ETags, nothing outside the
 // web root is reachable (dot segments, encoded slashes, symbolic links, other extensions), a
 // missing install says how to fix it, and the CORS and cache headers of the API are right.
