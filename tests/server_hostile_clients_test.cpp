@@ -129,6 +129,27 @@ TEST(ServerHostileClients, HeaderBlocksOverTheCapAre431BeforeTheyAreBuffered) {
   EXPECT_EQ(ok.status, 200) << ok.head;
   const auto metrics = server.client().Get("/metrics");
   EXPECT_NE(metrics->body.find("medmesh_rejected_total{reason=\"headers_too_large\"} 2"), std::string::npos);
+
+  // Endless headers on four connections (the probe's 4 × 200 MB took 2.5 GB): the service reads
+  // and drops them after the cap, so its memory does not follow them.
+  const auto rss_kb = [&] {
+    std::ifstream status("/proc/" + std::to_string(server.pid()) + "/status");
+    for (std::string line; std::getline(status, line);)
+      if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+    return 0L;
+  };
+  const long before = rss_kb();
+  std::vector<std::future<void>> floods;
+  for (int i = 0; i < 4; ++i)
+    floods.push_back(std::async(std::launch::async, [&] {
+      RawConnection c(server.port());
+      c.send("GET /healthz HTTP/1.1\r\nHost: x\r\n");
+      const std::string chunk = [&] { std::string s; while (s.size() < 1 << 20) s += lines; return s; }();
+      for (int mb = 0; mb < 64 && c.send(chunk); ++mb) {}
+    }));
+  for (auto& f : floods) f.get();
+  EXPECT_LT(rss_kb() - before, 16 * 1024) << "RSS grew from " << before << " kB";
+  EXPECT_EQ(server.client().Get("/healthz")->status, 200);
 }
 
 TEST(ServerHostileClients, ConnectionsPerClientAddressAreCapped) {
