@@ -1,20 +1,17 @@
-// `medmesh optimize IN OUT`: the learned cascade (core/medmesh/cascade/optimize.hpp) on a mesh or a mask
-// volume (Marching Cubes or the model's mask start first; per segment for a DICOM SEG); report on
-// stderr, or one JSON object with --json.
+// `medmesh optimize IN OUT`: core's optimisation use case (core/medmesh/pipeline/optimize_input.hpp)
+// on a mesh or a mask volume (per segment for a DICOM SEG); report on stderr, or one JSON object
+// with --json (optimize_summary.hpp).
 #include <chrono>
-#include <cstdio>
 #include <iostream>
 #include <optional>
 
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "medmesh/cascade/optimize.hpp"
-#include "medmesh/error.hpp"
 #include "medmesh/io/mesh_io.hpp"
-#include "medmesh/topology/mesh_cleaning.hpp"
-#include "medmesh/volume/label_surfaces.hpp"
+#include "medmesh/pipeline/optimize_input.hpp"
 #include "medmesh/volume/volume_io.hpp"
+#include "optimize_summary.hpp"
 
 namespace {
 
@@ -25,99 +22,37 @@ struct OptimizeArgs {
   bool json = false;
 };
 
-nlohmann::json vec_json(const medmesh::Vec3& v) { return {v[0] + 0.0, v[1] + 0.0, v[2] + 0.0}; }
-
 void run(const OptimizeArgs& args) {
   using namespace medmesh;
   const auto start = std::chrono::steady_clock::now();
-  const std::filesystem::path model_path = args.model.empty() ? cascade::default_model_path() : std::filesystem::path(args.model);
-  const cascade::CascadeModel model = cascade::load_model_file(model_path);
-  cascade::OptimizeParams params;
-  params.stages = args.stages;
-  params.mask_pipeline = *cascade::parse_mask_pipeline(args.pipeline);  // checked by the option
-  if (!args.slice_direction.empty()) params.slice_direction = cli::parse_direction(args.slice_direction);
+  const cascade::CascadeModel model =
+      cascade::load_model_file(args.model.empty() ? cascade::default_model_path() : std::filesystem::path(args.model));
+  pipeline::OptimizeJob job;
+  job.model = &model;
+  job.params.stages = args.stages;
+  job.params.mask_pipeline = *cascade::parse_mask_pipeline(args.pipeline);  // checked by the option
+  if (!args.slice_direction.empty()) job.params.slice_direction = cli::parse_direction(args.slice_direction);
+  job.labels.label = args.label;
   const Progress progress([](std::string_view stage, double fraction) {
     cli::print_progress(stage, fraction);
     return true;
   });
-
-  Mesh mesh;
-  cascade::OptimizeReport report;
-  std::vector<std::int32_t> vertex_labels;
-  nlohmann::json segments = nullptr;
-  const bool mask_input = io::volume_format_from_path(args.input).has_value();
-  if (mask_input) {
-    const io::LabelLayers layers = io::read_volume_layers_file(args.input);
-    std::vector<std::pair<std::int32_t, cascade::OptimizeReport>> reports;
-    mesh = layered_surface(layers, args.label, [&](const MaskVolume& layer, std::optional<std::int32_t> label) {
-      cascade::OptimizeReport r;
-      Mesh m = cascade::optimize_mask(layer, {.label = label}, model, params, &r, progress);
-      reports.emplace_back(label.value_or(0), r);
-      return m;
-    }, vertex_labels);
-    // Several segments: totals over them, stage and direction details of the first.
-    report = reports.front().second;  // pipeline too
-    for (std::size_t i = 1; i < reports.size(); ++i) {
-      const cascade::OptimizeReport& r = reports[i].second;
-      report.volume_before += r.volume_before;
-      report.volume_after += r.volume_after;
-      report.staircase_vertices += r.staircase_vertices;
-      report.surface_seconds += r.surface_seconds;
-      report.detection_seconds += r.detection_seconds;
-      report.seconds += r.seconds;
-    }
-    if (!vertex_labels.empty()) {
-      segments = nlohmann::json::array();
-      for (const auto& [label, r] : reports)
-        segments.push_back({{"label", label}, {"faces", r.faces}, {"volume_before", r.volume_before},
-                            {"volume_after", r.volume_after}});
-    }
-  } else {
-    if (args.label) throw Error(ErrorKind::InvalidArgument, "--label applies to mask inputs only");
-    mesh = io::read_mesh_file(args.input);
-    clean_mesh(mesh);
-    report = cascade::optimize_mesh(mesh, model, params, progress);
-  }
-  io::MeshWriteOptions write;
-  write.comment = "medmesh optimize model=" + model.name + " " + model.checksum;
-  if (io::mesh_format_from_path(args.output) == io::MeshFormat::Draco) write.vertex_labels = vertex_labels;
-  io::write_mesh_file(mesh, args.output, write);
+  pipeline::OptimizeInput input = io::volume_format_from_path(args.input)
+                                      ? pipeline::OptimizeInput(io::read_volume_layers_file(args.input))
+                                      : pipeline::OptimizeInput(io::read_mesh_file(args.input));
+  const pipeline::OptimizeOutcome out = pipeline::optimize_input(std::move(input), job, InputLimits{}, progress);
+  io::write_mesh_file(out.mesh, args.output,
+                      pipeline::write_options(out, io::mesh_format_from_path(args.output).value_or(io::MeshFormat::Ply)));
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-
-  nlohmann::json stages = nlohmann::json::array();
-  for (const auto& s : report.stages)
-    stages.push_back({{"seconds", s.seconds}, {"volume_after", s.volume_after}, {"flips_prevented", s.flips_prevented}});
-  const nlohmann::json j = {{"input", args.input},
-                            {"output", args.output},
-                            {"pipeline", cascade::to_string(report.pipeline)},
-                            {"model", model.name},
-                            {"model_checksum", model.checksum},
-                            {"vertices", mesh.num_vertices()},
-                            {"faces", mesh.num_faces()},
-                            {"volume_before", report.volume_before},
-                            {"volume_after", report.volume_after},
-                            {"slice_direction", vec_json(report.slice_direction)},
-                            {"slice_direction_estimated", report.slice_direction_estimated},
-                            {"staircase_vertices", report.staircase_vertices},
-                            {"surface_seconds", report.surface_seconds},
-                            {"detection_seconds", report.detection_seconds},
-                            {"stages", stages},
-                            {"segments", segments},
-                            {"optimize_seconds", report.seconds},
-                            {"total_seconds", total}};
   if (args.json) {
+    nlohmann::json j = cli::optimize_summary_json(out.summary);
+    j["input"] = args.input;
+    j["output"] = args.output;
+    j["total_seconds"] = total;
     std::cout << j.dump() << "\n";
     return;
   }
-  const double change = report.volume_before != 0.0 ? 100.0 * (report.volume_after / report.volume_before - 1.0) : 0.0;
-  std::fprintf(stderr, "%s: %zu faces, volume %+.2f %%, slice direction (%.3f, %.3f, %.3f)%s, pipeline %s, model %s\n",
-               args.output.c_str(), mesh.num_faces(), change, report.slice_direction[0], report.slice_direction[1],
-               report.slice_direction[2], report.slice_direction_estimated ? " estimated" : "",
-               cascade::to_string(report.pipeline), model.name.c_str());
-  std::fprintf(stderr, "  surface %.2f s, detection %.2f s", report.surface_seconds, report.detection_seconds);
-  for (std::size_t s = 0; s < report.stages.size(); ++s)
-    std::fprintf(stderr, ", stage %zu %.2f s", s + 1, report.stages[s].seconds);
-  std::fprintf(stderr, ", total %.2f s\n", total);
+  cli::print_optimize_summary(args.output, out.summary, total);
 }
 
 const medmesh::cli::CommandRegistration registration{

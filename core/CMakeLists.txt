@@ -39,9 +39,11 @@ medmesh_module(regression regression PUBLIC medmesh_base)
 medmesh_module(cascade cascade PUBLIC medmesh_staircase medmesh_regression medmesh_volume medmesh_reconstruction medmesh_metrics
   medmesh_io PRIVATE OpenSSL::Crypto)
 target_compile_definitions(medmesh_cascade PRIVATE MEDMESH_SOURCE_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")
+# The optimisation use case the CLI, the service and the benches share (decoded input → outcome).
+medmesh_module(pipeline pipeline PUBLIC medmesh_cascade medmesh_io medmesh_volume medmesh_topology)
 
 add_library(medmesh_core INTERFACE)
 add_library(medmesh::core ALIAS medmesh_core)
 target_link_libraries(medmesh_core INTERFACE medmesh_base medmesh_topology medmesh_io
   medmesh_volume medmesh_reconstruction medmesh_filters medmesh_metrics medmesh_synth medmesh_staircase medmesh_smoothing
-  medmesh_regression medmesh_cascade)
+  medmesh_regression medmesh_cascade medmesh_pipeline)

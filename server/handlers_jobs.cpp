@@ -1,6 +1,7 @@
 // Asynchronous jobs: POST /v1/jobs → 202 + Location; GET /v1/jobs/{id} (state, progress, stats,
 // error); GET /v1/jobs/{id}/result; DELETE /v1/jobs/{id} (cancel, or forget a finished job).
 #include "problem.hpp"
+#include "result_format.hpp"
 #include "service.hpp"
 
 namespace medmesh::server {
@@ -14,7 +15,7 @@ nlohmann::json job_json(const Job& job, const Service& service) {
   j["progress"] = {{"stage", s.stage}, {"fraction", s.fraction}};
   j["cancel_requested"] = s.cancel_requested;
   j["age_s"] = s.age_s;
-  j["stats"] = s.stats;
+  j["stats"] = s.result ? result_stats(*s.result) : nlohmann::json::object();
   j["error"] = s.error ? problem_json(*s.error, job.request_id(), "/v1/jobs/" + job.id()) : nlohmann::json(nullptr);
   j["expires_in_s"] = s.finished_age_s ? nlohmann::json(std::max(0.0, service.config.job_ttl_s - *s.finished_age_s))
                                        : nlohmann::json(nullptr);

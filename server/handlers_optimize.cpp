@@ -2,6 +2,7 @@
 // until the request's deadline; past it the job is cancelled (it stops at its next stage report)
 // and the client gets 504.
 #include "problem.hpp"
+#include "result_format.hpp"
 #include "service.hpp"
 
 namespace medmesh::server {

@@ -101,7 +101,7 @@ Job::Snapshot Job::snapshot() const {
   s.fraction = fraction_;
   s.cancel_requested = cancel_requested_;
   s.error = error_;
-  s.stats = result_ ? result_->stats : nlohmann::json::object();
+  s.result = result_;
   const auto now = Clock::now();
   s.age_s = std::chrono::duration<double>(now - created_).count();
   if (finished_at_) s.finished_age_s = std::chrono::duration<double>(now - *finished_at_).count();

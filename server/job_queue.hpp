@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "http.hpp"
+#include "medmesh/pipeline/optimize_input.hpp"
 #include "medmesh/progress.hpp"
 #include "problem.hpp"
 
@@ -26,12 +27,12 @@ enum class JobState { Queued, Running, Succeeded, Failed, Cancelled };
 const char* to_string(JobState state) noexcept;
 
 struct JobResult {
-  std::string body;
+  std::string body;                            // the encoded mesh
   std::string content_type;
   std::string filename;
-  HeaderMap headers;                           // provenance and stats (X-Medmesh-*, Server-Timing)
-  nlohmann::json stats = nlohmann::json::object();
-  std::vector<std::pair<std::string, double>> stage_seconds;  // for metrics and Server-Timing
+  pipeline::OptimizeSummary summary;           // what ran; formatted by result_format.hpp
+  std::vector<std::pair<std::string, double>> stage_seconds;  // decode … encode, for metrics and Server-Timing
+  double seconds = 0.0;                        // the whole work, decode to encode
 };
 
 class Job {
@@ -62,7 +63,7 @@ class Job {
     double fraction = 0.0;
     bool cancel_requested = false;
     std::optional<Problem> error;
-    nlohmann::json stats;
+    std::shared_ptr<const JobResult> result;  // set once succeeded
     double age_s = 0.0;
     std::optional<double> finished_age_s;
   };

@@ -167,31 +167,34 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
   r.input = classify_upload(*request.upload);
 
   const std::string model_name = request.query_value("model").value_or(models.default_name());
-  r.model = models.find(model_name);
-  if (!r.model) throw Error(ErrorKind::InvalidArgument, "unknown model '" + model_name + "'; see GET /v1/models");
+  const LoadedModel* model = models.find(model_name);
+  if (!model) throw Error(ErrorKind::InvalidArgument, "unknown model '" + model_name + "'; see GET /v1/models");
+  pipeline::OptimizeJob& job = r.job;
+  job.model = &model->model;
+  job.model_name = model->name;
 
   if (const auto s = request.query_value("stages")) {
-    const auto total = static_cast<long long>(r.model->model.stages.size());
-    r.stages = static_cast<int>(parse_integer("stages", *s, 0, total));
+    const auto total = static_cast<long long>(model->model.stages.size());
+    job.params.stages = static_cast<int>(parse_integer("stages", *s, 0, total));
   }
   if (const auto p = request.query_value("pipeline")) {
     const auto pipeline = cascade::parse_mask_pipeline(*p);
     if (!pipeline) throw Error(ErrorKind::InvalidArgument, "pipeline must be slice-aware or cascade, got '" + *p + "'");
     if (!r.input.volume && *pipeline != cascade::MaskPipeline::Cascade)
       throw Error(ErrorKind::InvalidArgument, "meshes run the cascade; pipeline=slice-aware applies to mask volumes");
-    r.pipeline = *pipeline;
+    job.params.mask_pipeline = *pipeline;
   }
   const auto label = request.query_value("label");
   const auto labels = request.query_value("labels");
   if (label && labels) throw Error(ErrorKind::InvalidArgument, "give either label or labels=all, not both");
   if ((label || labels) && !r.input.volume)
     throw Error(ErrorKind::InvalidArgument, "label and labels apply to mask volumes, not to meshes");
-  if (label) r.label = static_cast<std::int32_t>(parse_integer("label", *label, 1, 2147483647LL));
+  if (label) job.labels.label = static_cast<std::int32_t>(parse_integer("label", *label, 1, 2147483647LL));
   if (labels) {
     if (*labels != "all") throw Error(ErrorKind::InvalidArgument, "labels accepts only 'all'");
-    r.all_labels = true;
+    job.labels.all_labels = true;
   }
-  if (const auto d = request.query_value("slice_direction"); d && *d != "auto") r.slice_direction = parse_direction(*d);
+  if (const auto d = request.query_value("slice_direction"); d && *d != "auto") job.params.slice_direction = parse_direction(*d);
 
   if (const auto f = request.query_value("format")) {
     static const std::pair<const char*, io::MeshFormat> formats[] = {
@@ -209,20 +212,20 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
   // the labels, other formats hold the surfaces side by side in one file. A label map asked for
   // labels=all wants the labels, which only Draco carries.
   const bool segmentation = r.input.volume_format == io::VolumeFormat::DicomSeg;
-  if (r.all_labels && r.output != io::MeshFormat::Draco && !segmentation)
+  if (job.labels.all_labels && r.output != io::MeshFormat::Draco && !segmentation)
     throw Error(ErrorKind::InvalidArgument,
                 "labels=all returns one Draco mesh with a per-vertex 'label' attribute; use format=drc");
   if (const auto fr = request.query_value("frame")) {
     if (*fr != "ras" && *fr != "lps") throw Error(ErrorKind::InvalidArgument, "frame must be ras or lps, got '" + *fr + "'");
     if (!r.input.volume)
       throw Error(ErrorKind::InvalidArgument, "frame needs a mask volume input: mesh files carry no world frame");
-    r.frame = *fr == "ras" ? WorldFrame::RAS : WorldFrame::LPS;
+    job.frame = *fr == "ras" ? WorldFrame::RAS : WorldFrame::LPS;
   }
   const auto dec = request.query_value("decimate");
   const auto dec_err = request.query_value("decimate_error");
   if (dec_err && !dec) throw Error(ErrorKind::InvalidArgument, "decimate_error needs decimate");
   if (dec) {
-    DecimateRequest d;
+    pipeline::DecimateTarget d;
     const double v = parse_number("decimate", *dec);
     if (v > 0 && v < 1) d.fraction = v;
     else if (v >= 4 && v == std::floor(v) && v <= 1e12) d.faces = static_cast<std::size_t>(v);
@@ -231,7 +234,7 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
       d.max_error_mm = parse_number("decimate_error", *dec_err);
       if (d.max_error_mm <= 0) throw Error(ErrorKind::InvalidArgument, "decimate_error must be positive (mm)");
     }
-    r.decimate = d;
+    job.decimate = d;
   }
   return r;
 }

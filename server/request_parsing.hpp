@@ -6,7 +6,7 @@
 #include <string>
 
 #include "http.hpp"
-#include "medmesh/cascade/optimize.hpp"
+#include "medmesh/pipeline/optimize_input.hpp"
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/mesh.hpp"
 #include "medmesh/volume/volume_io.hpp"
@@ -25,24 +25,11 @@ struct InputType {
 // unrecognisable body, or a body whose bytes are another format than its type says.
 InputType classify_upload(const Upload& upload);
 
-struct DecimateRequest {
-  std::optional<std::size_t> faces;   // absolute target
-  std::optional<double> fraction;     // of the optimised face count, in (0, 1)
-  double max_error_mm = 0.1;          // quadric error bound, as a distance
-};
-
 struct OptimizeRequest {
   InputType input;
-  const LoadedModel* model = nullptr;
-  std::optional<int> stages;
-  cascade::MaskPipeline pipeline = cascade::MaskPipeline::SliceAware;  // mask volumes only
-  std::optional<std::int32_t> label;   // masks: one label (DICOM SEG: the Segment Number)
-  bool all_labels = false;             // masks: every label, one surface each (a SEG's default)
-  std::optional<Vec3> slice_direction; // nullopt: the volume's axis for masks, estimated for meshes
+  pipeline::OptimizeJob job;           // model, stages, pipeline, labels, slice direction, decimation, frame
   io::MeshFormat output = io::MeshFormat::Draco;
   int quantization_bits = 16;
-  std::optional<WorldFrame> frame;     // nullopt: the input's own (RAS for NIfTI, LPS for NRRD, SEG)
-  std::optional<DecimateRequest> decimate;
 };
 
 // Throws Error: InvalidArgument (400) for bad or unknown query parameters, UnsupportedFormat (415).

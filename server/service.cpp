@@ -69,15 +69,4 @@ std::string etag(std::string_view bytes) {
   return tag;
 }
 
-// Cache-Control: private, no-store comes with every /v1/ response (http_server.cpp); the ETag lets a
-// client tell two results apart without comparing bodies.
-void write_result(HttpResponse& response, const JobResult& result) {
-  response.status = 200;
-  response.body = result.body;
-  response.content_type = result.content_type;
-  for (const auto& [k, v] : result.headers) response.set_header(k, v);
-  response.set_header("Content-Disposition", "attachment; filename=\"" + result.filename + "\"");
-  response.set_header("ETag", etag(result.body));
-}
-
 }  // namespace medmesh::server

@@ -44,7 +44,5 @@ std::shared_ptr<Job> make_optimize_job(const HttpRequest& request, Service& serv
 bool admit(Service& service, const std::shared_ptr<Job>& job, const HttpRequest& request, HttpResponse& response);
 // A strong ETag: the first 128 bits of the SHA-256, quoted hex.
 std::string etag(std::string_view bytes);
-// Copies a finished job's result (body and provenance headers) into a response.
-void write_result(HttpResponse& response, const JobResult& result);
 
 }  // namespace medmesh::server

@@ -1,5 +1,6 @@
 # One executable per test file. A file named <module>_<topic>_test.cpp links only medmesh_<module>
-# (and what it depends on), so a module builds and tests on its own; other names link everything.
+# (and what it depends on), so a module builds and tests on its own; other names (system_*: end
+# to end with phantoms and metrics; server_*, cli_*: the built programs) link everything.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 add_library(medmesh_test_support STATIC test_support.cpp)

@@ -2,6 +2,8 @@
 // segmentation (see label_surfaces.hpp).
 #include "medmesh/volume/label_surfaces.hpp"
 
+#include "medmesh/error.hpp"
+
 namespace medmesh {
 
 Mesh merge_label_surfaces(const std::vector<Mesh>& parts, const std::vector<std::int32_t>& labels,
@@ -36,15 +38,34 @@ Mesh merge_label_surfaces(const std::vector<Mesh>& parts, const std::vector<std:
 
 namespace medmesh {
 
+std::vector<std::optional<std::int32_t>> surface_labels(const io::LabelLayers& layers, std::optional<std::int32_t> label,
+                                                        bool all_labels) {
+  if (label) {
+    layers.layer_of(*label);  // throws Unusable naming the present labels
+    return {label};
+  }
+  if (!all_labels && !layers.per_segment) return {std::nullopt};
+  std::vector<std::optional<std::int32_t>> out;
+  for (const std::int32_t l : layers.present_labels()) out.emplace_back(l);
+  if (out.empty()) throw Error(ErrorKind::Unusable, "the mask is empty: no non-zero voxel");
+  return out;
+}
+
+const MaskVolume& surface_layer(const io::LabelLayers& layers, std::optional<std::int32_t> label) {
+  return label ? layers.layer_of(*label) : layers.layers.front();
+}
+
 Mesh layered_surface(const io::LabelLayers& layers, std::optional<std::int32_t> label, const LayerSurface& surface,
                      std::vector<std::int32_t>& vertex_labels) {
   vertex_labels.clear();
-  if (label) return surface(layers.layer_of(*label), label);
-  if (!layers.per_segment) return surface(layers.layers.front(), std::nullopt);
-  const std::vector<std::int32_t> labels = layers.present_labels();
-  if (labels.empty()) return surface(layers.layers.front(), std::nullopt);  // reports the empty mask
+  const auto wanted = surface_labels(layers, label);
+  if (!wanted.front() || label) return surface(surface_layer(layers, wanted.front()), wanted.front());
   std::vector<Mesh> parts;
-  for (const std::int32_t l : labels) parts.push_back(surface(layers.layer_of(l), l));
+  std::vector<std::int32_t> labels;
+  for (const auto& l : wanted) {
+    parts.push_back(surface(layers.layer_of(*l), l));
+    labels.push_back(*l);
+  }
   return merge_label_surfaces(parts, labels, vertex_labels);
 }
 

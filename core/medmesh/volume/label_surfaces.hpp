@@ -16,9 +16,18 @@ namespace medmesh {
 Mesh merge_label_surfaces(const std::vector<Mesh>& parts, const std::vector<std::int32_t>& labels,
                           std::vector<std::int32_t>& vertex_labels);
 
-// The surface a command makes of a mask: `label` set → that label, from the layer holding it;
-// else a per-segment input (DICOM SEG) → every segment's own surface, merged, vertex_labels filled;
-// else the union of the non-zero voxels. `surface` extracts one (nullopt: every non-zero voxel).
+// The one rule for which surfaces a mask yields: `label` set → that label (Unusable naming the
+// present labels when absent); else `all_labels` or a per-segment input (DICOM SEG) → every present
+// label's own surface (Unusable when there is none); else one surface of every non-zero voxel
+// (nullopt). The result lists nullopt only in that last case.
+std::vector<std::optional<std::int32_t>> surface_labels(const io::LabelLayers& layers, std::optional<std::int32_t> label,
+                                                        bool all_labels = false);
+
+// The layer a surface of `label` is extracted from (nullopt: the first, the union's).
+const MaskVolume& surface_layer(const io::LabelLayers& layers, std::optional<std::int32_t> label);
+
+// The surfaces of surface_labels(layers, label), each made by `surface`, merged; vertex_labels is
+// filled when they were split by label.
 using LayerSurface = std::function<Mesh(const MaskVolume& layer, std::optional<std::int32_t> label)>;
 Mesh layered_surface(const io::LabelLayers& layers, std::optional<std::int32_t> label, const LayerSurface& surface,
                      std::vector<std::int32_t>& vertex_labels);

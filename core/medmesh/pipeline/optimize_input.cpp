@@ -1,0 +1,141 @@
+#include "medmesh/pipeline/optimize_input.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "medmesh/error.hpp"
+#include "medmesh/topology/decimate.hpp"
+#include "medmesh/topology/mesh_cleaning.hpp"
+#include "medmesh/volume/label_surfaces.hpp"
+
+namespace medmesh::pipeline {
+namespace {
+
+struct Surfaces {
+  std::vector<Mesh> meshes;
+  std::vector<SurfaceSummary> summaries;
+};
+
+Surfaces optimize_mesh_input(Mesh mesh, const OptimizeJob& job, const Progress& progress) {
+  if (job.labels.label || job.labels.all_labels)
+    throw Error(ErrorKind::InvalidArgument, "labels apply to mask inputs only");
+  progress.report("clean", 0.0);
+  clean_mesh(mesh);
+  if (mesh.empty()) throw Error(ErrorKind::Unusable, "no faces left after cleaning the mesh");
+  Surfaces out;
+  out.summaries.push_back({0, cascade::optimize_mesh(mesh, *job.model, job.params, progress)});
+  out.meshes.push_back(std::move(mesh));
+  return out;
+}
+
+Surfaces optimize_mask_input(const io::LabelLayers& layers, const OptimizeJob& job, const InputLimits& limits,
+                             const Progress& progress) {
+  if (layers.layers.front().num_voxels() * layers.layers.size() > limits.max_voxels)
+    throw Error(ErrorKind::TooLarge, "mask volume over the voxel limit of " + std::to_string(limits.max_voxels));
+  if (layers.present_labels().empty()) throw Error(ErrorKind::Unusable, "the mask is empty: no non-zero voxel");
+  Surfaces out;
+  for (const auto& label : surface_labels(layers, job.labels.label, job.labels.all_labels)) {
+    SurfaceSummary summary;
+    summary.label = label.value_or(0);
+    Mesh mesh = cascade::optimize_mask(surface_layer(layers, label), {.label = label}, *job.model, job.params,
+                                       &summary.report, progress);
+    if (mesh.num_faces() > limits.max_faces)
+      throw Error(ErrorKind::TooLarge, "the surface has " + std::to_string(mesh.num_faces()) + " faces, over the limit of " +
+                                           std::to_string(limits.max_faces));
+    out.meshes.push_back(std::move(mesh));
+    out.summaries.push_back(std::move(summary));
+  }
+  return out;
+}
+
+// Each surface keeps its share of an absolute target, so small structures are not decimated away.
+DecimationSummary decimate_surfaces(std::vector<Mesh>& meshes, const DecimateTarget& target, const Progress& progress) {
+  std::size_t total = 0;
+  for (const Mesh& m : meshes) total += m.num_faces();
+  DecimationSummary summary;
+  summary.max_error_mm = target.max_error_mm;
+  for (Mesh& m : meshes) {
+    const double faces = static_cast<double>(m.num_faces());
+    DecimateParams p;
+    p.max_error_mm = target.max_error_mm;
+    p.target_faces = static_cast<std::size_t>(std::llround(
+        target.fraction ? *target.fraction * faces : faces / static_cast<double>(total) * double(target.faces.value_or(total))));
+    p.target_faces = std::clamp<std::size_t>(p.target_faces, 4, m.num_faces());
+    const DecimateReport r = decimate_mesh(m, p, progress);
+    summary.faces_before += r.faces_before;
+    summary.faces_after += r.faces_after;
+    summary.reached_target = summary.reached_target && r.reached_target;
+  }
+  return summary;
+}
+
+}  // namespace
+
+OptimizeOutcome optimize_input(OptimizeInput input, const OptimizeJob& job, const InputLimits& limits,
+                               const Progress& progress) {
+  if (!job.model) throw Error(ErrorKind::InvalidArgument, "no model given");
+  Surfaces surfaces = std::holds_alternative<Mesh>(input)
+                          ? optimize_mesh_input(std::move(std::get<Mesh>(input)), job, progress)
+                          : optimize_mask_input(std::get<io::LabelLayers>(input), job, limits, progress);
+  OptimizeOutcome out;
+  OptimizeSummary& s = out.summary;
+  s.model_name = job.model_name.empty() ? job.model->name : job.model_name;
+  s.model_checksum = job.model->checksum;
+  s.pipeline = surfaces.summaries.front().report.pipeline;
+  s.labels_chosen = std::holds_alternative<io::LabelLayers>(input) &&
+                    (job.labels.label || job.labels.all_labels || std::get<io::LabelLayers>(input).per_segment);
+  double surface_s = 0, detect_s = 0, cascade_s = 0;
+  for (const SurfaceSummary& surface : surfaces.summaries) {
+    s.volume_before += surface.report.volume_before;
+    s.volume_after += surface.report.volume_after;
+    surface_s += surface.report.surface_seconds;
+    detect_s += surface.report.detection_seconds;
+    for (const auto& stage : surface.report.stages) cascade_s += stage.seconds;
+  }
+  if (surface_s > 0) s.stage_seconds.emplace_back("surface", surface_s);
+  s.stage_seconds.emplace_back("detect", detect_s);
+  s.stage_seconds.emplace_back("cascade", cascade_s);
+
+  if (job.decimate) {
+    const auto t0 = std::chrono::steady_clock::now();
+    s.decimation = decimate_surfaces(surfaces.meshes, *job.decimate, progress);
+    s.stage_seconds.emplace_back("decimate", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+
+  s.frame = surfaces.meshes.front().frame;
+  if (job.frame && *job.frame != s.frame) {
+    if (s.frame == WorldFrame::Unknown)
+      throw Error(ErrorKind::InvalidArgument, "the input's world frame is unknown; cannot convert it");
+    for (Mesh& m : surfaces.meshes) convert_frame(m, *job.frame);
+    s.frame = *job.frame;
+  }
+
+  const bool split = s.labels_chosen && !job.labels.label;  // one surface per label, labelled per vertex
+  if (split) {
+    std::vector<std::int32_t> labels;
+    for (const SurfaceSummary& surface : surfaces.summaries) labels.push_back(surface.label);
+    out.mesh = merge_label_surfaces(surfaces.meshes, labels, out.vertex_labels);
+  } else {
+    out.mesh = std::move(surfaces.meshes.front());
+  }
+  if (s.decimation) s.volume_after = signed_volume(out.mesh);
+  s.faces = out.mesh.num_faces();
+  s.vertices = out.mesh.num_vertices();
+  s.surfaces = std::move(surfaces.summaries);
+  return out;
+}
+
+std::string provenance(const OptimizeSummary& summary) {
+  return std::string("medmesh ") + MEDMESH_VERSION + " model " + summary.model_name + " " + summary.model_checksum +
+         " frame " + to_string(summary.frame);
+}
+
+io::MeshWriteOptions write_options(const OptimizeOutcome& outcome, io::MeshFormat format) {
+  io::MeshWriteOptions options;
+  options.comment = provenance(outcome.summary);
+  if (format == io::MeshFormat::Draco) options.vertex_labels = outcome.vertex_labels;
+  return options;
+}
+
+}  // namespace medmesh::pipeline
