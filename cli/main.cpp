@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <iostream>
 #include <memory>
-#include <sstream>
 
 #include "commands.hpp"
+#include "medmesh/direction_text.hpp"
 #include "medmesh/error.hpp"
 
 namespace medmesh::cli {
@@ -16,17 +16,9 @@ std::vector<CommandSpec>& command_registry() {
 }
 
 Vec3 parse_direction(const std::string& text) {
-  if (text == "x") return Vec3::UnitX();
-  if (text == "y") return Vec3::UnitY();
-  if (text == "z") return Vec3::UnitZ();
-  Vec3 v;
-  char c1 = 0, c2 = 0;
-  std::istringstream in(text);
-  if (!(in >> v[0] >> c1 >> v[1] >> c2 >> v[2]) || c1 != ',' || c2 != ',' || !(in >> std::ws).eof() ||
-      !v.allFinite() || v.norm() == 0)
-    throw Error(ErrorKind::InvalidArgument,
-                "--slice-direction must be x, y, z or three numbers X,Y,Z (not all zero), got '" + text + "'");
-  return v.normalized();
+  if (const auto v = medmesh::parse_direction(text)) return *v;
+  throw Error(ErrorKind::InvalidArgument,
+              "--slice-direction must be x, y, z or three numbers X,Y,Z (not all zero), got '" + text + "'");
 }
 
 void print_progress(std::string_view stage, double fraction) {

@@ -7,6 +7,7 @@
 #include <set>
 #include <span>
 
+#include "medmesh/direction_text.hpp"
 #include "medmesh/error.hpp"
 
 namespace medmesh::server {
@@ -92,22 +93,10 @@ long long parse_integer(const std::string& name, const std::string& text, long l
   return static_cast<long long>(v);
 }
 
-Vec3 parse_direction(const std::string& text) {
-  if (text == "x") return Vec3::UnitX();
-  if (text == "y") return Vec3::UnitY();
-  if (text == "z") return Vec3::UnitZ();
-  Vec3 v;
-  std::size_t start = 0;
-  for (int k = 0; k < 3; ++k) {
-    const std::size_t comma = text.find(',', start);
-    if ((k < 2) == (comma == std::string::npos))
-      throw Error(ErrorKind::InvalidArgument,
-                  "slice_direction must be x, y, z, auto or three comma-separated numbers, got '" + text + "'");
-    v[k] = parse_number("slice_direction", text.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
-    start = comma + 1;
-  }
-  if (v.norm() < 1e-12) throw Error(ErrorKind::InvalidArgument, "slice_direction must not be the zero vector");
-  return v.normalized();
+Vec3 parse_slice_direction(const std::string& text) {
+  if (const auto v = parse_direction(text)) return *v;
+  throw Error(ErrorKind::InvalidArgument,
+              "slice_direction must be x, y, z, auto or three comma-separated numbers (not all zero), got '" + text + "'");
 }
 
 }  // namespace
@@ -194,7 +183,7 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
     if (*labels != "all") throw Error(ErrorKind::InvalidArgument, "labels accepts only 'all'");
     job.labels.all_labels = true;
   }
-  if (const auto d = request.query_value("slice_direction"); d && *d != "auto") job.params.slice_direction = parse_direction(*d);
+  if (const auto d = request.query_value("slice_direction"); d && *d != "auto") job.params.slice_direction = parse_slice_direction(*d);
 
   if (const auto f = request.query_value("format")) {
     static const std::pair<const char*, io::MeshFormat> formats[] = {
