@@ -8,15 +8,6 @@
 namespace medmesh::test {
 namespace {
 
-std::filesystem::path models_dir() {
-  static const auto dir = [] {
-    const auto d = temp_dir() / "hostile-models";
-    write_tiny_model(d);
-    return d;
-  }();
-  return dir;
-}
-
 // A loopback connection the test drives byte by byte.
 class RawConnection {
  public:
@@ -37,18 +28,7 @@ class RawConnection {
   bool send(const std::string& bytes) const {
     return ::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(bytes.size());
   }
-  // Everything the server sends until it closes (or the 15 s receive timeout).
-  RawResponse read_all() const {
-    std::string all;
-    char buf[4096];
-    for (ssize_t n; (n = ::recv(fd_, buf, sizeof buf, 0)) > 0;) all.append(buf, static_cast<std::size_t>(n));
-    RawResponse r;
-    const auto split = all.find("\r\n\r\n");
-    r.head = all.substr(0, split);
-    if (split != std::string::npos) r.body = all.substr(split + 4);
-    if (all.rfind("HTTP/1.1 ", 0) == 0) r.status = std::atoi(all.c_str() + 9);
-    return r;
-  }
+  RawResponse read_all() const { return read_raw_response(fd_); }
 
  private:
   int fd_;
@@ -75,7 +55,7 @@ const std::string& small_mesh() {
 
 TEST(ServerHostileClients, SlowHeadersHoldNoThreadAndMeetTheHeaderDeadline) {
   // Four HTTP threads: without the gate, four slow clients would already stop the service.
-  Medmeshd server({"--models", models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--queue", "1",
+  Medmeshd server({"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--queue", "1",
                    "--http-threads", "4", "--header-timeout-s", "3"});
   std::vector<std::unique_ptr<RawConnection>> slow;
   for (int i = 0; i < 64; ++i) {
@@ -108,7 +88,7 @@ TEST(ServerHostileClients, SlowHeadersHoldNoThreadAndMeetTheHeaderDeadline) {
 }
 
 TEST(ServerHostileClients, HeaderBlocksOverTheCapAre431BeforeTheyAreBuffered) {
-  Medmeshd server({"--models", models_dir().string(), "--max-header-kb", "8"});
+  Medmeshd server({"--models", tiny_models_dir().string(), "--max-header-kb", "8"});
   // Many short lines: each is under httplib's per-line limit, together they are over the cap.
   std::string lines;
   while (lines.size() < 9 * 1024) lines += "X-Filler-" + std::to_string(lines.size()) + ": 0123456789abcdef\r\n";
@@ -153,7 +133,7 @@ TEST(ServerHostileClients, HeaderBlocksOverTheCapAre431BeforeTheyAreBuffered) {
 }
 
 TEST(ServerHostileClients, ConnectionsPerClientAddressAreCapped) {
-  Medmeshd server({"--models", models_dir().string(), "--max-connections-per-client", "5", "--header-timeout-s", "30"});
+  Medmeshd server({"--models", tiny_models_dir().string(), "--max-connections-per-client", "5", "--header-timeout-s", "30"});
   std::vector<std::unique_ptr<RawConnection>> idle;
   for (int i = 0; i < 5; ++i) idle.push_back(std::make_unique<RawConnection>(server.port()));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -175,7 +155,7 @@ TEST(ServerHostileClients, ConnectionsPerClientAddressAreCapped) {
 
 TEST(ServerHostileClients, ProbesAnswerWhileEveryHttpThreadHoldsASlowUpload) {
   // workers + queue + 2 = 4 HTTP threads, all taken by uploads that announce a body and trickle it.
-  Medmeshd server({"--models", models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--queue", "1",
+  Medmeshd server({"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--queue", "1",
                    "--http-threads", "4", "--read-timeout-s", "30"});
   std::vector<std::unique_ptr<RawConnection>> uploads;
   for (int i = 0; i < 4; ++i) {
@@ -203,16 +183,16 @@ TEST(ServerHostileClients, TokenComesFromAFileAndNeverFromTheCommandLineToo) {
   {
     std::ofstream(dir / "token") << "s3cret-from-file\r\n";
   }
-  Medmeshd server({"--models", models_dir().string(), "--token-file", (dir / "token").string()});
+  Medmeshd server({"--models", tiny_models_dir().string(), "--token-file", (dir / "token").string()});
   EXPECT_EQ(server.client().Get("/v1/models")->status, 401);
   const auto ok = server.client().Get("/v1/models", {{"Authorization", "Bearer s3cret-from-file"}});
   ASSERT_TRUE(ok);
   EXPECT_EQ(ok->status, 200);
   EXPECT_EQ(server.log().find("s3cret"), std::string::npos) << "the token was logged";
 
-  Medmeshd both({"--models", models_dir().string(), "--token", "x", "--token-file", (dir / "token").string()}, false);
+  Medmeshd both({"--models", tiny_models_dir().string(), "--token", "x", "--token-file", (dir / "token").string()}, false);
   EXPECT_NE(both.wait_exit(30), 0);
-  Medmeshd missing({"--models", models_dir().string(), "--token-file", (dir / "absent").string()}, false);
+  Medmeshd missing({"--models", tiny_models_dir().string(), "--token-file", (dir / "absent").string()}, false);
   EXPECT_NE(missing.wait_exit(30), 0);
   EXPECT_NE(missing.log().find("--token-file"), std::string::npos) << missing.log();
 }

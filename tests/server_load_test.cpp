@@ -8,15 +8,6 @@
 namespace medmesh::test {
 namespace {
 
-std::filesystem::path models_dir() {
-  static const auto dir = [] {
-    const auto d = temp_dir() / "load-models";
-    write_tiny_model(d);
-    return d;
-  }();
-  return dir;
-}
-
 const std::string& big_input() {
   static const std::string ply = as_string(io::write_mesh(staircase_sphere(45.0), io::MeshFormat::Ply));
   return ply;
@@ -43,7 +34,7 @@ bool wait_for_load(const Medmeshd& server, int busy, int queued, double timeout_
 }
 
 TEST(ServerLoad, EightClientsOnTwoWorkersEachGetTheirOwnResult) {
-  Medmeshd server({"--models", models_dir().string(), "--workers", "2", "--threads-per-job", "1", "--queue", "8"});
+  Medmeshd server({"--models", tiny_models_dir().string(), "--workers", "2", "--threads-per-job", "1", "--queue", "8"});
   Contract contract;
   std::vector<std::future<void>> clients;
   for (int i = 0; i < 8; ++i)
@@ -70,7 +61,7 @@ TEST(ServerLoad, EightClientsOnTwoWorkersEachGetTheirOwnResult) {
 }
 
 TEST(ServerLoad, FullQueueAnswers503AndHealthStaysResponsive) {
-  Medmeshd server({"--models", models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--queue", "1"});
+  Medmeshd server({"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--queue", "1"});
   Contract contract;
   auto running = std::async(std::launch::async, [&] { return post(server, big_input()); });
   ASSERT_TRUE(wait_for_load(server, 1, 0));
@@ -106,7 +97,7 @@ TEST(ServerLoad, FullQueueAnswers503AndHealthStaysResponsive) {
 }
 
 TEST(ServerLoad, DeadlineAnswers504AndCancelsTheWork) {
-  Medmeshd server({"--models", models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--deadline-s", "0.3"});
+  Medmeshd server({"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--deadline-s", "0.3"});
   Contract contract;
   const auto t0 = std::chrono::steady_clock::now();
   const auto late = post(server, big_input());
@@ -121,7 +112,7 @@ TEST(ServerLoad, DeadlineAnswers504AndCancelsTheWork) {
 }
 
 TEST(ServerLoad, SigtermDrainsInFlightWork) {
-  Medmeshd server({"--models", models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--grace-s", "30"});
+  Medmeshd server({"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--grace-s", "30"});
   auto in_flight = std::async(std::launch::async, [&] { return post(server, big_input()); });
   ASSERT_TRUE(wait_for_load(server, 1, 0));
   server.signal(SIGTERM);

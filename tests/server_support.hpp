@@ -67,6 +67,16 @@ inline std::filesystem::path write_tiny_model(const std::filesystem::path& dir, 
   return path;
 }
 
+// A folder holding only the tiny model, written once per test process.
+inline const std::filesystem::path& tiny_models_dir() {
+  static const std::filesystem::path dir = [] {
+    const auto d = temp_dir() / ("tiny-models-" + std::to_string(::getpid()));
+    write_tiny_model(d);
+    return d;
+  }();
+  return dir;
+}
+
 inline std::string read_text(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::ostringstream s;
@@ -157,6 +167,19 @@ struct RawResponse {
   std::string head, body;
 };
 
+// Everything the server sends on `fd` until it closes (or the socket's receive timeout), split.
+inline RawResponse read_raw_response(int fd) {
+  std::string all;
+  char buf[4096];
+  for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) all.append(buf, static_cast<std::size_t>(n));
+  RawResponse r;
+  const auto split = all.find("\r\n\r\n");
+  r.head = all.substr(0, split);
+  if (split != std::string::npos) r.body = all.substr(split + 4);
+  if (all.rfind("HTTP/1.1 ", 0) == 0) r.status = std::atoi(all.c_str() + 9);
+  return r;
+}
+
 // Sends `request` as is over a new loopback connection and reads the answer until the server
 // closes (one request per connection): for requests a client library would not send, and for
 // answers that must come before the body is sent.
@@ -171,14 +194,8 @@ inline RawResponse raw_exchange(int port, const std::string& request) {
   timeval tv{10, 0};
   ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   ::send(fd, request.data(), request.size(), MSG_NOSIGNAL);
-  std::string all;
-  char buf[4096];
-  for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) all.append(buf, static_cast<std::size_t>(n));
+  r = read_raw_response(fd);
   ::close(fd);
-  const auto split = all.find("\r\n\r\n");
-  r.head = all.substr(0, split);
-  if (split != std::string::npos) r.body = all.substr(split + 4);
-  if (all.rfind("HTTP/1.1 ", 0) == 0) r.status = std::atoi(all.c_str() + 9);
   return r;
 }
 
