@@ -1,6 +1,7 @@
 # One executable per test file. A file named <module>_<topic>_test.cpp links only medmesh_<module>
-# (and what it depends on), so a module builds and tests on its own; other names (system_*: end
-# to end with phantoms and metrics; server_*, cli_*: the built programs) link everything.
+# (and what it depends on) plus the test oracles (synth phantoms, metrics), so a module builds and
+# tests on its own; other names (system_*: end to end; server_*, cli_*: the built programs) link
+# everything.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 add_library(medmesh_test_support STATIC test_support.cpp)
@@ -17,7 +18,7 @@ foreach(source ${test_sources})
   string(REGEX MATCH "^[a-z]+" module ${name})
   add_executable(${name} ${source})
   if(TARGET medmesh_${module})
-    target_link_libraries(${name} PRIVATE medmesh_${module})
+    target_link_libraries(${name} PRIVATE medmesh_${module} medmesh_synth medmesh_metrics)
   else()
     target_link_libraries(${name} PRIVATE medmesh_core)
     add_dependencies(${name} medmesh)  # CLI tests run the built binary

@@ -33,7 +33,7 @@ struct StaircaseLaplacianParams {
   // Not in the paper: afterwards, offset every vertex by δ·λ_v along its normal, δ chosen so that a
   // closed mesh encloses its input volume again (undoes the Laplacian's shrinkage where it acted).
   // On by default: eq. 7 alone loses 2-3 % of an organ phantom's volume at 1 mm / 4 mm slices
-  // (tests/stairs_laplacian_test.cpp), outside the [0.98, 1.02] target; normals are unaffected.
+  // (tests/staircase_laplacian_test.cpp), outside the [0.98, 1.02] target; normals are unaffected.
   bool restore_volume = true;
   // Not in the paper: the cotangents of eq. 6 are taken with the mesh squeezed along the slice axis by
   // h/s (in-plane over slice spacing), the frame where an MC voxel is a cube. In world space a wall

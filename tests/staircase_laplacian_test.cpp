@@ -16,7 +16,7 @@
 #include "medmesh/staircase/detect_staircases.hpp"
 #include "medmesh/staircase/staircase_laplacian.hpp"
 #include "medmesh/synth/random.hpp"
-#include "stairs_support.hpp"
+#include "staircase_support.hpp"
 #include "test_support.hpp"
 
 namespace medmesh {

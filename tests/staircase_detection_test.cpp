@@ -1,6 +1,6 @@
 // Staircase detection on phantom pairs (issue 3): slice direction under random rotations, low
 // confidence where there are no staircases, precision/recall against the phantom-defined truth
-// (stairs_support.hpp), and real ridges kept as features.
+// (staircase_support.hpp), and real ridges kept as features.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -10,7 +10,7 @@
 #include "medmesh/synth/random.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/volume_io.hpp"
-#include "stairs_support.hpp"
+#include "staircase_support.hpp"
 #include "test_support.hpp"
 
 namespace medmesh {
