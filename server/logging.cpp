@@ -1,7 +1,11 @@
 // Async spdlog with a bounded queue that drops the oldest records rather than block a request.
 #include "logging.hpp"
 
+#include <signal.h>
+#include <unistd.h>
+
 #include <chrono>
+#include <cstring>
 #include <ctime>
 
 #include <spdlog/async.h>
@@ -28,7 +32,42 @@ std::string iso_time() {
   return buf;
 }
 
+// Only async-signal-safe calls: the process is crashing, and the spdlog queue may be what broke.
+void write_fatal_record(int sig) {
+  char line[160] = "{\"level\":\"critical\",\"msg\":\"fatal signal\",\"signal\":\"";
+  const char* name = sig == SIGSEGV ? "SIGSEGV" : sig == SIGBUS ? "SIGBUS" : sig == SIGFPE ? "SIGFPE"
+                   : sig == SIGILL  ? "SIGILL"  : sig == SIGABRT ? "SIGABRT" : "other";
+  std::strcat(line, name);
+  std::strcat(line, "\",\"epoch_s\":");
+  timespec now{};
+  clock_gettime(CLOCK_REALTIME, &now);
+  char digits[24];
+  int n = 0;
+  for (long long t = now.tv_sec; t > 0 && n < 20; t /= 10) digits[n++] = static_cast<char>('0' + t % 10);
+  std::size_t at = std::strlen(line);
+  while (n > 0) line[at++] = digits[--n];
+  line[at] = '\0';
+  std::strcat(line, "}\n");
+  [[maybe_unused]] const auto written = ::write(2, line, std::strlen(line));
+}
+
+void on_fatal_signal(int sig) {
+  write_fatal_record(sig);
+  ::signal(sig, SIG_DFL);  // then die as the signal would have (core dump, exit status)
+  ::raise(sig);
+}
+
 }  // namespace
+
+void install_fatal_signal_record() {
+#if !defined(__SANITIZE_ADDRESS__)  // AddressSanitizer reports these itself
+  struct sigaction action {};
+  action.sa_handler = on_fatal_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESETHAND;
+  for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) ::sigaction(sig, &action, nullptr);
+#endif
+}
 
 void init_logging(const std::string& level) {
   spdlog::init_thread_pool(8192, 1);

@@ -12,6 +12,9 @@ namespace medmesh::server {
 void init_logging(const std::string& level);
 // Adds "ts" and "level" and writes one line.
 void log_event(const std::string& level, nlohmann::json record);
+// A crash (SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT) leaves one JSON record on stderr before the
+// process dies of it; records still queued in the logger are lost.
+void install_fatal_signal_record();
 // Writes what is queued and stops logging; call once, at exit.
 void flush_logs();
 

@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
   }
   if (!config) return 0;
   init_logging(config->log_level);
+  install_fatal_signal_record();
 
   std::vector<std::string> problems;
   std::optional<ModelRegistry> models;

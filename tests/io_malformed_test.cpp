@@ -52,6 +52,19 @@ std::vector<Malformed> corpus() {
   for (MeshFormat f : {MeshFormat::Ply, MeshFormat::Obj, MeshFormat::Stl, MeshFormat::Off, MeshFormat::Draco})
     c.push_back({std::string("garbage_as_") + to_string(f), garbage, f, std::nullopt});
 
+  // Junk after a complete file (reliability finding 8).
+  const auto with_junk = [](Bytes b) {
+    b.insert(b.end(), {'j', 'u', 'n', 'k', '\n'});
+    return b;
+  };
+  c.push_back({"ply_binary_trailing_junk", with_junk(ply_bin), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"ply_ascii_trailing_junk", with_junk(ply_txt), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"stl_binary_trailing_junk", with_junk(stl_bin), MeshFormat::Stl, ErrorKind::InvalidInput});
+  c.push_back({"stl_ascii_trailing_junk", with_junk(stl_txt), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"draco_trailing_junk", with_junk(drc), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"obj_trailing_junk", with_junk(obj), MeshFormat::Obj, ErrorKind::InvalidInput});
+  c.push_back({"off_trailing_junk", with_junk(off), MeshFormat::Off, ErrorKind::InvalidInput});
+
   // PLY
   c.push_back({"ply_binary_truncated", truncate(ply_bin, 0.8), std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"ply_ascii_truncated", truncate(ply_txt, 0.6), std::nullopt, std::nullopt});

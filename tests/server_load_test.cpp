@@ -133,5 +133,31 @@ TEST(ServerLoad, SigtermDrainsInFlightWork) {
   EXPECT_NE(server.log().find("\"msg\":\"stopped\""), std::string::npos);
 }
 
+// Every line the service writes is a JSON record, a crash included (its last record before dying).
+TEST(ServerLoad, EveryLogLineIsJsonACrashIncluded) {
+  if (!io::sandbox_caps_memory()) GTEST_SKIP() << "AddressSanitizer reports fatal signals itself";
+  Medmeshd server({"--models", tiny_models_dir().string()});
+  // Inputs that make decoding libraries talk (bad NIfTI and NRRD headers) go through the sandbox.
+  const auto nifti = server.client().Post("/v1/optimize", std::string(348, 'x'), "application/x-nifti");
+  EXPECT_EQ(nifti->status, 400) << nifti->body;
+  const auto nrrd = server.client().Post("/v1/optimize", "NRRD0004\ntype: float\ndimension: 9\n\n", "application/x-nrrd");
+  EXPECT_GE(nrrd->status, 400) << nrrd->body;
+  EXPECT_EQ(post(server, big_input())->status, 200);
+  server.signal(SIGSEGV);
+  EXPECT_EQ(server.wait_exit(30), 128 + SIGSEGV);
+  std::istringstream lines(server.log());
+  std::string line, last;
+  int records = 0;
+  while (std::getline(lines, line)) {
+    EXPECT_FALSE(json::parse(line, nullptr, false).is_discarded()) << "not JSON: " << line;
+    last = line;
+    ++records;
+  }
+  EXPECT_GT(records, 3);
+  const json fatal = json::parse(last, nullptr, false);
+  EXPECT_EQ(fatal.value("msg", ""), "fatal signal") << last;
+  EXPECT_EQ(fatal.value("signal", ""), "SIGSEGV") << last;
+}
+
 }  // namespace
 }  // namespace medmesh::test

@@ -67,6 +67,13 @@ std::uint64_t current_address_space() {
 [[noreturn]] void run_child(int fd, const std::function<void()>& decode, const std::function<std::uint64_t()>& size,
                             const std::function<void(SandboxSink&)>& write, const InputLimits& limits) {
   ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a parent killed mid-decode leaves no decoder running
+  // Decoding libraries print diagnostics (nifti_clib, teem, glibc's abort message) that are not the
+  // service's JSON log and may quote the upload; results and errors travel through the pipe only.
+  if (const int null = ::open("/dev/null", O_WRONLY | O_CLOEXEC); null >= 0) {
+    ::dup2(null, STDOUT_FILENO);
+    ::dup2(null, STDERR_FILENO);
+    ::close(null);
+  }
   if (sandbox_caps_memory()) {
     const rlim_t as = current_address_space() + limits.max_decode_memory_bytes;
     const rlimit r{as, as};

@@ -27,6 +27,9 @@ Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits
     if (!decoded.ok())
       throw Error(ErrorKind::InvalidInput, "Draco decode failed: " + decoded.status().error_msg_string());
     dm = std::move(decoded).value();
+    if (buffer.remaining_size() != 0)
+      throw Error(ErrorKind::InvalidInput,
+                  std::to_string(buffer.remaining_size()) + " bytes follow the Draco stream (junk or two files)");
   } catch (const std::bad_alloc&) {
     throw Error(ErrorKind::TooLarge, "out of memory while decoding Draco");
   } catch (const Error&) {

@@ -206,7 +206,21 @@ std::uint64_t walk_ply_body(Bytes bytes, std::size_t offset, const std::vector<P
           }
         }
       }
+  // Bytes after the last element are junk or a header that undercounts; either way not this file.
+  if (ascii ? !next_token(text).empty() : pos != bytes.size())
+    bad_ply(ascii ? std::string("data follows the last element the header declares")
+                  : std::to_string(bytes.size() - pos) + " bytes follow the last element the header declares");
   return triangles;
+}
+
+// The statements of the OBJ format besides v, vt, vn, f and the material ones handled above
+// (grouping, display attributes, free-form geometry): accepted and ignored.
+bool is_obj_statement(std::string_view keyword) {
+  static constexpr std::string_view known[] = {
+      "g", "o", "s", "l", "p", "vp", "mg", "cstype", "deg", "bmat", "step", "curv", "curv2", "surf", "parm", "trim",
+      "hole", "scrv", "sp", "end", "con", "bevel", "c_interp", "d_interp", "lod", "shadow_obj", "trace_obj", "ctech",
+      "stech", "call", "csh", "maplib", "usemap"};
+  return std::find(std::begin(known), std::end(known), keyword) != std::end(known);
 }
 
 }  // namespace
@@ -372,6 +386,9 @@ std::string check_obj(Bytes bytes, const InputLimits& limits) {
         }
       }
       triangles += t.size() - 3;
+    } else if (t[0].front() != '#' && !is_obj_statement(t[0])) {
+      throw Error(ErrorKind::InvalidInput,
+                  "OBJ line " + std::to_string(line_no) + " is no OBJ statement (junk, or another format)");
     }
     check_counts(v, triangles, limits, "OBJ");
   }
@@ -432,6 +449,7 @@ void check_off(Bytes bytes, const InputLimits& limits) {
     }
     triangles += k - 2;
   }
+  if (!content_line().empty()) bad("content follows the last face the header declares");
   check_counts(nv, triangles, limits, "OFF");
 }
 
