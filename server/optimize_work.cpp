@@ -1,4 +1,4 @@
-// One job's work (docs/architecture.md, "Request path"): bytes → decoded input (sandboxed) →
+// One job's work (docs/architecture.md, "Layers and request path"): bytes → decoded input (sandboxed) →
 // pipeline::optimize_input → encoded result. What ran is kept typed in the JobResult; headers and
 // stats are formatted from it by result_format.cpp.
 #include "optimize_work.hpp"

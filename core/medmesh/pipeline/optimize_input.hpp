@@ -3,7 +3,7 @@
 // the benches share: a decoded input — a mesh, or a mask's label layers — becomes one surface per
 // chosen label, each optimised (the slice-aware reconstruction or the paper's cascade), optionally
 // decimated, converted to the requested frame and merged, with a typed summary of what ran.
-// Callers only decode, encode and format (docs/architecture.md, "Layers").
+// Callers only decode, encode and format (docs/architecture.md, "Layers and request path").
 #include <cstdint>
 #include <optional>
 #include <string>
