@@ -15,6 +15,12 @@ info:
     `application/x-www-form-urlencoded` (415, curl's default for `--data-binary`) are refused
     before the body is read, as is a `Content-Length` over the limit (413).
 
+    **Connections.** On any path, before a request is routed: the request line and headers must
+    arrive within `--header-timeout-s` (408) and fit in `--max-header-kb` (431); one client address
+    may hold `--max-connections-per-client` connections (429 with `Retry-After`), and at most
+    `--max-waiting-connections` may be sending headers at once (503). These answers are
+    `application/problem+json` without `instance`.
+
     | format | media types |
     |---|---|
     | Draco | `application/x-draco`, `model/x-draco` |
