@@ -59,14 +59,19 @@ void on_fatal_signal(int sig) {
 
 }  // namespace
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitizerReportsFatalSignals = true;
+#else
+constexpr bool kSanitizerReportsFatalSignals = false;
+#endif
+
 void install_fatal_signal_record() {
-#if !defined(__SANITIZE_ADDRESS__)  // AddressSanitizer reports these itself
+  if (kSanitizerReportsFatalSignals) return;  // and needs its own handlers to do so
   struct sigaction action {};
   action.sa_handler = on_fatal_signal;
   sigemptyset(&action.sa_mask);
   action.sa_flags = SA_RESETHAND;
   for (const int sig : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT}) ::sigaction(sig, &action, nullptr);
-#endif
 }
 
 void init_logging(const std::string& level) {
