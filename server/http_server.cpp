@@ -169,11 +169,13 @@ struct HttpServer::Impl {
   Service& service;
   Router router;
   Server server;
+  // Declared before the pools, so destroyed after them: their queued connections hold the gate's
+  // client slots.
+  std::unique_ptr<ConnectionGate> gate;
   std::unique_ptr<httplib::ThreadPool> http_threads;
   // Probes get a thread of their own so that they answer while every HTTP thread holds a
   // synchronous request waiting for a worker.
   std::unique_ptr<httplib::ThreadPool> probe_threads;
-  std::unique_ptr<ConnectionGate> gate;
   std::string expose_headers =
       "X-Request-Id, Content-Length, ETag, Server-Timing, Location, Retry-After, Content-Disposition, "
       "X-Medmesh-Version, X-Medmesh-Model, "
