@@ -87,7 +87,7 @@ void run(const StaircaseArgs& args) {
 }
 
 const medmesh::cli::CommandRegistration registration{
-    "staircase", "Detect staircase vertices and the slice direction of a mesh or mask (seed section 4.1)",
+    "staircase", "Detect staircase vertices and the slice direction of a mesh or mask (the paper, section 4.1)",
     [](CLI::App& app) {
       auto args = std::make_shared<StaircaseArgs>();
       app.add_option("IN", args->input, "mesh file, or a NIfTI/NRRD/DICOM SEG mask (Marching Cubes first)")

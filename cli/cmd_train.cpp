@@ -122,12 +122,12 @@ const medmesh::cli::CommandRegistration registration{
       app.add_option("--descriptor-iterations", args->descriptor_iterations, "unilateral iterations per T_j")
           ->check(CLI::Range(1, 100));
       app.add_option("--laplacian-floor", args->laplacian_floor,
-                     "staircase Laplacian local falloff with this floor b (default: the seed's global falloff)")
+                     "staircase Laplacian local falloff with this floor b (default: the paper's global falloff)")
           ->check(CLI::Range(0.0, 1.0));
       app.add_option("--laplacian-iterations", args->laplacian_iterations)->check(CLI::Range(0, 100));
       app.add_flag("--laplacian-first-stage-only", args->laplacian_first_stage_only,
-                   "run the staircase Laplacian in stage 1 only (the seed runs it in every stage)");
-      app.add_option("--vertex-iterations", args->vertex_iterations, "vertex update iterations (seed: 10)")
+                   "run the staircase Laplacian in stage 1 only (the paper runs it in every stage)");
+      app.add_option("--vertex-iterations", args->vertex_iterations, "vertex update iterations (the paper: 10)")
           ->check(CLI::Range(1, 200));
       app.add_option("--name", args->name, "model name")->capture_default_str();
       app.add_option("--description", args->description, "model description");

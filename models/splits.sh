@@ -1,4 +1,5 @@
-# The structure-level split of ../shared/data/real used by models/train_default.sh (training) and
+# The structure-level split of the real anatomy masks (listed with sources and licences in
+# models/README.md, "Training data") used by models/train_default.sh (training) and
 # bench/held_out_pairs.sh (evaluation): a structure is in exactly one list.
 TRAIN_REAL=(frog_liver frog_stomach frog_heart frog_lung frog_skeleton frog_blood_vessels frog_eye_retina
   lateral_ventricle_left_allen fornix_allen anterior_commissure_allen cerebellar_hemisphere_left_allen

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates models/default.mmodel.json: the training pairs from `medmesh synth` (phantoms and the
-# real masks of ../shared/data/real, minus the held-out structures of bench/quality_table.sh's
-# real set), then `medmesh train`. Same seeds, same data → same model (models/README.md).
+# real masks of models/README.md's "Training data", minus the structures models/splits.sh holds out
+# for evaluation), then `medmesh train`. Same seeds, same data → same model (models/README.md).
 # Usage: models/train_default.sh [WORKDIR] [OUT]   (MEDMESH=path/to/medmesh, REAL=path/to/real masks)
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)

@@ -51,7 +51,7 @@ Entry laplacian_entry(bool cot) {
                                              {"fix_boundary", flag(d.fix_boundary)}};
   if (cot) params["c_max"] = {d.cot.c_max, 0, 1e6, false, true};
   return {cot ? "laplacian-cot" : "laplacian",
-          cot ? "Laplacian smoothing, clamped cotangent weights (seed eq. 4-6)"
+          cot ? "Laplacian smoothing, clamped cotangent weights (the paper's eq. 4-6)"
               : "Laplacian smoothing, uniform weights",
           params, [cot](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p,
                         const std::string& stage) {
