@@ -33,7 +33,6 @@ Surfaces optimize_mask_input(const io::LabelLayers& layers, const OptimizeJob& j
                              const Progress& progress) {
   if (layers.layers.front().num_voxels() * layers.layers.size() > limits.max_voxels)
     throw Error(ErrorKind::TooLarge, "mask volume over the voxel limit of " + std::to_string(limits.max_voxels));
-  if (layers.present_labels().empty()) throw Error(ErrorKind::Unusable, "the mask is empty: no non-zero voxel");
   Surfaces out;
   for (const auto& label : surface_labels(layers, job.labels.label, job.labels.all_labels)) {
     SurfaceSummary summary;

@@ -44,11 +44,10 @@ std::vector<std::optional<std::int32_t>> surface_labels(const io::LabelLayers& l
     layers.layer_of(*label);  // throws Unusable naming the present labels
     return {label};
   }
+  const std::vector<std::int32_t> present = layers.present_labels();
+  if (present.empty()) throw Error(ErrorKind::Unusable, "the mask is empty: no non-zero voxel");
   if (!all_labels && !layers.per_segment) return {std::nullopt};
-  std::vector<std::optional<std::int32_t>> out;
-  for (const std::int32_t l : layers.present_labels()) out.emplace_back(l);
-  if (out.empty()) throw Error(ErrorKind::Unusable, "the mask is empty: no non-zero voxel");
-  return out;
+  return {present.begin(), present.end()};
 }
 
 const MaskVolume& surface_layer(const io::LabelLayers& layers, std::optional<std::int32_t> label) {

@@ -18,8 +18,8 @@ Mesh merge_label_surfaces(const std::vector<Mesh>& parts, const std::vector<std:
 
 // The one rule for which surfaces a mask yields: `label` set → that label (Unusable naming the
 // present labels when absent); else `all_labels` or a per-segment input (DICOM SEG) → every present
-// label's own surface (Unusable when there is none); else one surface of every non-zero voxel
-// (nullopt). The result lists nullopt only in that last case.
+// label's own surface; else one surface of every non-zero voxel (nullopt). An empty mask is
+// Unusable in every case but the first. The result lists nullopt only in the last case.
 std::vector<std::optional<std::int32_t>> surface_labels(const io::LabelLayers& layers, std::optional<std::int32_t> label,
                                                         bool all_labels = false);
 
