@@ -5,7 +5,9 @@
 #   mask mode: medmesh optimize coarse_mask.nii.gz (the slice-aware default; "medmesh cascade" is
 #              --pipeline cascade)   vs the filters and mask-side shape interpolation (linear and cubic)
 # and an oracle row: the pair's high-resolution mask through Marching Cubes and the same windowed
-# sinc, i.e. what is left when nothing is missing between the slices.
+# sinc, i.e. what is left when nothing is missing between the slices. In mesh mode "medmesh" is the
+# default (the slice-aware path when the MC mesh's grid is recovered), "medmesh cascade" the paper's.
+# Last, per case: the mesh-mode default's mean distance and normal error over the mask mode's.
 # Usage: bench/quality_table.sh WORKDIR PAIRS_DIR... [-- optimize flags, e.g. --model FILE]
 # (MEDMESH=path/to/medmesh). Prints per-mode Markdown tables (means) and the per-case ratio of the
 # cascade's mean distance to the best other method's on that case.
@@ -74,6 +76,8 @@ for dir in "${dirs[@]}"; do
   fi
   t0=$(now); "$BIN" optimize "$dir/coarse_mask.nii.gz" "$WORK/$c/medmesh-cascade-mask.ply" --pipeline cascade "${OPTIMIZE_FLAGS[@]}" 2>/dev/null; t1=$(now)
   run_eval mask "medmesh cascade" "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/medmesh-cascade-mask.ply"
+  t0=$(now); "$BIN" optimize "$input" "$WORK/$c/medmesh-cascade-mesh.ply" --pipeline cascade "${OPTIMIZE_FLAGS[@]}" 2>/dev/null; t1=$(now)
+  run_eval mesh "medmesh cascade" "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/medmesh-cascade-mesh.ply" "$input"
   t0=$(now); "$BIN" optimize "$input" "$WORK/$c/medmesh-mesh.ply" "${OPTIMIZE_FLAGS[@]}" 2>/dev/null; t1=$(now)
   run_eval mesh medmesh "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/medmesh-mesh.ply" "$input"
   t0=$(now); "$BIN" optimize "$dir/coarse_mask.nii.gz" "$WORK/$c/medmesh-mask.ply" "${OPTIMIZE_FLAGS[@]}" 2>/dev/null; t1=$(now)
@@ -106,3 +110,7 @@ for mode in mesh mask; do
         {d: ($me.mean/$best.mean), n: ($me.normal_deg/$bestn.normal_deg), worse: ($me.mean > $best.mean)}) |
     "  mean over cases: distance ratio \(map(.d)|add/length*1000|round/1000), normal ratio \(map(.n)|add/length*1000|round/1000), cases worse than the best: \(map(select(.worse))|length)"' "$results"
 done
+echo
+echo "mesh upload / mask upload, medmesh default: mean distance ratio, normal error ratio"
+jq -rs 'map(select(.method == "medmesh")) | group_by(.case) | .[] | (map(select(.mode == "mesh"))[0]) as $mesh |
+  (map(select(.mode == "mask"))[0]) as $mask | "  \(.[0].case): \($mesh.mean/$mask.mean*1000|round/1000), \($mesh.normal_deg/$mask.normal_deg*1000|round/1000)"' "$results"

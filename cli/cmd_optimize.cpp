@@ -67,8 +67,9 @@ const medmesh::cli::CommandRegistration registration{
       app.add_option("--model", args->model, "cascade model file (default: $MEDMESH_MODEL, else the shipped model)");
       app.add_option("--stages", args->stages, "run only the first N stages");
       app.add_option("--pipeline", args->pipeline,
-                     "mask inputs: slice-aware (default: reconstruction between the kept slices) or cascade "
-                     "(the paper's: MC, then the learned stages); mesh inputs always run the cascade")
+                     "slice-aware (default: reconstruction between the kept slices, for masks and for Marching "
+                     "Cubes meshes whose grid is recovered; other meshes run the cascade) or cascade (the paper's: "
+                     "MC, then the learned stages)")
           ->check(CLI::IsMember({"slice-aware", "cascade"}));
       app.add_option("--slice-direction", args->slice_direction, "x | y | z | X,Y,Z (default: known or estimated)");
       app.add_option("--label", args->label, "mask inputs: extract voxels with this label (DICOM SEG: segment number; default: all "

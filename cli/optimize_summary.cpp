@@ -51,6 +51,7 @@ nlohmann::json optimize_summary_json(const pipeline::OptimizeSummary& s) {
           {"detection_seconds", t.detection_seconds},
           {"stages", stages},
           {"segments", segments},
+          {"mesh_grid", s.mesh_grid ? pipeline::to_json(*s.mesh_grid) : nlohmann::json(nullptr)},
           {"optimize_seconds", t.optimize_seconds}};
 }
 
@@ -62,6 +63,7 @@ void print_optimize_summary(const std::string& output, const pipeline::OptimizeS
                output.c_str(), s.faces, change, first.slice_direction[0], first.slice_direction[1],
                first.slice_direction[2], first.slice_direction_estimated ? " estimated" : "",
                cascade::to_string(s.pipeline), s.model_name.c_str());
+  if (s.mesh_grid) std::fprintf(stderr, "  Marching Cubes grid %s\n", pipeline::to_string(*s.mesh_grid).c_str());
   std::fprintf(stderr, "  surface %.2f s, detection %.2f s", t.surface_seconds, t.detection_seconds);
   for (std::size_t i = 0; i < first.stages.size(); ++i)
     std::fprintf(stderr, ", stage %zu %.2f s", i + 1, first.stages[i].seconds);

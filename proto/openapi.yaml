@@ -44,7 +44,8 @@ info:
     a SEG. SEG results are in DICOM's LPS unless `frame=ras`.
 
     **Provenance** travels in response headers: `X-Medmesh-Pipeline` (which path ran:
-    `slice-aware` or `cascade`), `X-Medmesh-Model`, `X-Medmesh-Model-Checksum`,
+    `slice-aware` or `cascade`), `X-Medmesh-Mesh-Grid` (mesh uploads: whether the Marching Cubes
+    grid and mask were recovered, which gives the mesh the slice-aware path), `X-Medmesh-Model`, `X-Medmesh-Model-Checksum`,
     `X-Medmesh-Version`, `X-Medmesh-Frame`, `X-Medmesh-Faces`, `X-Medmesh-Vertices`,
     `X-Medmesh-Volume-Before`, `X-Medmesh-Volume-After` (mm³), `X-Medmesh-Slice-Direction`,
     `X-Medmesh-Slice-Direction-Estimated`, `Server-Timing` (decode, clean, surface, detect, cascade,
@@ -466,7 +467,8 @@ components:
         Mask volumes: `slice-aware` (default; reconstruction between the kept slices — cubic
         signed-distance interpolation with domed caps, windowed sinc, slice-consistency clamp,
         voxel-volume restore) or `cascade` (the paper's: Marching Cubes, then the learned stages).
-        Meshes always run the cascade; `slice-aware` with a mesh is a 400.
+        Meshes take `slice-aware` when they are Marching Cubes of a binary mask whose grid and mask
+        can be recovered (see `X-Medmesh-Mesh-Grid`), the cascade otherwise.
       schema:
         type: string
         enum: [slice-aware, cascade]
@@ -649,10 +651,19 @@ components:
           schema:
             type: string
         X-Medmesh-Pipeline:
-          description: The path that ran, `slice-aware` (mask volumes, default) or `cascade`.
+          description: >-
+            The path that ran, `slice-aware` (mask volumes and Marching Cubes meshes whose grid was
+            recovered, the default) or `cascade`.
           schema:
             type: string
             enum: [slice-aware, cascade]
+        X-Medmesh-Mesh-Grid:
+          description: >-
+            Mesh uploads without `pipeline=cascade`: `recovered` when the mesh is Marching Cubes of a
+            binary mask whose grid and mask came back (the slice-aware path ran), else
+            `not recovered: <reason>` (the cascade ran).
+          schema:
+            type: string
         X-Medmesh-Frame:
           description: World frame of the output (RAS, LPS or unknown for plain mesh inputs).
           schema:
@@ -841,6 +852,18 @@ components:
           type: integer
         decimation:
           type: [object, 'null']
+        mesh_grid:
+          type: [object, 'null']
+          description: Mesh uploads under the slice-aware pipeline; null otherwise.
+          properties:
+            recovered:
+              type: boolean
+            reason:
+              type: string
+            spacing_mm:
+              type: [array, 'null']
+              items:
+                type: number
         surfaces:
           type: array
           items:
@@ -881,6 +904,9 @@ components:
               properties:
                 mask:
                   enum: [slice-aware, cascade]
+                marching_cubes_mesh:
+                  enum: [slice-aware, cascade]
+                  description: Meshes whose Marching Cubes grid is recovered.
                 mesh:
                   const: cascade
         limits:

@@ -169,8 +169,6 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
   if (const auto p = request.query_value("pipeline")) {
     const auto pipeline = cascade::parse_mask_pipeline(*p);
     if (!pipeline) throw Error(ErrorKind::InvalidArgument, "pipeline must be slice-aware or cascade, got '" + *p + "'");
-    if (!r.input.volume && *pipeline != cascade::MaskPipeline::Cascade)
-      throw Error(ErrorKind::InvalidArgument, "meshes run the cascade; pipeline=slice-aware applies to mask volumes");
     job.params.mask_pipeline = *pipeline;
   }
   const auto label = request.query_value("label");

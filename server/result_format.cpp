@@ -35,6 +35,7 @@ void write_result(HttpResponse& response, const JobResult& result) {
   response.set_header("X-Medmesh-Model", s.model_name);
   response.set_header("X-Medmesh-Model-Checksum", s.model_checksum);
   response.set_header("X-Medmesh-Pipeline", cascade::to_string(s.pipeline));
+  if (s.mesh_grid) response.set_header("X-Medmesh-Mesh-Grid", pipeline::to_string(*s.mesh_grid));
   response.set_header("X-Medmesh-Frame", to_string(s.frame));
   response.set_header("X-Medmesh-Faces", std::to_string(s.faces));
   response.set_header("X-Medmesh-Vertices", std::to_string(s.vertices));
@@ -84,6 +85,7 @@ nlohmann::json result_stats(const JobResult& result) {
           {"staircase_vertices", first.staircase_vertices},
           {"stages", first.stages.size()},
           {"decimation", decimation},
+          {"mesh_grid", s.mesh_grid ? pipeline::to_json(*s.mesh_grid) : nlohmann::json(nullptr)},
           {"surfaces", surfaces},
           {"bytes", result.body.size()},
           {"seconds", result.seconds},

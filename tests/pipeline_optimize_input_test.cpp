@@ -6,6 +6,8 @@
 
 #include "medmesh/cascade/cascade_model.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/metrics/evaluate.hpp"
+#include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/pipeline/optimize_input.hpp"
 #include "test_support.hpp"
 
@@ -158,6 +160,33 @@ TEST(PipelineOptimizeInput, BadInputsAreTypedErrors) {
   framed.frame = WorldFrame::RAS;
   EXPECT_EQ(kind_of([&] { pipeline::optimize_input(icosphere(5, 2), framed, {}); }), ErrorKind::InvalidArgument);
   EXPECT_EQ(kind_of([&] { pipeline::optimize_input(Mesh{}, job(), {}); }), ErrorKind::Unusable);
+}
+
+// A Marching Cubes mesh of a mask is a mask upload in disguise: its grid comes back, it takes the
+// slice-aware path, and the result is the mask's own within a small fraction of a voxel. A mesh that
+// is not MC of a mask keeps the paper's cascade.
+TEST(PipelineOptimizeInput, MarchingCubesMeshesTakeTheMasksPath) {
+  const io::LabelLayers mask = two_balls();
+  const auto from_mask = pipeline::optimize_input(mask, job(), {});
+  const auto from_mesh = pipeline::optimize_input(marching_cubes(mask.layers.front()), job(), {});
+  ASSERT_TRUE(from_mesh.summary.mesh_grid);
+  EXPECT_TRUE(from_mesh.summary.mesh_grid->recovered) << from_mesh.summary.mesh_grid->reason;
+  EXPECT_EQ(from_mesh.summary.pipeline, cascade::MaskPipeline::SliceAware);
+  EXPECT_NEAR(from_mesh.summary.mesh_grid->spacing.maxCoeff(), 2.0, 1e-6);
+  EXPECT_NEAR(signed_volume(from_mesh.mesh), signed_volume(from_mask.mesh), 1e-3 * signed_volume(from_mask.mesh));
+  const metrics::EvalReport apart = metrics::evaluate(from_mesh.mesh, from_mask.mesh);
+  EXPECT_LT(apart.distance.symmetric.mean, 0.01);  // mm, on 1 mm pixels
+
+  pipeline::OptimizeJob cascade_job = job();
+  cascade_job.params.mask_pipeline = cascade::MaskPipeline::Cascade;
+  const auto forced = pipeline::optimize_input(marching_cubes(mask.layers.front()), cascade_job, {});
+  EXPECT_FALSE(forced.summary.mesh_grid);
+  EXPECT_EQ(forced.summary.pipeline, cascade::MaskPipeline::Cascade);
+
+  const auto sphere = pipeline::optimize_input(icosphere(6.0, 3), job(), {});
+  ASSERT_TRUE(sphere.summary.mesh_grid);
+  EXPECT_FALSE(sphere.summary.mesh_grid->recovered);
+  EXPECT_EQ(sphere.summary.pipeline, cascade::MaskPipeline::Cascade);
 }
 
 }  // namespace

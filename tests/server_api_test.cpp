@@ -295,7 +295,8 @@ TEST_F(ServerApi, DecoderBombIsContained) {
   EXPECT_EQ(server_->client().Get("/healthz")->status, 200);
 }
 
-// Masks take the slice-aware reconstruction unless pipeline=cascade; the path is in the provenance.
+// Masks and Marching Cubes meshes take the slice-aware reconstruction unless pipeline=cascade; the
+// path is in the provenance.
 TEST_F(ServerApi, PipelineIsSelectableAndReported) {
   const std::string nii = nifti_bytes(sphere_mask(8.0));
   const auto standard = post("/v1/optimize", nii, "application/x-nifti");
@@ -305,10 +306,26 @@ TEST_F(ServerApi, PipelineIsSelectableAndReported) {
   ASSERT_EQ(cascade->status, 200);
   EXPECT_EQ(cascade->get_header_value("X-Medmesh-Pipeline"), "cascade");
   EXPECT_NE(standard->body, cascade->body);
+  // A mesh that is not Marching Cubes of a mask runs the cascade and says why.
   const std::string ply = as_string(io::write_mesh(icosphere(5.0, 3), io::MeshFormat::Ply));
-  const auto mesh = post("/v1/optimize", ply, "application/x-ply");
-  EXPECT_EQ(mesh->get_header_value("X-Medmesh-Pipeline"), "cascade");
-  expect_problem(post("/v1/optimize?pipeline=slice-aware", ply, "application/x-ply"), 400, "/v1/optimize", "POST");
+  for (const std::string query : {"", "?pipeline=slice-aware"}) {
+    const auto mesh = post("/v1/optimize" + query, ply, "application/x-ply");
+    ASSERT_EQ(mesh->status, 200) << query;
+    EXPECT_EQ(mesh->get_header_value("X-Medmesh-Pipeline"), "cascade");
+    EXPECT_EQ(mesh->get_header_value("X-Medmesh-Mesh-Grid").rfind("not recovered: ", 0), 0u);
+  }
+  // The MC mesh of the same mask gets its grid back and the mask's path, nearly to the same surface.
+  const std::string mc = as_string(io::write_mesh(marching_cubes(sphere_mask(8.0)), io::MeshFormat::Ply));
+  const auto recovered = post("/v1/optimize?format=ply", mc, "application/x-ply");
+  ASSERT_EQ(recovered->status, 200);
+  EXPECT_EQ(recovered->get_header_value("X-Medmesh-Pipeline"), "slice-aware");
+  EXPECT_EQ(recovered->get_header_value("X-Medmesh-Mesh-Grid"), "recovered");
+  EXPECT_NEAR(std::stod(recovered->get_header_value("X-Medmesh-Volume-After")),
+              std::stod(standard->get_header_value("X-Medmesh-Volume-After")),
+              1e-3 * std::stod(standard->get_header_value("X-Medmesh-Volume-After")));
+  const auto as_cascade = post("/v1/optimize?pipeline=cascade", mc, "application/x-ply");
+  EXPECT_EQ(as_cascade->get_header_value("X-Medmesh-Pipeline"), "cascade");
+  EXPECT_FALSE(as_cascade->has_header("X-Medmesh-Mesh-Grid"));
   expect_problem(post("/v1/optimize?pipeline=best", nii, "application/x-nifti"), 400, "/v1/optimize", "POST");
 }
 

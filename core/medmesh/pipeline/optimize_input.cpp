@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "medmesh/error.hpp"
+#include "medmesh/reconstruction/mc_grid_recovery.hpp"
 #include "medmesh/topology/decimate.hpp"
 #include "medmesh/topology/mesh_cleaning.hpp"
 #include "medmesh/volume/label_surfaces.hpp"
@@ -15,15 +16,39 @@ namespace {
 struct Surfaces {
   std::vector<Mesh> meshes;
   std::vector<SurfaceSummary> summaries;
+  std::optional<MeshGridSummary> mesh_grid;
 };
 
-Surfaces optimize_mesh_input(Mesh mesh, const OptimizeJob& job, const Progress& progress) {
+void check_face_limit(const Mesh& surface, const InputLimits& limits) {
+  if (surface.num_faces() > limits.max_faces)
+    throw Error(ErrorKind::TooLarge, "the surface has " + std::to_string(surface.num_faces()) +
+                                         " faces, over the limit of " + std::to_string(limits.max_faces));
+}
+
+// A Marching Cubes mesh whose mask can be recovered takes the mask's slice-aware path; any other
+// mesh (or pipeline=cascade) the paper's cascade.
+Surfaces optimize_mesh_input(Mesh mesh, const OptimizeJob& job, const InputLimits& limits, const Progress& progress) {
   if (job.labels.label || job.labels.all_labels)
     throw Error(ErrorKind::InvalidArgument, "labels apply to mask inputs only");
   progress.report("clean", 0.0);
   clean_mesh(mesh);
   if (mesh.empty()) throw Error(ErrorKind::Unusable, "no faces left after cleaning the mesh");
   Surfaces out;
+  if (job.params.mask_pipeline == cascade::MaskPipeline::SliceAware) {
+    progress.report("recover grid", 0.0);
+    reconstruction::GridRecovery grid =
+        reconstruction::recover_marching_cubes_grid(mesh, {.max_voxels = limits.max_voxels});
+    out.mesh_grid = MeshGridSummary{grid.mask.has_value(), grid.reason};
+    if (grid.mask) {
+      out.mesh_grid->spacing = grid.mask->spacing();
+      SurfaceSummary summary;
+      Mesh surface = cascade::optimize_mask(*grid.mask, {}, *job.model, job.params, &summary.report, progress);
+      check_face_limit(surface, limits);
+      out.meshes.push_back(std::move(surface));
+      out.summaries.push_back(std::move(summary));
+      return out;
+    }
+  }
   out.summaries.push_back({0, cascade::optimize_mesh(mesh, *job.model, job.params, progress)});
   out.meshes.push_back(std::move(mesh));
   return out;
@@ -39,9 +64,7 @@ Surfaces optimize_mask_input(const io::LabelLayers& layers, const OptimizeJob& j
     summary.label = label.value_or(0);
     Mesh mesh = cascade::optimize_mask(surface_layer(layers, label), {.label = label}, *job.model, job.params,
                                        &summary.report, progress);
-    if (mesh.num_faces() > limits.max_faces)
-      throw Error(ErrorKind::TooLarge, "the surface has " + std::to_string(mesh.num_faces()) + " faces, over the limit of " +
-                                           std::to_string(limits.max_faces));
+    check_face_limit(mesh, limits);
     out.meshes.push_back(std::move(mesh));
     out.summaries.push_back(std::move(summary));
   }
@@ -75,13 +98,14 @@ OptimizeOutcome optimize_input(OptimizeInput input, const OptimizeJob& job, cons
                                const Progress& progress) {
   if (!job.model) throw Error(ErrorKind::InvalidArgument, "no model given");
   Surfaces surfaces = std::holds_alternative<Mesh>(input)
-                          ? optimize_mesh_input(std::move(std::get<Mesh>(input)), job, progress)
+                          ? optimize_mesh_input(std::move(std::get<Mesh>(input)), job, limits, progress)
                           : optimize_mask_input(std::get<io::LabelLayers>(input), job, limits, progress);
   OptimizeOutcome out;
   OptimizeSummary& s = out.summary;
   s.model_name = job.model_name.empty() ? job.model->name : job.model_name;
   s.model_checksum = job.model->checksum;
   s.pipeline = surfaces.summaries.front().report.pipeline;
+  s.mesh_grid = std::move(surfaces.mesh_grid);
   s.labels_chosen = std::holds_alternative<io::LabelLayers>(input) &&
                     (job.labels.label || job.labels.all_labels || std::get<io::LabelLayers>(input).per_segment);
   double surface_s = 0, detect_s = 0, cascade_s = 0;
@@ -123,6 +147,16 @@ OptimizeOutcome optimize_input(OptimizeInput input, const OptimizeJob& job, cons
   s.vertices = out.mesh.num_vertices();
   s.surfaces = std::move(surfaces.summaries);
   return out;
+}
+
+std::string to_string(const MeshGridSummary& grid) {
+  return grid.recovered ? "recovered" : "not recovered: " + grid.reason;
+}
+
+nlohmann::json to_json(const MeshGridSummary& grid) {
+  nlohmann::json spacing = nullptr;
+  if (grid.recovered) spacing = {grid.spacing[0], grid.spacing[1], grid.spacing[2]};
+  return {{"recovered", grid.recovered}, {"reason", grid.reason}, {"spacing_mm", spacing}};
 }
 
 std::string provenance(const OptimizeSummary& summary) {

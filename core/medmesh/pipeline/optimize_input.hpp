@@ -11,6 +11,8 @@
 #include <variant>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "medmesh/cascade/optimize.hpp"
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/limits.hpp"
@@ -55,6 +57,19 @@ struct DecimationSummary {
   double max_error_mm = 0.0;
 };
 
+// A mesh input under the slice-aware pipeline: whether its voxel grid and mask were recovered
+// (reconstruction/mc_grid_recovery.hpp), so the slice-aware reconstruction ran, or why the
+// paper's cascade ran instead.
+struct MeshGridSummary {
+  bool recovered = false;
+  std::string reason;          // when not recovered
+  Vec3 spacing = Vec3::Zero();  // mm along the recovered grid's axes
+};
+// "recovered" or "not recovered: <reason>" (the X-Medmesh-Mesh-Grid header, the CLI's line).
+std::string to_string(const MeshGridSummary& grid);
+// {"recovered", "reason", "spacing_mm"} for the JSON reports.
+nlohmann::json to_json(const MeshGridSummary& grid);
+
 // Everything about a run except the geometry: what a service keeps with a finished job.
 struct OptimizeSummary {
   std::string model_name, model_checksum;
@@ -64,6 +79,7 @@ struct OptimizeSummary {
   double volume_before = 0.0, volume_after = 0.0;  // mm³, summed over the surfaces
   std::vector<SurfaceSummary> surfaces;
   bool labels_chosen = false;         // a mask whose surfaces were picked or split by label
+  std::optional<MeshGridSummary> mesh_grid;  // mesh inputs when the slice-aware pipeline was asked for
   std::optional<DecimationSummary> decimation;
   std::vector<std::pair<std::string, double>> stage_seconds;  // surface, detect, cascade[, decimate]
   const cascade::OptimizeReport& first() const { return surfaces.front().report; }
