@@ -19,8 +19,9 @@ PAIR_ROOTS=()
 while (($#)) && [[ $1 != -- ]]; do PAIR_ROOTS+=("$1"); shift; done
 [[ ${1:-} == -- ]] && shift
 OPTIMIZE_FLAGS=("$@")
-# QUALITY_FILTERS narrows the comparison for quick experiments; the published table uses them all.
-read -r -a FILTERS <<< "${QUALITY_FILTERS:-taubin hc windowed-sinc bilateral laplacian-cot laplacian unilateral hc-cot staircase-laplacian}"
+# QUALITY_FILTERS narrows the comparison for quick experiments (empty: none); the published table
+# uses them all.
+read -r -a FILTERS <<< "${QUALITY_FILTERS-taubin hc windowed-sinc bilateral laplacian-cot laplacian unilateral hc-cot staircase-laplacian}"
 mkdir -p "$WORK"
 results="$WORK/results.jsonl"
 [[ ${QUALITY_TABLE_ONLY:-0} == 1 ]] || : > "$results"

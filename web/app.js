@@ -1,6 +1,6 @@
 // medmesh viewer: uploads a mesh or mask as a job (POST /v1/jobs), polls it, then shows the surface
-// the cascade starts from (a second job with pipeline=cascade, stages=0: for masks their Marching
-// Cubes surface) beside the optimised result, both decoded
+// the cascade starts from (a second job with pipeline=cascade, stages=0: the cleaned upload, for
+// masks their Marching Cubes surface) beside the optimised result, both decoded
 // from Draco by three's DRACOLoader. Every request goes to medmeshd's API (same origin, or ?api=).
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
@@ -121,12 +121,12 @@ function queries() {
     if (labels === 'all') common.set('labels', 'all');
   }
   const result = new URLSearchParams(common);
-  if (kind === 'mask') result.set('pipeline', $('pipeline').value);
+  result.set('pipeline', $('pipeline').value);  // meshes: slice-aware when their MC grid comes back
   if ($('stages').value !== '') result.set('stages', $('stages').value);
   if ($('decimate').value !== '') result.set('decimate', $('decimate').value);
   // The starting surface: the same decode, cleaning and Marching Cubes, no cascade stage.
   const start = new URLSearchParams(common);
-  if (kind === 'mask') start.set('pipeline', 'cascade');
+  start.set('pipeline', 'cascade');
   start.set('stages', '0');
   return { result, start };
 }

@@ -44,6 +44,7 @@ Surfaces optimize_mesh_input(Mesh mesh, const OptimizeJob& job, const InputLimit
       SurfaceSummary summary;
       Mesh surface = cascade::optimize_mask(*grid.mask, {}, *job.model, job.params, &summary.report, progress);
       check_face_limit(surface, limits);
+      summary.report.volume_before = signed_volume(mesh);  // the upload's, as for any mesh input
       out.meshes.push_back(std::move(surface));
       out.summaries.push_back(std::move(summary));
       return out;
