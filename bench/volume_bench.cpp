@@ -1,9 +1,11 @@
-// Marching Cubes on CT-sized masks (256^3 sphere, 512x512x128 blob) and shape-based interpolation
-// of a 5 mm-sliced mask; medians of 3 repetitions.
+// Marching Cubes on CT-sized masks (256^3 sphere, 512x512x128 blob), shape-based interpolation of
+// a 5 mm-sliced mask, and the grid recovery of the blob's MC mesh (the cost a mesh upload pays for
+// the slice-aware path; compare with the blob's MC above); medians of 3 repetitions.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
 
+#include "medmesh/reconstruction/mc_grid_recovery.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
 
@@ -54,6 +56,15 @@ void BM_MarchingCubesBlob512x512x128(benchmark::State& state) {
   state.counters["faces"] = static_cast<double>(faces);
 }
 BENCHMARK(BM_MarchingCubesBlob512x512x128)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+
+void BM_RecoverGridOfBlob512x512x128Mesh(benchmark::State& state) {
+  static const medmesh::Mesh mesh = medmesh::marching_cubes(blob512());
+  bool recovered = false;
+  for (auto _ : state) recovered = medmesh::reconstruction::recover_marching_cubes_grid(mesh).mask.has_value();
+  if (!recovered) state.SkipWithError("grid not recovered");
+  state.counters["faces"] = static_cast<double>(mesh.num_faces());
+}
+BENCHMARK(BM_RecoverGridOfBlob512x512x128Mesh)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 
 void BM_ShapeInterpolation256x256x40(benchmark::State& state) {
   static const medmesh::MaskVolume v = make_mask({256, 256, 40}, Eigen::Vector3d(0.8, 0.8, 5.0), true);
