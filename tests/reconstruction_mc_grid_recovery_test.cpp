@@ -125,7 +125,11 @@ TEST(McGridRecovery, MeshesThatAreNotMarchingCubesOfAMaskAreRefusedWithAReason) 
   for (int c = 0; c < 8; ++c) cube.vertices.row(c) = Vec3(c & 1, (c >> 1) & 1, (c >> 2) & 1).transpose();
   cube.faces.resize(12, 3);
   cube.faces << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5;
-  for (const Mesh* mesh : {&smoothed, &shifted, &cube}) {
+  Mesh collapsed = marching_cubes(original);  // every vertex in one point, then one far away
+  collapsed.vertices.setZero();
+  Mesh far = collapsed;
+  far.vertices(0, 0) = 1e300;
+  for (const Mesh* mesh : {&smoothed, &shifted, &cube, &collapsed, &far}) {
     const auto recovered = recover_marching_cubes_grid(*mesh);
     EXPECT_FALSE(recovered.mask);
     EXPECT_FALSE(recovered.reason.empty());

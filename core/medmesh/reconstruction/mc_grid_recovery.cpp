@@ -17,7 +17,8 @@ namespace {
 using Key = std::array<std::int64_t, 3>;
 struct KeyHash {
   std::size_t operator()(const Key& k) const noexcept {
-    return static_cast<std::size_t>(k[0] * 73856093 ^ k[1] * 19349663 ^ k[2] * 83492791);
+    const auto u = [](std::int64_t v) { return static_cast<std::uint64_t>(v); };
+    return static_cast<std::size_t>(u(k[0]) * 73856093u ^ u(k[1]) * 19349663u ^ u(k[2]) * 83492791u);
   }
 };
 
@@ -70,7 +71,7 @@ std::optional<Eigen::Vector3i> half_voxel_coordinates(const Vec3& x, double tole
   Eigen::Vector3i doubled;
   for (int a = 0; a < 3; ++a) {
     const double r = std::round(2 * x[a]);
-    if (std::abs(2 * x[a] - r) > 2 * tolerance || std::abs(r) > 1e9) return std::nullopt;
+    if (!std::isfinite(r) || std::abs(2 * x[a] - r) > 2 * tolerance || std::abs(r) > 1e9) return std::nullopt;
     doubled[a] = static_cast<int>(r);
   }
   return doubled;
@@ -131,7 +132,7 @@ std::vector<Eigen::Matrix3d> lattice_axes(const std::vector<EdgeCluster>& cluste
         Eigen::Matrix3d basis;
         basis << candidates[a], candidates[b], candidates[c];
         const double det = std::abs(basis.determinant());
-        if (det < min_det) continue;
+        if (!(det > min_det)) continue;
         const Eigen::Matrix3d inverse = basis.inverse();
         double score = 0;
         for (const EdgeCluster& cluster : clusters) {
@@ -309,6 +310,10 @@ GridRecovery recover_marching_cubes_grid(const Mesh& mesh, const GridRecoveryPar
     return out;
   }
   const double cell = 0.1 * mean_edge_length(mesh);
+  if (!(cell > 0) || !std::isfinite(cell) || mesh.vertices.cwiseAbs().maxCoeff() > 1e6 * cell) {
+    out.reason = "its edges are degenerate or tiny against its extent";
+    return out;
+  }
   const auto candidates = lattice_axes(frequent_edge_vectors(mesh, cell, 10), params.tolerance_voxels, 6);
   out.reason = "its edges do not follow a voxel grid";
   for (std::size_t c = 0; c < candidates.size() && !out.mask; ++c) {
