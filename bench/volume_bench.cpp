@@ -1,10 +1,17 @@
 // Marching Cubes on CT-sized masks (256^3 sphere, 512x512x128 blob), shape-based interpolation of
 // a 5 mm-sliced mask, and the grid recovery of the blob's MC mesh (the cost a mesh upload pays for
-// the slice-aware path; compare with the blob's MC above); medians of 3 repetitions.
+// the slice-aware path; compare with the blob's MC above), and the default pipeline on a
+// liver-sized mask (512x512x60, 0.6 mm pixels, 5 mm slices) to Draco; medians of 3 repetitions.
+// peak_rss_mb is the process's peak so far: run that benchmark alone (--benchmark_filter=Liver).
 #include <benchmark/benchmark.h>
+
+#include <sys/resource.h>
 
 #include <cmath>
 
+#include "medmesh/cascade/cascade_model.hpp"
+#include "medmesh/io/mesh_io.hpp"
+#include "medmesh/pipeline/optimize_input.hpp"
 #include "medmesh/reconstruction/mc_grid_recovery.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
@@ -65,6 +72,29 @@ void BM_RecoverGridOfBlob512x512x128Mesh(benchmark::State& state) {
   state.counters["faces"] = static_cast<double>(mesh.num_faces());
 }
 BENCHMARK(BM_RecoverGridOfBlob512x512x128Mesh)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+
+void BM_DefaultPipelineLiverSizedMaskToDraco(benchmark::State& state) {
+  static const medmesh::MaskVolume v = make_mask({512, 512, 60}, Eigen::Vector3d(0.6, 0.6, 5.0), true);
+  static const medmesh::cascade::CascadeModel model =
+      medmesh::cascade::load_model_file(medmesh::cascade::default_model_path());
+  medmesh::pipeline::OptimizeJob job;
+  job.model = &model;
+  std::size_t faces = 0, bytes = 0;
+  for (auto _ : state) {
+    medmesh::io::LabelLayers layers;
+    layers.layers.push_back(v);
+    const auto out = medmesh::pipeline::optimize_input(std::move(layers), job, {});
+    bytes = medmesh::io::write_mesh(out.mesh, medmesh::io::MeshFormat::Draco).size();
+    faces = out.mesh.num_faces();
+  }
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  state.counters["faces"] = static_cast<double>(faces);
+  state.counters["draco_kb"] = static_cast<double>(bytes) / 1024.0;
+  state.counters["mc_faces"] = static_cast<double>(medmesh::marching_cubes(v).num_faces());
+  state.counters["peak_rss_mb"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
+}
+BENCHMARK(BM_DefaultPipelineLiverSizedMaskToDraco)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 
 void BM_ShapeInterpolation256x256x40(benchmark::State& state) {
   static const medmesh::MaskVolume v = make_mask({256, 256, 40}, Eigen::Vector3d(0.8, 0.8, 5.0), true);

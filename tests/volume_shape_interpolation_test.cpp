@@ -101,11 +101,30 @@ TEST(ShapeInterpolation, FineGridAndErrors) {
   medmesh::ShapeInterpolationParams p;
   p.target_spacing_mm = 0.25;
   const medmesh::InterpolatedField f = medmesh::interpolate_slices(v, p);
-  EXPECT_EQ(f.geometry.dims[2], 89);  // (10 + 1) * 2.0 / 0.25 + 1 over slices -1 .. 10
+  // 8 fine steps per 2 mm slab, every 8th fine plane a kept slice, on the coarse pixel centres (the
+  // fine grid is cropped to the sphere plus margins: its first sample is some whole coarse voxel).
+  EXPECT_EQ((f.geometry.dims[2] - 1) % 8, 0);
   EXPECT_NEAR(f.geometry.spacing()[2], 0.25, 1e-12);
-  // Fine sample 8 (s + 1) sits on coarse slice s: same world position.
-  const Eigen::Vector4d on_slice3 = f.geometry.voxel_to_world * Eigen::Vector4d(7, 9, 8 * (3 + 1), 1);
-  EXPECT_LT((on_slice3 - v.voxel_to_world * Eigen::Vector4d(7, 9, 3, 1)).norm(), 1e-12);
+  for (int plane = 0; plane < f.geometry.dims[2]; plane += 8) {
+    const Eigen::Vector4d coarse = v.voxel_to_world.inverse() * f.geometry.voxel_to_world * Eigen::Vector4d(7, 9, plane, 1);
+    for (int d = 0; d < 3; ++d) EXPECT_NEAR(coarse[d], std::round(coarse[d]), 1e-9) << plane;
+  }
+  EXPECT_LT(f.geometry.dims[0], v.dims[0]);  // the sphere's box plus the clamp margin, not the image
+
+  // Where the image ends changes nothing: the same sphere with 0 or 40 more empty pixels around it.
+  const auto padded = [&v](std::int64_t pad) {
+    MaskVolume out = v;
+    out.dims = {v.dims[0] + 2 * pad, v.dims[1] + 2 * pad, v.dims[2]};
+    out.voxel_to_world.topRightCorner<3, 1>() -= Vec3(0.5 * double(pad), 0.5 * double(pad), 0);
+    out.labels.assign(out.num_voxels(), 0);
+    for (std::int64_t k = 0; k < v.dims[2]; ++k)
+      for (std::int64_t j = 0; j < v.dims[1]; ++j)
+        for (std::int64_t i = 0; i < v.dims[0]; ++i) out.labels[out.index(i + pad, j + pad, k)] = v.at(i, j, k);
+    return out;
+  };
+  const Mesh narrow = medmesh::shape_interpolated_surface(v, p), wide = medmesh::shape_interpolated_surface(padded(40), p);
+  EXPECT_EQ(narrow.num_faces(), wide.num_faces());
+  EXPECT_NEAR(signed_volume(narrow), signed_volume(wide), 1e-9 * signed_volume(narrow));
 
   const auto kind = [](auto&& fn) {
     try { fn(); } catch (const medmesh::Error& e) { return e.kind(); }

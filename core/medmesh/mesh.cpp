@@ -74,7 +74,11 @@ void sort_unique_rows(Csr& csr, bool drop_self) {
 
 }  // namespace
 
-MeshTopology MeshTopology::build(const Mesh& mesh) {
+namespace {
+
+// Vertex rings and boundary flags; `edge_neighbours` (optional) receives N_E(f) per face from the
+// same pass: an edge (a,b) is shared by the faces present in both vertex lists.
+MeshTopology vertex_rings(const Mesh& mesh, std::vector<std::vector<std::int32_t>>* edge_neighbours) {
   const auto nv = mesh.num_vertices();
   const auto nf = mesh.num_faces();
   const auto& F = mesh.faces;
@@ -91,18 +95,8 @@ MeshTopology MeshTopology::build(const Mesh& mesh) {
       }
   });
   sort_unique_rows(topo.vertex_vertices, true);
-
-  // N_V(f): union of the incident-face lists of f's three vertices.
-  topo.face_faces = build_csr(nf, [&](auto&& emit) {
-    for (std::size_t f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k)
-        for (auto g : topo.vertex_faces.row(F(f, k))) emit(static_cast<std::int32_t>(f), g);
-  });
-  sort_unique_rows(topo.face_faces, true);
-
-  // N_E(f) and boundary: an edge (a,b) is shared by the faces present in both vertex lists.
   topo.boundary_vertex.assign(nv, 0);
-  std::vector<std::vector<std::int32_t>> edge_neighbours(nf);
+  if (edge_neighbours) edge_neighbours->assign(nf, {});
   for (std::size_t f = 0; f < nf; ++f) {
     for (int k = 0; k < 3; ++k) {
       const auto a = F(f, k), b = F(f, (k + 1) % 3);
@@ -111,13 +105,32 @@ MeshTopology MeshTopology::build(const Mesh& mesh) {
         if (g == static_cast<std::int32_t>(f)) continue;
         const auto r = topo.vertex_faces.row(b);
         if (std::find(r.begin(), r.end(), g) != r.end()) {
-          edge_neighbours[f].push_back(g);
+          if (edge_neighbours) (*edge_neighbours)[f].push_back(g);
           ++shared;
         }
       }
       if (shared == 0) topo.boundary_vertex[a] = topo.boundary_vertex[b] = 1;
     }
   }
+  return topo;
+}
+
+}  // namespace
+
+MeshTopology MeshTopology::build_vertex_rings(const Mesh& mesh) { return vertex_rings(mesh, nullptr); }
+
+MeshTopology MeshTopology::build(const Mesh& mesh) {
+  const auto nf = mesh.num_faces();
+  const auto& F = mesh.faces;
+  std::vector<std::vector<std::int32_t>> edge_neighbours;
+  MeshTopology topo = vertex_rings(mesh, &edge_neighbours);
+  // N_V(f): union of the incident-face lists of f's three vertices.
+  topo.face_faces = build_csr(nf, [&](auto&& emit) {
+    for (std::size_t f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k)
+        for (auto g : topo.vertex_faces.row(F(f, k))) emit(static_cast<std::int32_t>(f), g);
+  });
+  sort_unique_rows(topo.face_faces, true);
   topo.face_edge_faces = build_csr(nf, [&](auto&& emit) {
     for (std::size_t f = 0; f < nf; ++f)
       for (auto g : edge_neighbours[f]) emit(static_cast<std::int32_t>(f), g);

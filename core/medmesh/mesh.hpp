@@ -56,6 +56,10 @@ struct MeshTopology {
   std::vector<std::uint8_t> boundary_vertex;  // 1 where the vertex lies on an open edge
 
   static MeshTopology build(const Mesh& mesh);
+  // vertex_faces, vertex_vertices and boundary_vertex only (face_faces and face_edge_faces stay
+  // empty): for the vertex-ring filters and guards (windowed sinc, the volume restore), at a
+  // fraction of the cost on million-face surfaces.
+  static MeshTopology build_vertex_rings(const Mesh& mesh);
 };
 
 // Per-face geometry (conventions: docs/algorithms.md, "Mesh conventions").

@@ -126,7 +126,7 @@ Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, c
     r.surface_seconds = seconds_since(start);
     const Positions before = mesh.vertices;
     const Positions input_normals = face_normals(mesh);
-    r.volume_offset_mm = restore_volume(mesh, MeshTopology::build(mesh), target_volume);
+    r.volume_offset_mm = restore_volume(mesh, MeshTopology::build_vertex_rings(mesh), target_volume);
     revert_flipped_faces(mesh, before, input_normals);
     r.volume_after = signed_volume(mesh);
     r.seconds = seconds_since(start);

@@ -70,9 +70,13 @@ std::vector<EdgeCluster> frequent_edge_vectors(const Mesh& mesh, double cell, st
 std::optional<Eigen::Vector3i> half_voxel_coordinates(const Vec3& x, double tolerance) {
   Eigen::Vector3i doubled;
   for (int a = 0; a < 3; ++a) {
-    const double r = std::round(2 * x[a]);
-    if (!std::isfinite(r) || std::abs(2 * x[a] - r) > 2 * tolerance || std::abs(r) > 1e9) return std::nullopt;
-    doubled[a] = static_cast<int>(r);
+    const double twice = 2 * x[a];
+    if (!(std::abs(twice) < 1e9)) return std::nullopt;  // also NaN; the cast below is then defined
+    // Round half away from zero by truncation: std::round is a library call on baseline x86-64,
+    // and this loop runs for every candidate grid.
+    const int r = static_cast<int>(twice + (twice < 0 ? -0.5 : 0.5));
+    if (std::abs(twice - r) > 2 * tolerance) return std::nullopt;
+    doubled[a] = r;
   }
   return doubled;
 }
@@ -142,18 +146,22 @@ std::vector<Eigen::Matrix3d> lattice_axes(const std::vector<EdgeCluster>& cluste
         }
         if (score > 0)
           ranked.push_back({score, std::llround(1000 * std::log(det)),
-                            basis.col(0).norm() * basis.col(1).norm() * basis.col(2).norm() / det, canonical_axes(basis)});
+                            basis.col(0).norm() * basis.col(1).norm() * basis.col(2).norm() / det, basis});
       }
-  std::sort(ranked.begin(), ranked.end(), [](const Ranked& x, const Ranked& y) {
+  // Each grid appears as up to 48 signed permutations of its axes: the best few hundred hold the
+  // `count` distinct grids wanted.
+  const auto better = [](const Ranked& x, const Ranked& y) {
     return std::tuple(-x.score, -x.log_volume, x.defect) < std::tuple(-y.score, -y.log_volume, y.defect);
-  });
+  };
+  const std::size_t keep = std::min<std::size_t>(ranked.size(), 64 * count);
+  std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(keep), ranked.end(), better);
   std::vector<Eigen::Matrix3d> out;
-  for (const Ranked& r : ranked) {
-    if (out.size() == count) break;
-    const bool seen = std::any_of(out.begin(), out.end(), [&](const Eigen::Matrix3d& axes) {
-      return (axes - r.axes).cwiseAbs().maxCoeff() < tolerance * 0.1 * scale;
+  for (std::size_t r = 0; r < keep && out.size() < count; ++r) {
+    const Eigen::Matrix3d axes = canonical_axes(ranked[r].axes);
+    const bool seen = std::any_of(out.begin(), out.end(), [&](const Eigen::Matrix3d& other) {
+      return (other - axes).cwiseAbs().maxCoeff() < tolerance * 0.1 * scale;
     });
-    if (!seen) out.push_back(r.axes);
+    if (!seen) out.push_back(axes);
   }
   return out;
 }

@@ -1,7 +1,7 @@
 #pragma once
 // Slice-aware reconstruction of a thick-slice mask (docs/algorithms.md, "Slice-aware
 // reconstruction"): exact 2-D signed distances per kept slice, a cubic along the slice axis over
-// four slices with domed caps, Marching Cubes on a grid refined to the in-plane spacing, windowed
+// four slices with domed caps, Marching Cubes on a grid refined to 1.5 in-plane pixels, windowed
 // sinc in millimetres, then every vertex clamped back into its consistency box so the kept
 // slices' pixel centres stay on their side. Defaults chosen on held-out pairs (bench/README.md).
 #include "medmesh/filters/displacement_clamp.hpp"
@@ -27,6 +27,10 @@ struct SliceAwareParams {
     p.pass_band = 0.05;
     return p;
   }();
+  // Fine grid step along the slice axis, in in-plane pixels, when interpolation.target_spacing_mm
+  // is unset (rounded down to a whole number of steps per slab). 1.5 matched 1 pixel in distance
+  // on held-out pairs with better normals and two thirds of the faces (bench/README.md).
+  double axial_step_pixels = 1.5;
   bool smooth = true;
   bool consistency_clamp = true;  // needs smooth
   // Half-extent of the consistency box in-plane, in pixels. Half a pixel reaches the pixel centres

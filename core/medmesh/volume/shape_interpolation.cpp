@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include "medmesh/error.hpp"
@@ -26,34 +27,93 @@ inline float pchip_slope(float left, float right) {
 
 inline float central_slope(float left, float right) { return 0.5f * (left + right); }
 
+// Relative slack 1e-6: spacings read from float32 files or recovered from a mesh's vertices carry
+// that much noise, and a ratio of 4 must stay 4 steps.
+double steps_per_slab(double slice_mm, double target_mm) { return std::max(1.0, std::ceil(slice_mm / target_mm - 1e-6)); }
+
+double target_step(const MaskVolume& volume, const ShapeInterpolationParams& params) {
+  const int axis = volume.slice_axis();
+  const Eigen::Vector3d spacing = volume.spacing();
+  const double target = params.target_spacing_mm.value_or(std::min(spacing[(axis + 1) % 3], spacing[(axis + 2) % 3]));
+  if (!(target > 0) || !std::isfinite(target))
+    throw Error(ErrorKind::InvalidArgument, "shape interpolation: target spacing must be positive");
+  return target;
+}
+
+// The selected voxels' bounding box grown by `margin` voxels per axis, as a volume of its own with
+// the same world coordinates, zeros where it reaches past the image; nullopt when nothing is
+// selected. Columns further than the clamp from every selected voxel hold -clamp on every slice,
+// so the field there is constant and carries no surface: a margin past the clamp (along the slice
+// axis too, past the domes) changes no sample that matters, saves the empty part of the image (most
+// of a CT slice around one organ), and makes the surface independent of where the image ends.
+template <class Selected>
+std::optional<MaskVolume> crop_to_object(const MaskVolume& volume, const std::array<std::int64_t, 3>& margin,
+                                         const Selected& selected) {
+  std::array<std::int64_t, 3> lo = volume.dims, hi{-1, -1, -1};
+  for (std::int64_t k = 0; k < volume.dims[2]; ++k)
+    for (std::int64_t j = 0; j < volume.dims[1]; ++j)
+      for (std::int64_t i = 0; i < volume.dims[0]; ++i)
+        if (selected(volume.labels[volume.index(i, j, k)])) {
+          const std::array<std::int64_t, 3> idx{i, j, k};
+          for (int d = 0; d < 3; ++d) {
+            lo[d] = std::min(lo[d], idx[d]);
+            hi[d] = std::max(hi[d], idx[d]);
+          }
+        }
+  if (hi[0] < 0) return std::nullopt;
+  MaskVolume out;
+  out.frame = volume.frame;
+  out.source_type = volume.source_type;
+  for (int d = 0; d < 3; ++d) {
+    lo[d] -= margin[d];
+    out.dims[d] = hi[d] + margin[d] - lo[d] + 1;
+  }
+  out.voxel_to_world = volume.voxel_to_world;
+  out.voxel_to_world.topRightCorner<3, 1>() =
+      (volume.voxel_to_world * Eigen::Vector4d(double(lo[0]), double(lo[1]), double(lo[2]), 1.0)).head<3>();
+  out.labels.assign(out.num_voxels(), 0);
+  for (std::int64_t k = std::max<std::int64_t>(0, -lo[2]); k < out.dims[2] && k + lo[2] < volume.dims[2]; ++k)
+    for (std::int64_t j = std::max<std::int64_t>(0, -lo[1]); j < out.dims[1] && j + lo[1] < volume.dims[1]; ++j)
+      for (std::int64_t i = std::max<std::int64_t>(0, -lo[0]); i < out.dims[0] && i + lo[0] < volume.dims[0]; ++i)
+        out.labels[out.index(i, j, k)] = volume.at(i + lo[0], j + lo[1], k + lo[2]);
+  return out;
+}
+
 }  // namespace
 
-InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterpolationParams& params) {
-  for (const std::int64_t d : volume.dims)
+InterpolatedField interpolate_slices(const MaskVolume& full, const ShapeInterpolationParams& params) {
+  for (const std::int64_t d : full.dims)
     if (d <= 0) throw Error(ErrorKind::InvalidArgument, "shape interpolation: volume has a zero dimension");
-  if (volume.labels.size() != volume.num_voxels())
+  if (full.labels.size() != full.num_voxels())
     throw Error(ErrorKind::InvalidArgument, "shape interpolation: label array does not match the dimensions");
+  if (!(params.clamp_slices > 0)) throw Error(ErrorKind::InvalidArgument, "shape interpolation: clamp must be positive");
   const auto selected = [&params](std::int32_t v) { return params.label ? v == *params.label : v != 0; };
-  if (std::none_of(volume.labels.begin(), volume.labels.end(), selected))
+  const int axis = full.slice_axis();
+  const double clamp = params.clamp_slices * full.spacing()[axis];
+  std::array<std::int64_t, 3> margin{};
+  for (int d = 0; d < 3; ++d)
+    margin[d] = static_cast<std::int64_t>(std::ceil(clamp / full.spacing()[d])) + (d == axis ? 1 : 2);
+  const std::optional<MaskVolume> cropped = crop_to_object(full, margin, selected);
+  if (!cropped)
     throw Error(ErrorKind::Unusable, params.label ? "shape interpolation: label " + std::to_string(*params.label) +
                                                         " is absent from the mask"
                                                   : std::string("shape interpolation: the mask is empty"));
-  const int axis = volume.slice_axis(), ua = (axis + 1) % 3, va = (axis + 2) % 3;
+  const MaskVolume& volume = *cropped;
+  const int ua = (axis + 1) % 3, va = (axis + 2) % 3;
   const int a = std::min(ua, va), b = std::max(ua, va);  // in-plane axes, a fastest in memory
   const Eigen::Vector3d spacing = volume.spacing();
-  const double target = params.target_spacing_mm.value_or(std::min(spacing[a], spacing[b]));
-  if (!(target > 0) || !std::isfinite(target))
-    throw Error(ErrorKind::InvalidArgument, "shape interpolation: target spacing must be positive");
-  if (!(params.clamp_slices > 0)) throw Error(ErrorKind::InvalidArgument, "shape interpolation: clamp must be positive");
-  const double clamp = params.clamp_slices * spacing[axis];
+  const double target = target_step(volume, params);
   const std::int64_t n = volume.dims[axis], na = volume.dims[a], nb = volume.dims[b];
-  // Fine samples span coarse slice coordinates [-1, n] (one virtual empty slice beyond each end).
-  const std::int64_t fine = static_cast<std::int64_t>(std::ceil(double(n + 1) * spacing[axis] / target - 1e-9)) + 1;
-  const double step = double(n + 1) / double(fine - 1);
-  const std::uint64_t fine_voxels = static_cast<std::uint64_t>(fine) * static_cast<std::uint64_t>(na * nb);
-  if (fine_voxels > params.max_field_voxels)
-    throw Error(ErrorKind::TooLarge, "shape interpolation: fine grid of " + std::to_string(fine_voxels) +
+  // Fine samples span coarse slice coordinates [-1, n] (one virtual empty slice beyond each end),
+  // a whole number of steps per slab so that every kept slice is a plane of the fine grid.
+  const double per_slab = steps_per_slab(spacing[axis], target);
+  const double samples = (per_slab * double(n + 1) + 1) * double(na * nb);  // checked before any cast
+  if (!(samples <= double(params.max_field_voxels)))
+    throw Error(ErrorKind::TooLarge, "shape interpolation: fine grid of " + std::to_string(samples) +
                                          " samples exceeds the limit of " + std::to_string(params.max_field_voxels));
+  const std::int64_t fine = static_cast<std::int64_t>(per_slab) * (n + 1) + 1;
+  const double step = 1.0 / per_slab;
+  const std::uint64_t fine_voxels = static_cast<std::uint64_t>(fine) * static_cast<std::uint64_t>(na * nb);
 
   const auto voxel_index = [&](std::array<std::int64_t, 3> idx) { return volume.index(idx[0], idx[1], idx[2]); };
   const std::size_t plane = static_cast<std::size_t>(na * nb);
@@ -186,6 +246,11 @@ InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterp
       },
       1);
   return out;
+}
+
+double fine_slice_step(const MaskVolume& volume, const ShapeInterpolationParams& params) {
+  const double slice = volume.spacing()[volume.slice_axis()];
+  return slice / steps_per_slab(slice, target_step(volume, params));
 }
 
 Mesh shape_interpolated_surface(const MaskVolume& volume, const ShapeInterpolationParams& params) {

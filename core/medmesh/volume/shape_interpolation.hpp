@@ -33,12 +33,17 @@ struct ShapeInterpolationParams {
 
 // The interpolated field on its fine grid: `geometry` carries dims and the fine voxel->world affine
 // (world coordinates of the original volume); one virtual empty slice is added at each end so the
-// surface closes half a slice beyond the outermost slices, as binary MC does.
+// surface closes half a slice beyond the outermost slices, as binary MC does. In-plane the grid is
+// the selected voxels' bounding box grown past the clamp distance (the field is -clamp beyond).
 struct InterpolatedField {
   std::vector<float> field;  // mm, > 0 inside
   MaskVolume geometry;       // labels empty
 };
 InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterpolationParams& params = {});
+
+// Spacing (mm) of that fine grid along the slice axis: the slice spacing over a whole number of
+// steps, the fewest that are no longer than the target spacing.
+double fine_slice_step(const MaskVolume& volume, const ShapeInterpolationParams& params = {});
 
 // Marching Cubes of that field at 0; the mesh keeps the volume's frame and slice direction.
 // Throws Error(Unusable) for an empty mask or an absent label, Error(TooLarge) past max_field_voxels.
