@@ -126,6 +126,12 @@ TEST(ShapeInterpolation, FineGridAndErrors) {
   EXPECT_EQ(narrow.num_faces(), wide.num_faces());
   EXPECT_NEAR(signed_volume(narrow), signed_volume(wide), 1e-9 * signed_volume(narrow));
 
+  // The surface computed row by row is the stored field's, vertex for vertex.
+  const Mesh stored = medmesh::marching_cubes_field(f.field, f.geometry, 0.0);
+  ASSERT_EQ(stored.num_vertices(), narrow.num_vertices());
+  EXPECT_EQ(stored.faces, narrow.faces);
+  EXPECT_EQ(stored.vertices, narrow.vertices);
+
   const auto kind = [](auto&& fn) {
     try { fn(); } catch (const medmesh::Error& e) { return e.kind(); }
     return medmesh::ErrorKind::Internal;

@@ -353,28 +353,36 @@ Mesh marching_cubes(const MaskVolume& volume, const MarchingCubesParams& params)
   return mesh;
 }
 
-Mesh marching_cubes_field(const std::vector<float>& field, const MaskVolume& geometry, double level) {
+Mesh marching_cubes_rows(const MaskVolume& geometry, double level, const FieldRows& rows) {
   check_geometry(geometry);
-  if (field.size() != geometry.num_voxels())
-    throw Error(ErrorKind::InvalidArgument, "marching cubes: field size does not match the dimensions");
   if (!std::isfinite(level)) throw Error(ErrorKind::InvalidArgument, "marching cubes: level is not finite");
-  if (std::none_of(field.begin(), field.end(), [level](float v) { return v > level; }))
-    throw Error(ErrorKind::Unusable, "marching cubes: no sample of the field lies above the level");
   const std::int64_t nx = geometry.dims[0], ny = geometry.dims[1], nz = geometry.dims[2];
   const float outside = static_cast<float>(level - 1.0);  // padding: below the level everywhere
   Mesh mesh = extract(geometry.dims, geometry.voxel_to_world, level, [&](std::int64_t kp, float* out) {
     std::fill(out, out + (nx + 2) * (ny + 2), outside);
     if (kp == 0 || kp == nz + 1) return;
     for (std::int64_t j = 0; j < ny; ++j) {
-      const float* row = field.data() + geometry.index(0, j, kp - 1);
       float* dst = out + (j + 1) * (nx + 2) + 1;
+      rows(kp - 1, j, dst);
       // NaN samples count as outside rather than poisoning the crossings.
-      for (std::int64_t i = 0; i < nx; ++i) dst[i] = std::isnan(row[i]) ? outside : row[i];
+      for (std::int64_t i = 0; i < nx; ++i) dst[i] = std::isnan(dst[i]) ? outside : dst[i];
     }
   });
   mesh.frame = geometry.frame;
   mesh.slice_direction = geometry.slice_direction();
   return mesh;
+}
+
+Mesh marching_cubes_field(const std::vector<float>& field, const MaskVolume& geometry, double level) {
+  check_geometry(geometry);
+  if (field.size() != geometry.num_voxels())
+    throw Error(ErrorKind::InvalidArgument, "marching cubes: field size does not match the dimensions");
+  if (std::none_of(field.begin(), field.end(), [level](float v) { return v > level; }))
+    throw Error(ErrorKind::Unusable, "marching cubes: no sample of the field lies above the level");
+  return marching_cubes_rows(geometry, level, [&](std::int64_t k, std::int64_t j, float* row) {
+    const float* from = field.data() + geometry.index(0, j, k);
+    std::copy(from, from + geometry.dims[0], row);
+  });
 }
 
 }  // namespace medmesh

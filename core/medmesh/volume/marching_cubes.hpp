@@ -2,6 +2,7 @@
 // Marching Cubes (Lorensen & Cline 1987) on a voxel grid, in world coordinates through the
 // volume's full affine. Closed, 2-manifold, outward-oriented and deterministic output.
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -22,5 +23,11 @@ Mesh marching_cubes(const MaskVolume& volume, const MarchingCubesParams& params 
 // Iso-surface of a scalar field sampled on the grid of `geometry` (dims/affine/frame used;
 // labels ignored) where `inside` means field > level; used for signed-distance fields.
 Mesh marching_cubes_field(const std::vector<float>& field, const MaskVolume& geometry, double level);
+
+// The same for a field that is computed instead of stored: rows(k, j, out) writes the dims[0]
+// samples of grid row j of layer k. Rows are asked for from several threads, some twice (at slab
+// edges), so `rows` must be a pure function of (k, j).
+using FieldRows = std::function<void(std::int64_t k, std::int64_t j, float* out)>;
+Mesh marching_cubes_rows(const MaskVolume& geometry, double level, const FieldRows& rows);
 
 }  // namespace medmesh

@@ -79,16 +79,40 @@ std::optional<MaskVolume> crop_to_object(const MaskVolume& volume, const std::ar
   return out;
 }
 
+// The kept slices, ready to be sampled anywhere on the fine grid: per slice (and virtual slice)
+// its signed distances, its dome, or nothing for a constant -clamp, plus the natural spline's
+// second derivatives; built once, then read by any number of threads.
+class SliceStack {
+ public:
+  SliceStack(const MaskVolume& volume, const ShapeInterpolationParams& params);
+  const MaskVolume& geometry() const { return geometry_; }  // the fine grid (labels empty)
+  int slice_axis() const { return axis_; }
+  // Fine sample f along the slice axis of in-plane row v: na values, the in-plane axis a fastest.
+  void fine_row(std::int64_t f, std::int64_t v, float* out) const;
+  std::vector<float> field() const;  // every sample, in the fine grid's voxel order
+
+ private:
+  int axis_ = 2, a_ = 0, b_ = 1;
+  std::int64_t n_ = 0, na_ = 0;
+  double step_ = 1.0;
+  float empty_ = 0.0f;
+  bool spline_ = false, cubic_ = false, pchip_ = false;
+  std::vector<std::vector<float>> sdf_, domes_, second_;
+  std::vector<const std::vector<float>*> slice_;  // at k + 2 for k in [-2, n + 1]; null: -clamp
+  MaskVolume geometry_;
+};
+
 }  // namespace
 
-InterpolatedField interpolate_slices(const MaskVolume& full, const ShapeInterpolationParams& params) {
+SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& params) {
   for (const std::int64_t d : full.dims)
     if (d <= 0) throw Error(ErrorKind::InvalidArgument, "shape interpolation: volume has a zero dimension");
   if (full.labels.size() != full.num_voxels())
     throw Error(ErrorKind::InvalidArgument, "shape interpolation: label array does not match the dimensions");
   if (!(params.clamp_slices > 0)) throw Error(ErrorKind::InvalidArgument, "shape interpolation: clamp must be positive");
   const auto selected = [&params](std::int32_t v) { return params.label ? v == *params.label : v != 0; };
-  const int axis = full.slice_axis();
+  axis_ = full.slice_axis();
+  const int axis = axis_;
   const double clamp = params.clamp_slices * full.spacing()[axis];
   std::array<std::int64_t, 3> margin{};
   for (int d = 0; d < 3; ++d)
@@ -100,10 +124,14 @@ InterpolatedField interpolate_slices(const MaskVolume& full, const ShapeInterpol
                                                   : std::string("shape interpolation: the mask is empty"));
   const MaskVolume& volume = *cropped;
   const int ua = (axis + 1) % 3, va = (axis + 2) % 3;
-  const int a = std::min(ua, va), b = std::max(ua, va);  // in-plane axes, a fastest in memory
+  a_ = std::min(ua, va);  // in-plane axes, a fastest in memory
+  b_ = std::max(ua, va);
+  const int a = a_, b = b_;
   const Eigen::Vector3d spacing = volume.spacing();
   const double target = target_step(volume, params);
-  const std::int64_t n = volume.dims[axis], na = volume.dims[a], nb = volume.dims[b];
+  n_ = volume.dims[axis];
+  na_ = volume.dims[a];
+  const std::int64_t n = n_, na = na_, nb = volume.dims[b];
   // Fine samples span coarse slice coordinates [-1, n] (one virtual empty slice beyond each end),
   // a whole number of steps per slab so that every kept slice is a plane of the fine grid.
   const double per_slab = steps_per_slab(spacing[axis], target);
@@ -112,12 +140,12 @@ InterpolatedField interpolate_slices(const MaskVolume& full, const ShapeInterpol
     throw Error(ErrorKind::TooLarge, "shape interpolation: fine grid of " + std::to_string(samples) +
                                          " samples exceeds the limit of " + std::to_string(params.max_field_voxels));
   const std::int64_t fine = static_cast<std::int64_t>(per_slab) * (n + 1) + 1;
-  const double step = 1.0 / per_slab;
-  const std::uint64_t fine_voxels = static_cast<std::uint64_t>(fine) * static_cast<std::uint64_t>(na * nb);
+  step_ = 1.0 / per_slab;
 
   const auto voxel_index = [&](std::array<std::int64_t, 3> idx) { return volume.index(idx[0], idx[1], idx[2]); };
   const std::size_t plane = static_cast<std::size_t>(na * nb);
-  std::vector<std::vector<float>> sdf(static_cast<std::size_t>(n));
+  sdf_.resize(static_cast<std::size_t>(n));
+  auto& sdf = sdf_;
   parallel_for(
       static_cast<std::size_t>(n),
       [&](std::size_t s) {
@@ -138,11 +166,14 @@ InterpolatedField interpolate_slices(const MaskVolume& full, const ShapeInterpol
 
   // Per slice k in [-2, n + 1] (stored at k + 2): its signed distances, or none for a constant
   // -clamp (empty slices, the virtual slices beyond the stack).
-  const float empty = static_cast<float>(-clamp);
-  std::vector<const std::vector<float>*> slice(static_cast<std::size_t>(n + 4), nullptr);
+  empty_ = static_cast<float>(-clamp);
+  const float empty = empty_;
+  slice_.assign(static_cast<std::size_t>(n + 4), nullptr);
+  auto& slice = slice_;
   for (std::int64_t k = 0; k < n; ++k)
     if (!sdf[static_cast<std::size_t>(k)].empty()) slice[static_cast<std::size_t>(k + 2)] = &sdf[static_cast<std::size_t>(k)];
-  std::vector<std::vector<float>> domes(static_cast<std::size_t>(n + 4));
+  domes_.resize(static_cast<std::size_t>(n + 4));
+  auto& domes = domes_;
   if (params.dome_caps) {
     for (std::int64_t k = -1; k <= n; ++k) {
       if (slice[static_cast<std::size_t>(k + 2)]) continue;
@@ -167,7 +198,8 @@ InterpolatedField interpolate_slices(const MaskVolume& full, const ShapeInterpol
 
   // Natural spline: per column the second derivatives m_k at knots -1..n (m = 0 at both ends,
   // where the virtual empty slices are), by the Thomas algorithm on 4 m_k + m_{k-1} + m_{k+1} = 6 Δ²y_k.
-  std::vector<std::vector<float>> second(static_cast<std::size_t>(n + 4));
+  second_.resize(static_cast<std::size_t>(n + 4));
+  auto& second = second_;
   if (params.interpolation == SliceInterpolation::NaturalSpline) {
     for (auto& m : second) m.assign(plane, 0.0f);
     parallel_for(
@@ -196,56 +228,76 @@ InterpolatedField interpolate_slices(const MaskVolume& full, const ShapeInterpol
         1024);
   }
 
-  InterpolatedField out;
-  out.geometry.dims = volume.dims;
-  out.geometry.dims[axis] = fine;
-  out.geometry.frame = volume.frame;
+  geometry_.dims = volume.dims;
+  geometry_.dims[axis] = fine;
+  geometry_.frame = volume.frame;
   Eigen::Matrix4d fine_to_coarse = Eigen::Matrix4d::Identity();
-  fine_to_coarse(axis, axis) = step;
+  fine_to_coarse(axis, axis) = step_;
   fine_to_coarse(axis, 3) = -1.0;
-  out.geometry.voxel_to_world = volume.voxel_to_world * fine_to_coarse;
-  out.field.resize(static_cast<std::size_t>(fine_voxels));
-  const MaskVolume& g = out.geometry;
-  const bool spline = params.interpolation == SliceInterpolation::NaturalSpline;
-  const bool cubic = !spline && params.interpolation != SliceInterpolation::Linear;
-  const auto slope = params.interpolation == SliceInterpolation::Pchip ? pchip_slope : central_slope;
+  geometry_.voxel_to_world = volume.voxel_to_world * fine_to_coarse;
+  spline_ = params.interpolation == SliceInterpolation::NaturalSpline;
+  cubic_ = !spline_ && params.interpolation != SliceInterpolation::Linear;
+  pchip_ = params.interpolation == SliceInterpolation::Pchip;
+}
+
+void SliceStack::fine_row(std::int64_t f, std::int64_t v, float* out) const {
+  const std::int64_t n = n_;
+  const double c = -1.0 + double(f) * step_;
+  const std::int64_t k0 = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(c)), -1, n - 1);
+  const float w = static_cast<float>(std::clamp(c - double(k0), 0.0, 1.0));
+  const auto at = [&](std::int64_t k) { return slice_[static_cast<std::size_t>(std::clamp<std::int64_t>(k, -2, n + 1) + 2)]; };
+  const std::vector<float>* sm = at(k0 - 1);
+  const std::vector<float>* s0 = at(k0);
+  const std::vector<float>* s1 = at(k0 + 1);
+  const std::vector<float>* s2 = at(k0 + 2);
+  // Cubic Hermite basis at w (unit knot spacing).
+  const float w2 = w * w, w3 = w2 * w;
+  const float h00 = 2 * w3 - 3 * w2 + 1, h10 = w3 - 2 * w2 + w, h01 = -2 * w3 + 3 * w2, h11 = w3 - w2;
+  // Spline: y = (1-w) y0 + w y1 + ((1-w)^3 - (1-w)) m0 / 6 + (w^3 - w) m1 / 6.
+  const float omw = 1 - w, c0 = (omw * omw * omw - omw) / 6, c1 = (w3 - w) / 6;
+  const std::vector<float>& m0 = second_[static_cast<std::size_t>(std::clamp<std::int64_t>(k0, -2, n + 1) + 2)];
+  const std::vector<float>& m1 = second_[static_cast<std::size_t>(std::clamp<std::int64_t>(k0 + 1, -2, n + 1) + 2)];
+  const auto slope = pchip_ ? pchip_slope : central_slope;
+  const float empty = empty_;
+  for (std::int64_t u = 0; u < na_; ++u) {
+    const std::size_t p = static_cast<std::size_t>(u + na_ * v);
+    const float d0 = s0 ? (*s0)[p] : empty, d1 = s1 ? (*s1)[p] : empty;
+    float value = (1 - w) * d0 + w * d1;
+    if (spline_) value += c0 * m0[p] + c1 * m1[p];
+    if (cubic_) {
+      const float dm = sm ? (*sm)[p] : empty, d2 = s2 ? (*s2)[p] : empty;
+      value = h00 * d0 + h10 * slope(d0 - dm, d1 - d0) + h01 * d1 + h11 * slope(d1 - d0, d2 - d1);
+    }
+    out[u] = value;
+  }
+}
+
+std::vector<float> SliceStack::field() const {
+  const MaskVolume& g = geometry_;
+  std::vector<float> out(g.num_voxels());
+  const std::int64_t nb = g.dims[b_];
   parallel_for(
-      static_cast<std::size_t>(fine),
+      static_cast<std::size_t>(g.dims[axis_]),
       [&](std::size_t f) {
-        const double c = -1.0 + double(f) * step;
-        const std::int64_t k0 = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(c)), -1, n - 1);
-        const float w = static_cast<float>(std::clamp(c - double(k0), 0.0, 1.0));
-        const auto at = [&](std::int64_t k) { return slice[static_cast<std::size_t>(std::clamp<std::int64_t>(k, -2, n + 1) + 2)]; };
-        const std::vector<float>* sm = at(k0 - 1);
-        const std::vector<float>* s0 = at(k0);
-        const std::vector<float>* s1 = at(k0 + 1);
-        const std::vector<float>* s2 = at(k0 + 2);
-        // Cubic Hermite basis at w (unit knot spacing).
-        const float w2 = w * w, w3 = w2 * w;
-        const float h00 = 2 * w3 - 3 * w2 + 1, h10 = w3 - 2 * w2 + w, h01 = -2 * w3 + 3 * w2, h11 = w3 - w2;
-        // Spline: y = (1-w) y0 + w y1 + ((1-w)^3 - (1-w)) m0 / 6 + (w^3 - w) m1 / 6.
-        const float omw = 1 - w, c0 = (omw * omw * omw - omw) / 6, c1 = (w3 - w) / 6;
-        const std::vector<float>& m0 = second[static_cast<std::size_t>(std::clamp<std::int64_t>(k0, -2, n + 1) + 2)];
-        const std::vector<float>& m1 = second[static_cast<std::size_t>(std::clamp<std::int64_t>(k0 + 1, -2, n + 1) + 2)];
+        std::vector<float> row(static_cast<std::size_t>(na_));
         std::array<std::int64_t, 3> idx{};
-        idx[axis] = static_cast<std::int64_t>(f);
-        for (std::int64_t v = 0; v < nb; ++v)
-          for (std::int64_t u = 0; u < na; ++u) {
-            const std::size_t p = static_cast<std::size_t>(u + na * v);
-            const float d0 = s0 ? (*s0)[p] : empty, d1 = s1 ? (*s1)[p] : empty;
-            float value = (1 - w) * d0 + w * d1;
-            if (spline) value += c0 * m0[p] + c1 * m1[p];
-            if (cubic) {
-              const float dm = sm ? (*sm)[p] : empty, d2 = s2 ? (*s2)[p] : empty;
-              value = h00 * d0 + h10 * slope(d0 - dm, d1 - d0) + h01 * d1 + h11 * slope(d1 - d0, d2 - d1);
-            }
-            idx[a] = u;
-            idx[b] = v;
-            out.field[g.index(idx[0], idx[1], idx[2])] = value;
+        idx[axis_] = static_cast<std::int64_t>(f);
+        for (std::int64_t v = 0; v < nb; ++v) {
+          fine_row(static_cast<std::int64_t>(f), v, row.data());
+          idx[b_] = v;
+          for (std::int64_t u = 0; u < na_; ++u) {
+            idx[a_] = u;
+            out[g.index(idx[0], idx[1], idx[2])] = row[static_cast<std::size_t>(u)];
           }
+        }
       },
       1);
   return out;
+}
+
+InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterpolationParams& params) {
+  const SliceStack stack(volume, params);
+  return {stack.field(), stack.geometry()};
 }
 
 double fine_slice_step(const MaskVolume& volume, const ShapeInterpolationParams& params) {
@@ -253,9 +305,15 @@ double fine_slice_step(const MaskVolume& volume, const ShapeInterpolationParams&
   return slice / steps_per_slab(slice, target_step(volume, params));
 }
 
+// Slices along the third voxel axis (the usual case): Marching Cubes asks for the fine rows
+// directly, so the fine field (4 bytes a sample, ~0.5 GB for a 512 x 512 CT at 0.8 mm) is never
+// stored; other slice axes go through the stored field.
 Mesh shape_interpolated_surface(const MaskVolume& volume, const ShapeInterpolationParams& params) {
-  const InterpolatedField f = interpolate_slices(volume, params);
-  Mesh mesh = marching_cubes_field(f.field, f.geometry, 0.0);
+  const SliceStack stack(volume, params);
+  Mesh mesh = stack.slice_axis() == 2
+                  ? marching_cubes_rows(stack.geometry(), 0.0,
+                                        [&stack](std::int64_t k, std::int64_t j, float* row) { stack.fine_row(k, j, row); })
+                  : marching_cubes_field(stack.field(), stack.geometry(), 0.0);
   mesh.slice_direction = volume.slice_direction();  // the fine grid is near-isotropic
   return mesh;
 }
