@@ -129,7 +129,8 @@ TEST_F(ServerJobs, FailuresAreReportedAsProblems) {
 TEST_F(ServerJobs, JobsExpireAndIdsAreUnguessable) {
   std::set<std::string> ids;
   const std::string small = as_string(io::write_mesh(staircase_sphere(5.0), io::MeshFormat::Ply));
-  for (int i = 0; i < 3; ++i) ids.insert(json::parse(submit(small)->body)["id"].get<std::string>());
+  // The cascade: fast under the sanitizers too, so no job outlives its 2 s TTL before it is polled.
+  for (int i = 0; i < 3; ++i) ids.insert(json::parse(submit(small, "?pipeline=cascade")->body)["id"].get<std::string>());
   EXPECT_EQ(ids.size(), 3u);
   for (const auto& id : ids) ASSERT_EQ(poll(*server_, id, finished)["state"], "succeeded");
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // --job-ttl-s 2
