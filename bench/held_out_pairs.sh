@@ -6,18 +6,18 @@
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)
 BIN=${MEDMESH:-$HERE/../build/cli/medmesh}
-REAL=${REAL:-$HERE/../../shared/data/real}
+REAL=${REAL:-}  # the real masks of models/README.md, "Training data"; unset: phantoms only
 WORK=$1
 K=${K:-3..6}
 source "$HERE/../models/splits.sh"
 mkdir -p "$WORK"
 rm -rf "$WORK/held-phantoms" "$WORK/held-real"
 "$BIN" synth "$WORK/held-phantoms" --count 10 --seed 2026 --k "$K" --noise 0.5 --rotate > /dev/null
-if [[ -d $REAL ]]; then
+if [[ -n $REAL && -d $REAL ]]; then
   masks=()
   for c in "${HELD_OUT_REAL[@]}"; do masks+=(--from-mask "$REAL/$c/hr_mask.nii.gz"); done
   "$BIN" synth "$WORK/held-real" "${masks[@]}" --k "$K" --seed 2100 > /dev/null
 else
-  echo "held_out_pairs: no real masks at $REAL; phantoms only" >&2
+  echo "held_out_pairs: REAL is not a folder of real masks; phantoms only" >&2
 fi
 ls -d "$WORK"/held-*

@@ -2,15 +2,16 @@
 # Regenerates models/default.mmodel.json: the training pairs from `medmesh synth` (phantoms and the
 # real masks of models/README.md's "Training data", minus the structures models/splits.sh holds out
 # for evaluation), then `medmesh train`. Same seeds, same data → same model (models/README.md).
-# Usage: models/train_default.sh [WORKDIR] [OUT]   (MEDMESH=path/to/medmesh, REAL=path/to/real masks)
+# Usage: REAL=DIR models/train_default.sh [WORKDIR] [OUT]   (MEDMESH=path/to/medmesh; REAL: the folder
+# of real masks, one subfolder per structure with hr_mask.nii.gz, as listed in models/README.md)
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)
 BIN=${MEDMESH:-$HERE/../build/cli/medmesh}
-REAL=${REAL:-$HERE/../../shared/data/real}
+REAL=${REAL:-}
 WORK=${1:-$(mktemp -d /tmp/medmesh-train-XXXX)}
 OUT=${2:-$HERE/default.mmodel.json}
 source "$HERE/splits.sh"
-[[ -d $REAL ]] || { echo "train_default: no real masks at $REAL (set REAL=...)" >&2; exit 2; }
+[[ -n $REAL && -d $REAL ]] || { echo "train_default: set REAL to the folder of real masks (models/README.md, \"Training data\")" >&2; exit 2; }
 mkdir -p "$WORK"
 rm -rf "$WORK/train-phantoms" "$WORK/train-real"
 "$BIN" synth "$WORK/train-phantoms" --count 24 --seed 1000 --k 2..6 --noise 0.5 --rotate > /dev/null
