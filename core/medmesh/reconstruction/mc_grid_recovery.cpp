@@ -314,7 +314,7 @@ std::optional<MaskVolume> recover_on_axes(const Mesh& mesh, const Eigen::Matrix3
 GridRecovery recover_marching_cubes_grid(const Mesh& mesh, const GridRecoveryParams& params) {
   GridRecovery out;
   if (mesh.faces.rows() < 8 || !mesh.vertices.allFinite()) {
-    out.reason = "too few faces for a Marching Cubes surface";
+    out.reason = "too few faces or non-finite vertices for a Marching Cubes surface";
     return out;
   }
   const double cell = 0.1 * mean_edge_length(mesh);
@@ -322,8 +322,15 @@ GridRecovery recover_marching_cubes_grid(const Mesh& mesh, const GridRecoveryPar
     out.reason = "its edges are degenerate or tiny against its extent";
     return out;
   }
-  const auto candidates = lattice_axes(frequent_edge_vectors(mesh, cell, 10), params.tolerance_voxels, 6);
+  const std::vector<EdgeCluster> clusters = frequent_edge_vectors(mesh, cell, 10);
+  double clustered = 0;
+  for (const EdgeCluster& c : clusters) clustered += c.weight;
   out.reason = "its edges do not follow a voxel grid";
+  // MC meshes have a few dozen edge vectors: the ten most frequent held 72-79 % of the edges on
+  // the held-out pairs (bench/README.md), smoothed MC meshes about 30 %. Below half, no candidate
+  // grid is worth enumerating, which keeps the recovery's cost off ordinary mesh uploads.
+  if (clustered < 0.5 * 3.0 * double(mesh.faces.rows())) return out;
+  const auto candidates = lattice_axes(clusters, params.tolerance_voxels, 6);
   for (std::size_t c = 0; c < candidates.size() && !out.mask; ++c) {
     std::string reason;
     out.mask = recover_on_axes(mesh, candidates[c], params, reason);
