@@ -107,10 +107,10 @@ TEST(ServerLoad, DeadlineAnswers504AndCancelsTheWork) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.5);
   // The cancelled work stops at its next stage boundary, freeing the worker for the next request.
   ASSERT_TRUE(wait_for_load(server, 0, 0, 5));
-  // A small mesh through the paper's cascade, which answers within the 0.3 s deadline even under
-  // the sanitizers (no grid recovery, no reconstruction).
+  // A 320-face mesh through the paper's cascade, which answers within the 0.3 s deadline even under
+  // the sanitizers on a loaded machine (no grid recovery, no reconstruction).
   const auto small = server.client().Post("/v1/optimize?pipeline=cascade",
-                                          as_string(io::write_mesh(staircase_sphere(4.0), io::MeshFormat::Ply)),
+                                          as_string(io::write_mesh(icosphere(4.0, 2), io::MeshFormat::Ply)),
                                           "application/x-ply");
   ASSERT_TRUE(small);
   EXPECT_EQ(small->status, 200) << small->body;
