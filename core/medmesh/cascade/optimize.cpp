@@ -1,8 +1,9 @@
 #include "medmesh/cascade/optimize.hpp"
 
-#include "medmesh/cascade/surface_guards.hpp"
 #include "medmesh/error.hpp"
 #include "medmesh/filters/filter_progress.hpp"
+#include "medmesh/filters/flip_guard.hpp"
+#include "medmesh/filters/volume_restore.hpp"
 #include "medmesh/reconstruction/slice_aware_surface.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
@@ -91,13 +92,13 @@ OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const Optimi
     const auto update = update_to_regressed_normals(mesh, topo, model.stages[static_cast<std::size_t>(s)], settings,
                                                     detection.slice_direction, input_normals,
                                                     filters::sub_progress(progress, from + span / 3, from + span));
-    const std::size_t reverted = revert_flipped_faces(mesh, before, input_normals);
+    const std::size_t reverted = filters::revert_flipped_faces(before, mesh.faces, input_normals, mesh.vertices);
     report.stages.push_back({seconds_since(stage_start), signed_volume(mesh), update.flips_prevented, reverted});
   }
   if (settings.restore_volume && stages > 0) {
     const Positions before = mesh.vertices;
-    report.volume_offset_mm = restore_volume(mesh, topo, params.target_volume.value_or(report.volume_before));
-    revert_flipped_faces(mesh, before, input_normals);
+    report.volume_offset_mm = filters::restore_volume(mesh, topo, params.target_volume.value_or(report.volume_before));
+    filters::revert_flipped_faces(before, mesh.faces, input_normals, mesh.vertices);
   }
   report.volume_after = signed_volume(mesh);
   report.seconds = seconds_since(start);
@@ -126,8 +127,8 @@ Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, c
     r.surface_seconds = seconds_since(start);
     const Positions before = mesh.vertices;
     const Positions input_normals = face_normals(mesh);
-    r.volume_offset_mm = restore_volume(mesh, MeshTopology::build_vertex_rings(mesh), target_volume);
-    revert_flipped_faces(mesh, before, input_normals);
+    r.volume_offset_mm = filters::restore_volume(mesh, MeshTopology::build_vertex_rings(mesh), target_volume);
+    filters::revert_flipped_faces(before, mesh.faces, input_normals, mesh.vertices);
     r.volume_after = signed_volume(mesh);
     r.seconds = seconds_since(start);
     progress.report("done", 1.0);

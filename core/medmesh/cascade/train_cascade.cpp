@@ -7,9 +7,9 @@
 #include <random>
 
 #include "medmesh/cascade/optimize.hpp"
-#include "medmesh/cascade/surface_guards.hpp"
 #include "medmesh/error.hpp"
 #include "medmesh/filters/filter_progress.hpp"
+#include "medmesh/filters/flip_guard.hpp"
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/topology/mesh_cleaning.hpp"
 
@@ -191,7 +191,7 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
       if (s == 0 || settings.laplacian_every_stage)
         staircase::staircase_laplacian(v.mesh, v.topo, v.laplacian, v.detection.staircase);
       update_to_regressed_normals(v.mesh, v.topo, regressor, settings, v.detection.slice_direction, v.input_normals);
-      revert_flipped_faces(v.mesh, before.back().vertices, v.input_normals);
+      filters::revert_flipped_faces(before.back().vertices, v.mesh.faces, v.input_normals, v.mesh.vertices);
     }
     validation_scores(stage.validation_distance_mm, stage.validation_normal_deg);
     stage.kept = stage.validation_distance_mm < best_distance * (1.0 - params.min_relative_gain);
@@ -207,7 +207,7 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
     for (std::size_t i = 0; i < train.size(); ++i) {
       auto& c = train[i];
       update_to_regressed_normals(c.mesh, c.topo, regressor, settings, c.detection.slice_direction, c.input_normals);
-      revert_flipped_faces(c.mesh, train_before[i], c.input_normals);
+      filters::revert_flipped_faces(train_before[i], c.mesh.faces, c.input_normals, c.mesh.vertices);
     }
     model.stages.push_back(std::move(regressor));
   }

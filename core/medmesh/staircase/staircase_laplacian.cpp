@@ -4,7 +4,9 @@
 #include <cmath>
 
 #include "medmesh/error.hpp"
+#include "medmesh/filters/flip_guard.hpp"
 #include "medmesh/filters/laplacian_smoothing.hpp"
+#include "medmesh/filters/volume_restore.hpp"
 #include "medmesh/parallel.hpp"
 #include "medmesh/staircase/point_kdtree.hpp"
 
@@ -86,75 +88,6 @@ void squeeze(const Positions& x, const Vec3& axis, double stretch, Positions& ou
   out.noalias() += (stretch - 1.0) * along * axis.transpose();
 }
 
-// Undoes the step at every corner of a face whose normal turned by more than 90°, repeating
-// until no face flips (reverting can flip a neighbour). Returns how many vertices were reverted.
-std::size_t revert_flips(const Positions& before, const Triangles& faces, const Positions& old_normals,
-                         Positions& after) {
-  const auto m = static_cast<std::size_t>(faces.rows());
-  std::vector<std::uint8_t> reverted(static_cast<std::size_t>(after.rows()), 0);
-  std::size_t total = 0;
-  std::vector<std::uint8_t> flipped(m, 0);
-  for (;;) {
-    parallel_for(m, [&](std::size_t f) {
-      const auto row = faces.row(static_cast<Eigen::Index>(f));
-      const Vec3 a = after.row(row(0)), b = after.row(row(1)), c = after.row(row(2));
-      const Vec3 old = old_normals.row(static_cast<Eigen::Index>(f));
-      flipped[f] = old.squaredNorm() > 0.0 && (b - a).cross(c - a).dot(old) <= 0.0;
-    });
-    std::size_t newly = 0;
-    for (std::size_t f = 0; f < m; ++f) {
-      if (!flipped[f]) continue;
-      for (int k = 0; k < 3; ++k) {
-        const auto v = static_cast<std::size_t>(faces(static_cast<Eigen::Index>(f), k));
-        if (reverted[v]) continue;
-        after.row(static_cast<Eigen::Index>(v)) = before.row(static_cast<Eigen::Index>(v));
-        reverted[v] = 1;
-        ++newly;
-      }
-    }
-    if (newly == 0) return total;
-    total += newly;
-  }
-}
-
-// Gradient of the enclosed volume with respect to each vertex, (1/6) Σ_f x_b × x_c over its faces
-// (x_b, x_c the face's next corners in order): the area-weighted outward normal, over 3.
-Positions volume_gradient(const Mesh& mesh, const MeshTopology& topo) {
-  Positions g = Positions::Zero(mesh.vertices.rows(), 3);
-  parallel_for(mesh.num_vertices(), [&](std::size_t v) {
-    Vec3 sum = Vec3::Zero();
-    for (const auto f : topo.vertex_faces.row(v)) {
-      int k = 0;
-      while (static_cast<std::size_t>(mesh.faces(f, k)) != v && k < 2) ++k;
-      const Vec3 b = mesh.vertices.row(mesh.faces(f, (k + 1) % 3)), c = mesh.vertices.row(mesh.faces(f, (k + 2) % 3));
-      sum += b.cross(c);
-    }
-    g.row(static_cast<Eigen::Index>(v)) = sum.transpose() / 6.0;
-  });
-  return g;
-}
-
-// Newton steps on δ for V(x + δ λ_v n_v) = target; returns the total offset.
-double restore_volume(Mesh& mesh, const MeshTopology& topo, const std::vector<double>& lambda, double target) {
-  double total = 0.0;
-  for (int it = 0; it < 8; ++it) {  // thin tubes need more than 3 Newton steps to reach 1e-9
-    const double missing = target - signed_volume(mesh);
-    if (std::abs(missing) <= 1e-9 * std::abs(target)) break;
-    const Positions g = volume_gradient(mesh, topo);
-    double slope = 0.0;
-    for (std::size_t v = 0; v < lambda.size(); ++v) slope += lambda[v] * g.row(static_cast<Eigen::Index>(v)).norm();
-    if (!(slope > 0.0)) break;
-    const double delta = missing / slope;
-    for (std::size_t v = 0; v < lambda.size(); ++v) {
-      const double norm = g.row(static_cast<Eigen::Index>(v)).norm();
-      if (norm > 0.0)
-        mesh.vertices.row(static_cast<Eigen::Index>(v)) += delta * lambda[v] / norm * g.row(static_cast<Eigen::Index>(v));
-    }
-    total += delta;
-  }
-  return total;
-}
-
 }  // namespace
 
 StaircaseLaplacianReport staircase_laplacian(Mesh& mesh, const MeshTopology& topo,
@@ -185,13 +118,12 @@ StaircaseLaplacianReport staircase_laplacian(Mesh& mesh, const MeshTopology& top
     report.uniform_fallback_rows += filters::laplacian_weights(report.slice_stretch != 1.0 ? frame : mesh.vertices,
                                                                mesh.faces, topo, params.weighting, params.cot, weights);
     filters::laplacian_step(mesh.vertices, topo, weights, 1.0, lambda, fixed, next);
-    if (params.guard_flips) report.reverted_vertices += revert_flips(mesh.vertices, mesh.faces, face_normals(mesh), next);
+    if (params.guard_flips)
+      report.reverted_vertices += filters::revert_flipped_faces(mesh.vertices, mesh.faces, face_normals(mesh), next);
     mesh.vertices.swap(next);
     progress.report("staircase laplacian", static_cast<double>(it + 1) / params.iterations);
   }
-  const bool closed = std::find(topo.boundary_vertex.begin(), topo.boundary_vertex.end(), 1) == topo.boundary_vertex.end();
-  if (params.restore_volume && closed && input_volume > 0.0)
-    report.volume_offset_mm = restore_volume(mesh, topo, lambda, input_volume);
+  if (params.restore_volume) report.volume_offset_mm = filters::restore_volume(mesh, topo, input_volume, lambda);
   return report;
 }
 
