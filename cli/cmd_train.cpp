@@ -1,4 +1,4 @@
-// `medmesh train --data DIR... --out FILE`: offline cascade training (core/medmesh/cascade/train_cascade.hpp)
+// `medmesh train --data DIR... --out FILE`: offline cascade training (core/medmesh/training/train_cascade.hpp)
 // on pair folders written by `medmesh synth`; progress per stage and L-BFGS iteration on stderr.
 #include <iostream>
 #include <optional>
@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "medmesh/cascade/train_cascade.hpp"
+#include "medmesh/training/train_cascade.hpp"
 #include "medmesh/error.hpp"
 
 namespace {
@@ -49,13 +49,13 @@ std::vector<std::filesystem::path> pair_folders(const std::vector<std::string>& 
 
 void run(const TrainArgs& args) {
   using namespace medmesh;
-  std::vector<cascade::TrainingCase> cases;
+  std::vector<training::TrainingCase> cases;
   const auto folders = pair_folders(args.data);
   for (std::size_t i = 0; i < folders.size(); ++i) {
-    cases.push_back(cascade::load_training_case(folders[i]));
+    cases.push_back(training::load_training_case(folders[i]));
     cli::print_progress("load pairs", static_cast<double>(i + 1) / static_cast<double>(folders.size()));
   }
-  cascade::CascadeTrainingParams params;
+  training::CascadeTrainingParams params;
   params.max_stages = args.stages;
   params.seed = args.seed;
   params.max_pairs = args.max_pairs;
@@ -74,8 +74,8 @@ void run(const TrainArgs& args) {
   if (args.laplacian_iterations) settings.laplacian.iterations = *args.laplacian_iterations;
   settings.laplacian_every_stage = !args.laplacian_first_stage_only;
   if (args.vertex_iterations) settings.vertex_update.iterations = *args.vertex_iterations;
-  cascade::CascadeTrainingReport report;
-  cascade::CascadeModel model = cascade::train_cascade(std::move(cases), params, &report,
+  training::CascadeTrainingReport report;
+  cascade::CascadeModel model = training::train_cascade(std::move(cases), params, &report,
                                                        Progress([](std::string_view stage, double fraction) {
                                                          cli::print_progress(stage, fraction);
                                                          return true;

@@ -35,15 +35,22 @@ medmesh_module(smoothing smoothing PUBLIC medmesh_filters medmesh_staircase)
 medmesh_module(reconstruction reconstruction PUBLIC medmesh_volume medmesh_filters)
 # k-means + RBF networks + L-BFGS training (LBFGS++ is header-only, in /usr/include).
 medmesh_module(regression regression PUBLIC medmesh_base)
-# The learned cascade: uFND, training pairs, model files, runtime optimisation, training.
-medmesh_module(cascade cascade PUBLIC medmesh_staircase medmesh_regression medmesh_volume medmesh_reconstruction medmesh_metrics
+# The learned cascade at run time: uFND, model files, optimisation.
+medmesh_module(cascade cascade PUBLIC medmesh_staircase medmesh_regression medmesh_volume medmesh_reconstruction
   medmesh_io PRIVATE OpenSSL::Crypto)
 target_compile_definitions(medmesh_cascade PRIVATE MEDMESH_SOURCE_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")
 # The optimisation use case the CLI, the service and the benches share (decoded input → outcome).
 medmesh_module(pipeline pipeline PUBLIC medmesh_cascade medmesh_io medmesh_volume medmesh_topology)
+# Offline cascade training (reference pairs through CGAL's AABB tree): the CLI's `train`, never the service.
+medmesh_module(training training PUBLIC medmesh_cascade medmesh_metrics medmesh_io medmesh_topology)
 
+# What the service runs: no trainer, no metrics (CGAL), no phantom generator.
+add_library(medmesh_runtime INTERFACE)
+add_library(medmesh::runtime ALIAS medmesh_runtime)
+target_link_libraries(medmesh_runtime INTERFACE medmesh_base medmesh_topology medmesh_io medmesh_volume
+  medmesh_reconstruction medmesh_filters medmesh_staircase medmesh_smoothing medmesh_regression medmesh_cascade
+  medmesh_pipeline)
+# Everything, for the CLI, the tests and the benches.
 add_library(medmesh_core INTERFACE)
 add_library(medmesh::core ALIAS medmesh_core)
-target_link_libraries(medmesh_core INTERFACE medmesh_base medmesh_topology medmesh_io
-  medmesh_volume medmesh_reconstruction medmesh_filters medmesh_metrics medmesh_synth medmesh_staircase medmesh_smoothing
-  medmesh_regression medmesh_cascade medmesh_pipeline)
+target_link_libraries(medmesh_core INTERFACE medmesh_runtime medmesh_metrics medmesh_synth medmesh_training)

@@ -1,4 +1,4 @@
-# server/: medmeshd, the HTTP service over medmesh::core (README, "Service"; docs/architecture.md).
+# server/: medmeshd, the HTTP service over medmesh::runtime (README, "Service"; docs/architecture.md).
 # cpp-httplib is Debian's split build: link it through pkg-config so every TU that sees httplib.h
 # gets the same CPPHTTPLIB_* defines as the .so (docs/architecture.md, "Third-party libraries").
 # Only http_server.cpp includes it, because <resolv.h> breaks Eigen headers that follow it.
@@ -23,7 +23,7 @@ file(GLOB MEDMESH_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 list(REMOVE_ITEM MEDMESH_SERVER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(medmesh_server_lib STATIC ${MEDMESH_SERVER_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/openapi_embedded.cpp)
 target_include_directories(medmesh_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(medmesh_server_lib PUBLIC medmesh::core CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(medmesh_server_lib PUBLIC medmesh::runtime CLI11::CLI11 nlohmann_json::nlohmann_json
   spdlog::spdlog TBB::tbb Threads::Threads PRIVATE PkgConfig::HTTPLIB OpenSSL::Crypto)
 # The viewer's files in the source tree: the last place default_web_root() looks.
 target_compile_definitions(medmesh_server_lib PRIVATE MEDMESH_SOURCE_WEB_DIR="${CMAKE_SOURCE_DIR}/web")
@@ -62,4 +62,12 @@ if(MEDMESH_BUILD_TESTS)
   enable_testing()
   add_test(NAME proto_openapi_lint COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/lint_openapi.sh)
   set_tests_properties(proto_openapi_lint PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
+
+# medmeshd links the runtime only (core/CMakeLists.txt): no symbol of the trainer, CGAL or the
+# phantom generator may reach it.
+if(MEDMESH_BUILD_TESTS)
+  add_test(NAME medmeshd_links_runtime_only
+    COMMAND sh -c "! nm -C \"$1\" | grep -E 'CGAL::|medmesh::training::|medmesh::synth::|medmesh::metrics::'" sh
+            $<TARGET_FILE:medmeshd>)
 endif()

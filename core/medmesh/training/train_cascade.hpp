@@ -7,10 +7,10 @@
 #include <vector>
 
 #include "medmesh/cascade/cascade_model.hpp"
-#include "medmesh/cascade/training_pairs.hpp"
+#include "medmesh/training/training_pairs.hpp"
 #include "medmesh/progress.hpp"
 
-namespace medmesh::cascade {
+namespace medmesh::training {
 
 struct TrainingCase {
   std::string name;
@@ -22,7 +22,7 @@ struct TrainingCase {
 TrainingCase load_training_case(const std::filesystem::path& dir);
 
 struct CascadeTrainingParams {
-  CascadeSettings settings;
+  cascade::CascadeSettings settings;
   regression::RegressorTrainingParams regressor;
   PairParams pairs;
   int max_stages = 3;
@@ -52,10 +52,10 @@ struct CascadeTrainingReport {
 };
 
 // Throws InvalidArgument with fewer than two cases. The model's provenance records the report.
-CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainingParams& params,
+cascade::CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainingParams& params,
                            CascadeTrainingReport* report = nullptr, const Progress& progress = {});
 
 // Mean angle (degrees) between the mesh's facet normals and their paired reference normals.
 double mean_normal_error_deg(const Mesh& mesh, const ReferenceSurface& reference, const PairParams& params = {});
 
-}  // namespace medmesh::cascade
+}  // namespace medmesh::training

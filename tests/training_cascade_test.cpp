@@ -1,15 +1,15 @@
-// The learned cascade end to end on small phantom pairs with known references: training lowers the
+// Offline cascade training end to end on small phantom pairs with known references: training lowers the
 // held-out distance, the trained model improves an unseen phantom, and training is reproducible.
 #include <gtest/gtest.h>
 
 #include "medmesh/cascade/optimize.hpp"
-#include "medmesh/cascade/train_cascade.hpp"
+#include "medmesh/training/train_cascade.hpp"
 #include "medmesh/metrics/evaluate.hpp"
 #include "medmesh/metrics/flipped_faces.hpp"
 #include "medmesh/synth/phantoms.hpp"
 #include "medmesh/synth/synth_pair.hpp"
 
-namespace medmesh::cascade {
+namespace medmesh::training {
 namespace {
 
 TrainingCase phantom_case(synth::PhantomKind kind, std::uint64_t seed, int k) {
@@ -43,7 +43,7 @@ CascadeTrainingParams small_params() {
 
 TEST(CascadeTraining, LowersHeldOutDistanceAndImprovesAnUnseenPhantom) {
   CascadeTrainingReport report;
-  const CascadeModel model = train_cascade(training_cases(), small_params(), &report);
+  const cascade::CascadeModel model = train_cascade(training_cases(), small_params(), &report);
   ASSERT_GE(model.stages.size(), 1u);
   ASSERT_EQ(report.validation_cases.size(), 1u);
   EXPECT_LT(report.stages.front().validation_distance_mm, 0.99 * report.input_validation_distance_mm);
@@ -52,7 +52,7 @@ TEST(CascadeTraining, LowersHeldOutDistanceAndImprovesAnUnseenPhantom) {
 
   const TrainingCase unseen = phantom_case(synth::PhantomKind::Blob, 99, 4);
   Mesh result = unseen.coarse;
-  const OptimizeReport run = optimize_mesh(result, model);
+  const cascade::OptimizeReport run = cascade::optimize_mesh(result, model);
   metrics::EvalParams eval;
   eval.self_intersections = false;
   const auto before = metrics::evaluate(unseen.coarse, unseen.reference, eval);
@@ -71,10 +71,10 @@ TEST(CascadeTraining, SameSeedSameModel) {
   CascadeTrainingParams p = small_params();
   p.max_stages = 1;
   p.regressor.network.max_iterations = 20;
-  CascadeModel a = train_cascade(cases, p), b = train_cascade(cases, p);
+  cascade::CascadeModel a = train_cascade(cases, p), b = train_cascade(cases, p);
   a.provenance.erase("training");  // holds timings
   b.provenance.erase("training");
-  EXPECT_EQ(serialize_model(a), serialize_model(b));
+  EXPECT_EQ(cascade::serialize_model(a), cascade::serialize_model(b));
 }
 
 TEST(CascadeTraining, NeedsTwoCases) {
@@ -84,4 +84,4 @@ TEST(CascadeTraining, NeedsTwoCases) {
 }
 
 }  // namespace
-}  // namespace medmesh::cascade
+}  // namespace medmesh::training

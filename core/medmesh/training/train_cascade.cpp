@@ -1,4 +1,4 @@
-#include "medmesh/cascade/train_cascade.hpp"
+#include "medmesh/training/train_cascade.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -13,7 +13,7 @@
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/topology/mesh_cleaning.hpp"
 
-namespace medmesh::cascade {
+namespace medmesh::training {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -85,12 +85,12 @@ double mean_normal_error_deg(const Mesh& mesh, const ReferenceSurface& reference
   return pairs.faces.empty() ? 0.0 : sum / static_cast<double>(pairs.faces.size());
 }
 
-CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainingParams& params,
+cascade::CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainingParams& params,
                            CascadeTrainingReport* report_out, const Progress& progress) {
   const auto start = Clock::now();
   if (cases.size() < 2) throw Error(ErrorKind::InvalidArgument, "training needs at least two cases (one held out)");
   if (params.max_stages < 1) throw Error(ErrorKind::InvalidArgument, "max_stages must be at least 1");
-  const CascadeSettings& settings = params.settings;
+  const cascade::CascadeSettings& settings = params.settings;
 
   // Split by case: a structure is either trained on or held out, never both.
   std::vector<std::size_t> order(cases.size());
@@ -131,7 +131,7 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
   };
   validation_scores(report.input_validation_distance_mm, report.input_validation_normal_deg);
 
-  CascadeModel model;
+  cascade::CascadeModel model;
   model.settings = settings;
   double best_distance = report.input_validation_distance_mm;
   const int dims = settings.descriptor.dims();
@@ -146,18 +146,18 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
       train_before.push_back(c.mesh.vertices);
       if (s == 0 || settings.laplacian_every_stage)
         staircase::staircase_laplacian(c.mesh, c.topo, c.laplacian, c.detection.staircase);
-      const UfndDescriptors d =
-          ufnd_descriptors(c.mesh, c.topo, face_normals(c.mesh), settings.descriptor, c.detection.slice_direction);
+      const cascade::UfndDescriptors d =
+          cascade::ufnd_descriptors(c.mesh, c.topo, face_normals(c.mesh), settings.descriptor, c.detection.slice_direction);
       const FacetPairs pairs = match_reference_normals(c.mesh, c.reference, params.pairs);
       stage.rejected += pairs.rejected;
       regression::Samples x(static_cast<Eigen::Index>(pairs.faces.size()), dims);
-      Frames frames(x.rows(), 9);
+      cascade::Frames frames(x.rows(), 9);
       for (std::size_t i = 0; i < pairs.faces.size(); ++i) {
         x.row(static_cast<Eigen::Index>(i)) = d.features.row(pairs.faces[i]);
         frames.row(static_cast<Eigen::Index>(i)) = d.frames.row(pairs.faces[i]);
       }
       features.push_back(std::move(x));
-      targets.push_back(to_frame(frames, pairs.normals));
+      targets.push_back(cascade::to_frame(frames, pairs.normals));
     }
     std::size_t total = 0;
     for (const auto& x : features) total += static_cast<std::size_t>(x.rows());
@@ -190,7 +190,7 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
       before.push_back(v.mesh);
       if (s == 0 || settings.laplacian_every_stage)
         staircase::staircase_laplacian(v.mesh, v.topo, v.laplacian, v.detection.staircase);
-      update_to_regressed_normals(v.mesh, v.topo, regressor, settings, v.detection.slice_direction, v.input_normals);
+      cascade::update_to_regressed_normals(v.mesh, v.topo, regressor, settings, v.detection.slice_direction, v.input_normals);
       filters::revert_flipped_faces(before.back().vertices, v.mesh.faces, v.input_normals, v.mesh.vertices);
     }
     validation_scores(stage.validation_distance_mm, stage.validation_normal_deg);
@@ -206,7 +206,7 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
     // The next stage trains on this stage's output.
     for (std::size_t i = 0; i < train.size(); ++i) {
       auto& c = train[i];
-      update_to_regressed_normals(c.mesh, c.topo, regressor, settings, c.detection.slice_direction, c.input_normals);
+      cascade::update_to_regressed_normals(c.mesh, c.topo, regressor, settings, c.detection.slice_direction, c.input_normals);
       filters::revert_flipped_faces(train_before[i], c.mesh.faces, c.input_normals, c.mesh.vertices);
     }
     model.stages.push_back(std::move(regressor));
@@ -222,4 +222,4 @@ CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainin
   return model;
 }
 
-}  // namespace medmesh::cascade
+}  // namespace medmesh::training

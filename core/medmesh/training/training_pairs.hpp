@@ -8,7 +8,7 @@
 #include "medmesh/mesh.hpp"
 #include "medmesh/metrics/triangle_index.hpp"
 
-namespace medmesh::cascade {
+namespace medmesh::training {
 
 struct PairParams {
   double average_radius_edges = 1.0;  // anti-aliasing radius, in coarse mean edge lengths [proposal]
@@ -39,4 +39,4 @@ FacetPairs match_reference_normals(const Mesh& coarse, const ReferenceSurface& r
 // Mean distance of the mesh's vertices to the reference surface, mm (the cascade's validation score).
 double mean_vertex_distance(const Mesh& mesh, const ReferenceSurface& reference);
 
-}  // namespace medmesh::cascade
+}  // namespace medmesh::training

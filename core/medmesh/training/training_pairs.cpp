@@ -1,10 +1,10 @@
-#include "medmesh/cascade/training_pairs.hpp"
+#include "medmesh/training/training_pairs.hpp"
 
 #include <algorithm>
 
 #include "medmesh/parallel.hpp"
 
-namespace medmesh::cascade {
+namespace medmesh::training {
 
 ReferenceSurface::ReferenceSurface(Mesh m)
     : mesh(std::move(m)),
@@ -71,4 +71,4 @@ double mean_vertex_distance(const Mesh& mesh, const ReferenceSurface& reference)
   return d.empty() ? 0.0 : sum / static_cast<double>(d.size());
 }
 
-}  // namespace medmesh::cascade
+}  // namespace medmesh::training
