@@ -26,7 +26,7 @@ const Mesh& staircase_mesh() {
           const double x = (i - 250) * 0.5 / 120.0, y = (j - 250) * 0.5 / 105.0, z = (k - 63) * 2.0 / 117.0;
           v.labels[v.index(i, j, k)] = x * x + y * y + z * z < 1.0;
         }
-    return marching_cubes(v);
+    return volume::marching_cubes(v);
   }();
   return mesh;
 }

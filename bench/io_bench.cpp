@@ -82,7 +82,7 @@ void BM_CleanStlSoup(benchmark::State& state) {
     state.PauseTiming();
     medmesh::Mesh m = read;
     state.ResumeTiming();
-    benchmark::DoNotOptimize(medmesh::clean_mesh(m));
+    benchmark::DoNotOptimize(medmesh::topology::clean_mesh(m));
   }
 }
 

@@ -33,7 +33,7 @@ const medmesh::Mesh& staircase_mesh() {
           const double wobble = 0.05 * std::sin(0.15 * p.x()) * std::cos(0.12 * p.y());
           mask.labels[mask.index(i, j, k)] = r < 1.0 + wobble;
         }
-    return medmesh::marching_cubes(mask);
+    return medmesh::volume::marching_cubes(mask);
   }();
   return mesh;
 }

@@ -51,7 +51,7 @@ const medmesh::MaskVolume& blob512() {
 void BM_MarchingCubesSphere256(benchmark::State& state) {
   const auto& v = sphere256();
   std::size_t faces = 0;
-  for (auto _ : state) faces = medmesh::marching_cubes(v).num_faces();
+  for (auto _ : state) faces = medmesh::volume::marching_cubes(v).num_faces();
   state.counters["faces"] = static_cast<double>(faces);
 }
 BENCHMARK(BM_MarchingCubesSphere256)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
@@ -59,13 +59,13 @@ BENCHMARK(BM_MarchingCubesSphere256)->Unit(benchmark::kMillisecond)->Repetitions
 void BM_MarchingCubesBlob512x512x128(benchmark::State& state) {
   const auto& v = blob512();
   std::size_t faces = 0;
-  for (auto _ : state) faces = medmesh::marching_cubes(v).num_faces();
+  for (auto _ : state) faces = medmesh::volume::marching_cubes(v).num_faces();
   state.counters["faces"] = static_cast<double>(faces);
 }
 BENCHMARK(BM_MarchingCubesBlob512x512x128)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 
 void BM_RecoverGridOfBlob512x512x128Mesh(benchmark::State& state) {
-  static const medmesh::Mesh mesh = medmesh::marching_cubes(blob512());
+  static const medmesh::Mesh mesh = medmesh::volume::marching_cubes(blob512());
   bool recovered = false;
   for (auto _ : state) recovered = medmesh::reconstruction::recover_marching_cubes_grid(mesh).mask.has_value();
   if (!recovered) state.SkipWithError("grid not recovered");
@@ -81,7 +81,7 @@ void BM_DefaultPipelineLiverSizedMaskToDraco(benchmark::State& state) {
   job.model = &model;
   std::size_t faces = 0, bytes = 0;
   for (auto _ : state) {
-    medmesh::io::LabelLayers layers;
+    medmesh::volume::LabelLayers layers;
     layers.layers.push_back(v);
     const auto out = medmesh::pipeline::optimize_input(std::move(layers), job, {});
     bytes = medmesh::io::write_mesh(out.mesh, medmesh::io::MeshFormat::Draco).size();
@@ -91,7 +91,7 @@ void BM_DefaultPipelineLiverSizedMaskToDraco(benchmark::State& state) {
   getrusage(RUSAGE_SELF, &usage);
   state.counters["faces"] = static_cast<double>(faces);
   state.counters["draco_kb"] = static_cast<double>(bytes) / 1024.0;
-  state.counters["mc_faces"] = static_cast<double>(medmesh::marching_cubes(v).num_faces());
+  state.counters["mc_faces"] = static_cast<double>(medmesh::volume::marching_cubes(v).num_faces());
   state.counters["peak_rss_mb"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
 }
 BENCHMARK(BM_DefaultPipelineLiverSizedMaskToDraco)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
@@ -99,7 +99,7 @@ BENCHMARK(BM_DefaultPipelineLiverSizedMaskToDraco)->Unit(benchmark::kMillisecond
 void BM_ShapeInterpolation256x256x40(benchmark::State& state) {
   static const medmesh::MaskVolume v = make_mask({256, 256, 40}, Eigen::Vector3d(0.8, 0.8, 5.0), true);
   std::size_t faces = 0;
-  for (auto _ : state) faces = medmesh::shape_interpolated_surface(v).num_faces();
+  for (auto _ : state) faces = medmesh::volume::shape_interpolated_surface(v).num_faces();
   state.counters["faces"] = static_cast<double>(faces);
 }
 BENCHMARK(BM_ShapeInterpolation256x256x40)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);

@@ -130,7 +130,7 @@ const medmesh::cli::CommandRegistration registration{
         std::optional<medmesh::metrics::SliceErrorBins> bins;
         std::optional<medmesh::metrics::SliceConsistency> consistency;
         if (!options->slices.empty()) {
-          const medmesh::MaskVolume mask = medmesh::io::read_volume_file(options->slices);
+          const medmesh::MaskVolume mask = medmesh::volume::read_volume_file(options->slices);
           const medmesh::metrics::TriangleIndex index(result);
           bins = medmesh::metrics::slice_error_bins(index, reference, medmesh::metrics::slice_grid(mask));
           consistency = medmesh::metrics::slice_consistency(index, result, mask);

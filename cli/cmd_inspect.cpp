@@ -13,7 +13,7 @@ namespace {
 nlohmann::json inspect(const std::string& path) {
   const medmesh::Mesh mesh = medmesh::io::read_mesh_file(path);
   medmesh::Mesh cleaned = mesh;
-  const medmesh::CleaningReport r = medmesh::clean_mesh(cleaned);
+  const medmesh::topology::CleaningReport r = medmesh::topology::clean_mesh(cleaned);
   const medmesh::Vec3 lo = mesh.vertices.colwise().minCoeff(), hi = mesh.vertices.colwise().maxCoeff();
   const auto format = medmesh::io::mesh_format_from_path(path);
   nlohmann::json j;

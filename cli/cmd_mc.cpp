@@ -49,7 +49,7 @@ void run(const McArgs& args) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   medmesh::cli::print_progress("read", 0.0);
-  const medmesh::io::LabelLayers layers = medmesh::io::read_volume_layers_file(args.input);
+  const medmesh::volume::LabelLayers layers = medmesh::volume::read_volume_layers_file(args.input);
   const medmesh::MaskVolume& volume = layers.layers.front();
   medmesh::cli::print_progress("read", 1.0);
 
@@ -57,7 +57,7 @@ void run(const McArgs& args) {
   if (!args.slice_direction.empty()) direction = medmesh::cli::parse_direction(args.slice_direction);
   medmesh::cli::print_progress("surface", 0.0);
   std::vector<std::int32_t> vertex_labels;
-  medmesh::Mesh mesh = medmesh::layered_surface(
+  medmesh::Mesh mesh = medmesh::volume::layered_surface(
       layers, args.label, [&](const medmesh::MaskVolume& layer, std::optional<std::int32_t> label) {
         if (args.interpolate == "slice-aware") {
           medmesh::reconstruction::SliceAwareParams p;
@@ -69,23 +69,23 @@ void run(const McArgs& args) {
           return m;
         }
         if (args.interpolate != "none") {
-          medmesh::ShapeInterpolationParams p;
+          medmesh::volume::ShapeInterpolationParams p;
           p.label = label;
           p.target_spacing_mm = args.interp_spacing;
-          p.interpolation = args.interpolate == "pchip"         ? medmesh::SliceInterpolation::Pchip
-                            : args.interpolate == "catmull-rom" ? medmesh::SliceInterpolation::CatmullRom
-                            : args.interpolate == "spline"      ? medmesh::SliceInterpolation::NaturalSpline
-                                                                : medmesh::SliceInterpolation::Linear;
+          p.interpolation = args.interpolate == "pchip"         ? medmesh::volume::SliceInterpolation::Pchip
+                            : args.interpolate == "catmull-rom" ? medmesh::volume::SliceInterpolation::CatmullRom
+                            : args.interpolate == "spline"      ? medmesh::volume::SliceInterpolation::NaturalSpline
+                                                                : medmesh::volume::SliceInterpolation::Linear;
           p.clamp_slices = args.clamp_slices;
           p.dome_caps = args.dome_caps;
-          medmesh::Mesh m = medmesh::shape_interpolated_surface(layer, p);
+          medmesh::Mesh m = medmesh::volume::shape_interpolated_surface(layer, p);
           if (direction) m.slice_direction = direction;
           return m;
         }
-        medmesh::MarchingCubesParams p;
+        medmesh::volume::MarchingCubesParams p;
         p.label = label;
         p.slice_direction = direction;
-        return medmesh::marching_cubes(layer, p);
+        return medmesh::volume::marching_cubes(layer, p);
       }, vertex_labels);
   medmesh::cli::print_progress("surface", 1.0);
   const medmesh::Positions unsmoothed = mesh.vertices;

@@ -37,8 +37,8 @@ void run(const OptimizeArgs& args) {
     cli::print_progress(stage, fraction);
     return true;
   });
-  pipeline::OptimizeInput input = io::volume_format_from_path(args.input)
-                                      ? pipeline::OptimizeInput(io::read_volume_layers_file(args.input))
+  pipeline::OptimizeInput input = volume::volume_format_from_path(args.input)
+                                      ? pipeline::OptimizeInput(volume::read_volume_layers_file(args.input))
                                       : pipeline::OptimizeInput(io::read_mesh_file(args.input));
   const pipeline::OptimizeOutcome out = pipeline::optimize_input(std::move(input), job, InputLimits{}, progress);
   io::write_mesh_file(out.mesh, args.output,

@@ -29,15 +29,15 @@ void run(const StaircaseArgs& args) {
     return true;
   });
   Mesh mesh;
-  const bool is_mask = io::volume_format_from_path(args.input).has_value();
+  const bool is_mask = volume::volume_format_from_path(args.input).has_value();
   if (is_mask) {
     progress.report("read mask", 0.0);
     std::vector<std::int32_t> vertex_labels;  // a SEG: every segment's surface in one mesh
-    mesh = layered_surface(io::read_volume_layers_file(args.input), std::nullopt,
+    mesh = volume::layered_surface(volume::read_volume_layers_file(args.input), std::nullopt,
                            [](const MaskVolume& layer, std::optional<std::int32_t> label) {
-                             MarchingCubesParams p;
+                             volume::MarchingCubesParams p;
                              p.label = label;
-                             return marching_cubes(layer, p);  // carries the mask's slice axis
+                             return volume::marching_cubes(layer, p);  // carries the mask's slice axis
                            }, vertex_labels);
     progress.report("read mask", 1.0);
   } else {

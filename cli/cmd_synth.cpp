@@ -126,7 +126,7 @@ void run(const Options& o) {
     std::string name, kind;
     if (from_masks) {
       const std::filesystem::path mask_path(o.masks[i]);
-      const MaskVolume hr = io::read_volume_file(mask_path);
+      const MaskVolume hr = volume::read_volume_file(mask_path);
       pair = synth::make_mask_pair(hr, params, progress);
       std::string stem = o.name.empty() ? mask_path.parent_path().filename().string() : o.name;
       if (stem.empty()) stem = "mask";

@@ -17,7 +17,7 @@ struct MediaType {
   const char* type;
   bool volume;
   std::optional<io::MeshFormat> mesh;
-  std::optional<io::VolumeFormat> vol;
+  std::optional<volume::VolumeFormat> vol;
 };
 
 const MediaType kMediaTypes[] = {
@@ -32,12 +32,12 @@ const MediaType kMediaTypes[] = {
     {"application/sla", false, io::MeshFormat::Stl, std::nullopt},
     {"model/x.stl-binary", false, io::MeshFormat::Stl, std::nullopt},
     {"model/x.stl-ascii", false, io::MeshFormat::Stl, std::nullopt},
-    {"application/x-nifti", true, std::nullopt, io::VolumeFormat::Nifti},
-    {"application/nifti", true, std::nullopt, io::VolumeFormat::Nifti},
-    {"application/gzip", true, std::nullopt, io::VolumeFormat::NiftiGz},
-    {"application/x-gzip", true, std::nullopt, io::VolumeFormat::NiftiGz},
-    {"application/x-nrrd", true, std::nullopt, io::VolumeFormat::Nrrd},
-    {"application/dicom", true, std::nullopt, io::VolumeFormat::DicomSeg},
+    {"application/x-nifti", true, std::nullopt, volume::VolumeFormat::Nifti},
+    {"application/nifti", true, std::nullopt, volume::VolumeFormat::Nifti},
+    {"application/gzip", true, std::nullopt, volume::VolumeFormat::NiftiGz},
+    {"application/x-gzip", true, std::nullopt, volume::VolumeFormat::NiftiGz},
+    {"application/x-nrrd", true, std::nullopt, volume::VolumeFormat::Nrrd},
+    {"application/dicom", true, std::nullopt, volume::VolumeFormat::DicomSeg},
 };
 
 bool is_sniff_type(const std::string& t) { return t.empty() || t == "application/octet-stream"; }
@@ -50,7 +50,7 @@ std::string lower(std::string s) {
 // A multipart part without a useful type: its file name's extension decides.
 std::optional<InputType> from_filename(const std::string& filename) {
   if (filename.empty()) return std::nullopt;
-  if (const auto v = io::volume_format_from_path(filename)) return InputType{true, std::nullopt, v};
+  if (const auto v = volume::volume_format_from_path(filename)) return InputType{true, std::nullopt, v};
   if (const auto m = io::mesh_format_from_path(filename)) return InputType{false, m, std::nullopt};
   return std::nullopt;
 }
@@ -58,18 +58,18 @@ std::optional<InputType> from_filename(const std::string& filename) {
 std::string describe(const InputType& t) {
   if (t.volume) {
     switch (*t.volume_format) {
-      case io::VolumeFormat::Nifti: return "NIfTI";
-      case io::VolumeFormat::NiftiGz: return "gzip (NIfTI .nii.gz)";
-      case io::VolumeFormat::Nrrd: return "NRRD";
-      case io::VolumeFormat::DicomSeg: return "DICOM";
+      case volume::VolumeFormat::Nifti: return "NIfTI";
+      case volume::VolumeFormat::NiftiGz: return "gzip (NIfTI .nii.gz)";
+      case volume::VolumeFormat::Nrrd: return "NRRD";
+      case volume::VolumeFormat::DicomSeg: return "DICOM";
     }
   }
   return io::to_string(*t.mesh_format);
 }
 
 // .nii and .nii.gz are one family: a gzip media type may carry either.
-int family(io::VolumeFormat f) {
-  return f == io::VolumeFormat::Nrrd ? 1 : f == io::VolumeFormat::DicomSeg ? 2 : 0;
+int family(volume::VolumeFormat f) {
+  return f == volume::VolumeFormat::Nrrd ? 1 : f == volume::VolumeFormat::DicomSeg ? 2 : 0;
 }
 
 double parse_number(const std::string& name, const std::string& text) {
@@ -122,7 +122,7 @@ InputType classify_upload(const Upload& upload) {
   const std::span<const std::uint8_t> bytes(data, upload.bytes().size());
   std::optional<InputType> sniffed;
   // Volumes first: their magic numbers are exact, while the binary-STL size rule can match anything.
-  if (const auto v = io::sniff_volume_format(bytes)) sniffed = InputType{true, std::nullopt, v};
+  if (const auto v = volume::sniff_volume_format(bytes)) sniffed = InputType{true, std::nullopt, v};
   else if (const auto m = io::sniff_mesh_format(bytes)) sniffed = InputType{false, m, std::nullopt};
 
   if (!sniffed && !declared)
@@ -198,7 +198,7 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
   // A SEG's segments are separate surfaces whatever the format (its default); only Draco keeps
   // the labels, other formats hold the surfaces side by side in one file. A label map asked for
   // labels=all wants the labels, which only Draco carries.
-  const bool segmentation = r.input.volume_format == io::VolumeFormat::DicomSeg;
+  const bool segmentation = r.input.volume_format == volume::VolumeFormat::DicomSeg;
   if (job.labels.all_labels && r.output != io::MeshFormat::Draco && !segmentation)
     throw Error(ErrorKind::InvalidArgument,
                 "labels=all returns one Draco mesh with a per-vertex 'label' attribute; use format=drc");

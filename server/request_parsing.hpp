@@ -17,7 +17,7 @@ namespace medmesh::server {
 struct InputType {
   bool volume = false;                          // mask volume, else mesh
   std::optional<io::MeshFormat> mesh_format;    // set for meshes
-  std::optional<io::VolumeFormat> volume_format;
+  std::optional<volume::VolumeFormat> volume_format;
 };
 
 // Media types accepted on upload (documented in proto/openapi.yaml); "" and

@@ -52,3 +52,6 @@ if(TARGET medmeshd)
             ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(web_viewer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 420)
 endif()
+
+# Namespaces equal folders under core/medmesh/ (docs/architecture.md).
+add_test(NAME core_namespaces_match_folders COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_namespaces.sh ${CMAKE_SOURCE_DIR})

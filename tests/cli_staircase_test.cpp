@@ -52,7 +52,7 @@ std::filesystem::path thick_slice_mask() {
         mask.labels[mask.index(i, j, k)] = p.norm() < 1.0;
       }
   const auto path = test::temp_dir() / "thick.nii.gz";
-  io::write_nifti_file(mask, path);
+  volume::write_nifti_file(mask, path);
   return path;
 }
 

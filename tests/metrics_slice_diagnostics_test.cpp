@@ -38,7 +38,7 @@ TEST(SliceConsistency, MarchingCubesKeepsEveryPixelMovedSurfaceDoesNot) {
     for (std::int64_t j = 0; j < 40; ++j)
       for (std::int64_t i = 0; i < 40; ++i)
         mask.labels[mask.index(i, j, k)] = Vec3(0.5 * i - 10, 0.5 * j - 10, 2.0 * k - 9).norm() < 7.5;
-  const Mesh mc = marching_cubes(mask);
+  const Mesh mc = volume::marching_cubes(mask);
   const metrics::SliceConsistency good = metrics::slice_consistency(metrics::TriangleIndex(mc), mc, mask);
   EXPECT_EQ(good.interior_pixels + good.boundary_pixels, mask.num_voxels());
   EXPECT_GT(good.interior_pixels, 10000u);

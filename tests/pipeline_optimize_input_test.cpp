@@ -18,7 +18,7 @@ const Vec3 kCentre1(7, 12, 12), kCentre2(17, 12, 12);
 constexpr double kRadius = 4.5;
 
 // Two balls (labels 1 and 2) in a 24 × 24 × 12 label map with 1 × 1 × 2 mm voxels, RAS.
-io::LabelLayers two_balls(bool per_segment = false) {
+volume::LabelLayers two_balls(bool per_segment = false) {
   MaskVolume v;
   v.dims = {24, 24, 12};
   v.voxel_to_world.diagonal() << 1, 1, 2, 1;
@@ -31,7 +31,7 @@ io::LabelLayers two_balls(bool per_segment = false) {
         if ((p - kCentre1).norm() <= kRadius) v.labels[v.index(i, j, k)] = 1;
         if ((p - kCentre2).norm() <= kRadius) v.labels[v.index(i, j, k)] = 2;
       }
-  io::LabelLayers layers;
+  volume::LabelLayers layers;
   layers.layers.push_back(std::move(v));
   layers.per_segment = per_segment;
   return layers;
@@ -144,7 +144,7 @@ TEST(PipelineOptimizeInput, BadInputsAreTypedErrors) {
     }
     return ErrorKind::Internal;  // not thrown
   };
-  io::LabelLayers empty = two_balls();
+  volume::LabelLayers empty = two_balls();
   std::fill(empty.layers.front().labels.begin(), empty.layers.front().labels.end(), 0);
   EXPECT_EQ(kind_of([&] { pipeline::optimize_input(empty, job(), {}); }), ErrorKind::Unusable);
   InputLimits tight;
@@ -166,9 +166,9 @@ TEST(PipelineOptimizeInput, BadInputsAreTypedErrors) {
 // slice-aware path, and the result is the mask's own within a small fraction of a voxel. A mesh that
 // is not MC of a mask keeps the paper's cascade.
 TEST(PipelineOptimizeInput, MarchingCubesMeshesTakeTheMasksPath) {
-  const io::LabelLayers mask = two_balls();
+  const volume::LabelLayers mask = two_balls();
   const auto from_mask = pipeline::optimize_input(mask, job(), {});
-  const auto from_mesh = pipeline::optimize_input(marching_cubes(mask.layers.front()), job(), {});
+  const auto from_mesh = pipeline::optimize_input(volume::marching_cubes(mask.layers.front()), job(), {});
   ASSERT_TRUE(from_mesh.summary.mesh_grid);
   EXPECT_TRUE(from_mesh.summary.mesh_grid->recovered) << from_mesh.summary.mesh_grid->reason;
   EXPECT_EQ(from_mesh.summary.pipeline, cascade::MaskPipeline::SliceAware);
@@ -179,7 +179,7 @@ TEST(PipelineOptimizeInput, MarchingCubesMeshesTakeTheMasksPath) {
 
   pipeline::OptimizeJob cascade_job = job();
   cascade_job.params.mask_pipeline = cascade::MaskPipeline::Cascade;
-  const auto forced = pipeline::optimize_input(marching_cubes(mask.layers.front()), cascade_job, {});
+  const auto forced = pipeline::optimize_input(volume::marching_cubes(mask.layers.front()), cascade_job, {});
   EXPECT_FALSE(forced.summary.mesh_grid);
   EXPECT_EQ(forced.summary.pipeline, cascade::MaskPipeline::Cascade);
 

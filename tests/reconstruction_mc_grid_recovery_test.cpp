@@ -81,32 +81,32 @@ void expect_recovers(const MaskVolume& original, const Mesh& upload) {
   if (expected[2] > 1.5 * expected[1]) {  // isotropic grids have no slice axis to compare
     EXPECT_NEAR(std::abs(mask.slice_direction().dot(original.slice_direction())), 1.0, 1e-6);
   }
-  const Mesh again = marching_cubes(mask);
+  const Mesh again = volume::marching_cubes(mask);
   EXPECT_EQ(again.num_vertices(), upload.num_vertices());
-  EXPECT_EQ(edge_midpoints(again, original.voxel_to_world), edge_midpoints(marching_cubes(original), original.voxel_to_world));
+  EXPECT_EQ(edge_midpoints(again, original.voxel_to_world), edge_midpoints(volume::marching_cubes(original), original.voxel_to_world));
   EXPECT_GT(signed_volume(again), 0);
 }
 
 TEST(McGridRecovery, RotatedAnisotropicGridAndItsMaskComeBack) {
   const MaskVolume original = two_ellipsoids(oblique_affine(3.1, false));
-  expect_recovers(original, marching_cubes(original));
+  expect_recovers(original, volume::marching_cubes(original));
 }
 
 TEST(McGridRecovery, MirroredAffineAndIsotropicGrids) {
   const MaskVolume mirrored = two_ellipsoids(oblique_affine(3.1, true));
-  expect_recovers(mirrored, marching_cubes(mirrored));
+  expect_recovers(mirrored, volume::marching_cubes(mirrored));
   const MaskVolume isotropic = two_ellipsoids(oblique_affine(0.62, false));
-  expect_recovers(isotropic, marching_cubes(isotropic));
+  expect_recovers(isotropic, volume::marching_cubes(isotropic));
 }
 
 TEST(McGridRecovery, SurvivesDracoQuantisationAndFloatFiles) {
   const MaskVolume original = two_ellipsoids(oblique_affine(2.5, false));
-  const Mesh mc = marching_cubes(original);
+  const Mesh mc = volume::marching_cubes(original);
   for (const auto format : {io::MeshFormat::Draco, io::MeshFormat::Stl, io::MeshFormat::Obj}) {
     io::MeshWriteOptions options;
     options.draco_position_bits = 14;
     Mesh upload = io::read_mesh(io::write_mesh(mc, format, options), format);
-    clean_mesh(upload);
+    topology::clean_mesh(upload);
     upload.frame = original.frame;
     const auto recovered = recover_marching_cubes_grid(upload);
     ASSERT_TRUE(recovered.mask) << io::to_string(format) << ": " << recovered.reason;
@@ -116,16 +116,16 @@ TEST(McGridRecovery, SurvivesDracoQuantisationAndFloatFiles) {
 
 TEST(McGridRecovery, MeshesThatAreNotMarchingCubesOfAMaskAreRefusedWithAReason) {
   const MaskVolume original = two_ellipsoids(oblique_affine(3.1, false));
-  Mesh smoothed = marching_cubes(original);
+  Mesh smoothed = volume::marching_cubes(original);
   filters::windowed_sinc(smoothed, MeshTopology::build(smoothed), {});
-  Mesh shifted = marching_cubes(original);
+  Mesh shifted = volume::marching_cubes(original);
   shifted.vertices.row(shifted.num_vertices() / 2) += 0.3 * original.voxel_to_world.col(0).head<3>().transpose();
   Mesh cube;  // corners of one voxel: on a lattice, but MC of any mask would add edge midpoints
   cube.vertices.resize(8, 3);
   for (int c = 0; c < 8; ++c) cube.vertices.row(c) = Vec3(c & 1, (c >> 1) & 1, (c >> 2) & 1).transpose();
   cube.faces.resize(12, 3);
   cube.faces << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5;
-  Mesh collapsed = marching_cubes(original);  // every vertex in one point, then one far away
+  Mesh collapsed = volume::marching_cubes(original);  // every vertex in one point, then one far away
   collapsed.vertices.setZero();
   Mesh far = collapsed;
   far.vertices(0, 0) = 1e300;
@@ -141,7 +141,7 @@ TEST(McGridRecovery, MeshesThatAreNotMarchingCubesOfAMaskAreRefusedWithAReason) 
 
 TEST(McGridRecovery, TheVoxelLimitIsCheckedBeforeTheMaskIsAllocated) {
   const MaskVolume original = two_ellipsoids(oblique_affine(3.1, false));
-  const auto recovered = recover_marching_cubes_grid(marching_cubes(original), {.max_voxels = 1000});
+  const auto recovered = recover_marching_cubes_grid(volume::marching_cubes(original), {.max_voxels = 1000});
   EXPECT_FALSE(recovered.mask);
   EXPECT_NE(recovered.reason.find("over the limit of 1000"), std::string::npos) << recovered.reason;
 }

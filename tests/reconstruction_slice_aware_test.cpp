@@ -58,7 +58,7 @@ double winding_number(const Mesh& m, const Vec3& q) {
 }
 
 Mesh linear_with_same_smoothing(const MaskVolume& mask) {
-  Mesh m = shape_interpolated_surface(mask, {});
+  Mesh m = volume::shape_interpolated_surface(mask, {});
   filters::windowed_sinc(m, MeshTopology::build(m), reconstruction::SliceAwareParams{}.smoothing);
   return m;
 }

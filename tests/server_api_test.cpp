@@ -315,7 +315,7 @@ TEST_F(ServerApi, PipelineIsSelectableAndReported) {
     EXPECT_EQ(mesh->get_header_value("X-Medmesh-Mesh-Grid").rfind("not recovered: ", 0), 0u);
   }
   // The MC mesh of the same mask gets its grid back and the mask's path, nearly to the same surface.
-  const std::string mc = as_string(io::write_mesh(marching_cubes(sphere_mask(8.0)), io::MeshFormat::Ply));
+  const std::string mc = as_string(io::write_mesh(volume::marching_cubes(sphere_mask(8.0)), io::MeshFormat::Ply));
   const auto recovered = post("/v1/optimize?format=ply", mc, "application/x-ply");
   ASSERT_EQ(recovered->status, 200);
   EXPECT_EQ(recovered->get_header_value("X-Medmesh-Pipeline"), "slice-aware");

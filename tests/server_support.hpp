@@ -113,14 +113,14 @@ inline MaskVolume sphere_mask(double radius_mm, std::int32_t label = 1, Vec3 cen
 
 inline std::string nifti_bytes(const MaskVolume& v, const std::string& name = "mask.nii") {
   const auto path = temp_dir() / name;
-  io::write_nifti_file(v, path);
+  volume::write_nifti_file(v, path);
   return read_text(path);
 }
 
 // The staircase Marching Cubes surface of a sphere mask, as a mesh input.
 inline Mesh staircase_sphere(double radius_mm) {
   const double c = std::max(20.0, radius_mm + 4);
-  return marching_cubes(sphere_mask(radius_mm, 1, Vec3(c, c, c), 2 * c));
+  return volume::marching_cubes(sphere_mask(radius_mm, 1, Vec3(c, c, c), 2 * c));
 }
 
 inline Mesh decode_any(const std::string& body) {

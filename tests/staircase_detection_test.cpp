@@ -183,11 +183,11 @@ TEST(StairsDetection, RealMasks) {
   for (const auto& entry : std::filesystem::directory_iterator(*data / "real")) {
     const auto path = entry.path() / "hr_mask.nii.gz";
     if (!std::filesystem::exists(path)) continue;
-    const MaskVolume hr = io::read_volume_file(path);
+    const MaskVolume hr = volume::read_volume_file(path);
     synth::PairParams p;
     p.k = 4;
     const MaskVolume coarse = synth::keep_every_kth_slice(hr, hr.slice_axis(), p.k);
-    const Mesh mesh = marching_cubes(coarse);
+    const Mesh mesh = volume::marching_cubes(coarse);
     if (mesh.num_faces() > 30000) continue;
     const auto det = detect_staircases(mesh, MeshTopology::build(mesh), estimating());
     const double error = test::axis_angle_deg(det.slice_direction, coarse.slice_direction());
@@ -215,8 +215,8 @@ TEST(StairsDetection, RealHighResolutionMasks) {
   for (const auto& entry : std::filesystem::directory_iterator(*data / "real")) {
     const auto path = entry.path() / "hr_mask.nii.gz";
     if (!std::filesystem::exists(path)) continue;
-    const MaskVolume hr = io::read_volume_file(path);
-    const Mesh mesh = marching_cubes(hr);
+    const MaskVolume hr = volume::read_volume_file(path);
+    const Mesh mesh = volume::marching_cubes(hr);
     if (mesh.num_faces() > 50000) continue;
     const auto det = detect_staircases(mesh, MeshTopology::build(mesh), estimating());
     const Vec3 spacing = hr.spacing();

@@ -158,7 +158,7 @@ TEST(StairsLaplacian, RealMasks) {
     if (!std::filesystem::exists(path)) continue;
     synth::PairParams p;
     p.k = 4;
-    const auto pair = synth::make_mask_pair(io::read_volume_file(path), p);
+    const auto pair = synth::make_mask_pair(volume::read_volume_file(path), p);
     if (pair.coarse.num_faces() > 40000) continue;
     const MeshTopology topo = MeshTopology::build(pair.coarse);
     const auto det = detect_staircases(pair.coarse, topo);

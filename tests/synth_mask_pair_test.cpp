@@ -52,8 +52,8 @@ TEST(SynthMaskPair, BlurredMaskReferenceErrorFloorOnSphere) {
   const double mean = sum / double(pair.reference.num_vertices());
   EXPECT_LT(mean, 0.06);     // measured 0.039 mm at sigma 0.75 voxel
   EXPECT_LT(largest, 0.3);   // measured 0.21 mm
-  EXPECT_TRUE(inspect_mesh(pair.reference).closed);
-  EXPECT_TRUE(inspect_mesh(pair.coarse).closed);
+  EXPECT_TRUE(topology::inspect_mesh(pair.reference).closed);
+  EXPECT_TRUE(topology::inspect_mesh(pair.coarse).closed);
   EXPECT_EQ(pair.meta["source"], "mask");
   EXPECT_EQ(pair.meta["reference"]["blur_sigma_voxels"], 0.75);
 }
@@ -111,13 +111,13 @@ TEST(SynthMaskPair, RealMasksGiveClosedPairs) {
   for (const char* name : {"substantia_nigra_left_bigbrain", "frog_heart"}) {
     const auto path = *data / "real" / name / "hr_mask.nii.gz";
     if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " missing";
-    const MaskVolume hr = io::read_volume_file(path);
+    const MaskVolume hr = volume::read_volume_file(path);
     PairParams p;
     p.k = 3;
     const SynthPair pair = make_mask_pair(hr, p);
     EXPECT_EQ(pair.meta["axis"], "z") << name;
     EXPECT_NEAR(pair.coarse_mask.spacing()[2], 3.0 * hr.spacing()[2], 1e-9);
-    EXPECT_TRUE(inspect_mesh(pair.reference).closed) << name;
+    EXPECT_TRUE(topology::inspect_mesh(pair.reference).closed) << name;
     const double voxels = pair.meta["volumes_mm3"]["hr_mask"];
     EXPECT_NEAR(signed_volume(pair.reference) / voxels, 1.0, 0.05) << name;
     EXPECT_NEAR(signed_volume(pair.coarse) / voxels, 1.0, 0.15) << name;

@@ -127,7 +127,7 @@ TEST(SynthPair, CoarseMeshClosedWithReferenceVolume) {
     const auto phantom = rotate_phantom(make_phantom(kind, 5), Rng(5).rotation());
     // k = 3 at 1 mm: 3 mm slices, several per structure (the torus tube is 8-16 mm thick).
     const SynthPair pair = make_phantom_pair(*phantom, test_params(3));
-    const CleaningReport coarse = inspect_mesh(pair.coarse), reference = inspect_mesh(pair.reference);
+    const topology::CleaningReport coarse = topology::inspect_mesh(pair.coarse), reference = topology::inspect_mesh(pair.reference);
     EXPECT_TRUE(coarse.closed) << to_string(kind);
     EXPECT_TRUE(reference.closed) << to_string(kind);
     const double v_ref = signed_volume(pair.reference), v_coarse = signed_volume(pair.coarse);
@@ -173,7 +173,7 @@ TEST(SynthPair, SameSeedIdenticalFilesDifferentSeedDifferent) {
   }
   const Mesh coarse = io::read_mesh_file(dir / "a" / "coarse.ply");
   EXPECT_GT(coarse.num_faces(), 100u);
-  const MaskVolume mask = io::read_volume_file(dir / "a" / "coarse_mask.nii.gz");
+  const MaskVolume mask = volume::read_volume_file(dir / "a" / "coarse_mask.nii.gz");
   EXPECT_NEAR(mask.spacing()[2], 3.0, 1e-6);
   EXPECT_EQ(mask.frame, WorldFrame::RAS);
   std::ifstream meta_file(dir / "a" / "meta.json");

@@ -27,9 +27,9 @@ TEST(DefaultModel, LoadsWithItsProvenance) {
 
 TEST(DefaultModel, ImprovesTheBundledExample) {
   const auto model = cascade::load_model_file(cascade::default_model_path());
-  const MaskVolume mask = io::read_volume_file(kExamples / "blob_coarse_mask.nii.gz");
+  const MaskVolume mask = volume::read_volume_file(kExamples / "blob_coarse_mask.nii.gz");
   const Mesh reference = io::read_mesh_file(kExamples / "blob_reference.drc");
-  const Mesh input = marching_cubes(mask);
+  const Mesh input = volume::marching_cubes(mask);
   cascade::OptimizeReport report;
   cascade::OptimizeParams params;
   params.mask_pipeline = cascade::MaskPipeline::Cascade;
@@ -49,14 +49,14 @@ TEST(DefaultModel, ImprovesTheBundledExample) {
 
 TEST(DefaultPipeline, SliceAwareImprovesTheBundledExample) {
   const auto model = cascade::load_model_file(cascade::default_model_path());
-  const MaskVolume mask = io::read_volume_file(kExamples / "blob_coarse_mask.nii.gz");
+  const MaskVolume mask = volume::read_volume_file(kExamples / "blob_coarse_mask.nii.gz");
   const Mesh reference = io::read_mesh_file(kExamples / "blob_reference.drc");
   cascade::OptimizeReport report;
   const Mesh result = cascade::optimize_mask(mask, {}, model, {}, &report);
   EXPECT_EQ(report.pipeline, cascade::MaskPipeline::SliceAware);
   metrics::EvalParams eval;
   eval.self_intersections = false;
-  const auto before = metrics::evaluate(marching_cubes(mask), reference, eval);
+  const auto before = metrics::evaluate(volume::marching_cubes(mask), reference, eval);
   const auto after = metrics::evaluate(result, reference, eval);
   // Measured: 0.099 mm against 0.230 for MC, 7.0 against 34.5 degrees.
   EXPECT_LT(after.distance.symmetric.mean, 0.5 * before.distance.symmetric.mean);

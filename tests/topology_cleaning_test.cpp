@@ -34,7 +34,7 @@ Mesh concat(const Mesh& a, const Mesh& b) {
 TEST(TopologyCleaning, CleanSphereIsUntouchedAndClosed) {
   Mesh m = test::icosphere(10.0, 3);
   const Mesh before = m;
-  const CleaningReport r = clean_mesh(m);
+  const topology::CleaningReport r = topology::clean_mesh(m);
   EXPECT_EQ(r.merged_vertices, 0u);
   EXPECT_EQ(r.flipped_faces, 0u);
   EXPECT_TRUE(r.closed);
@@ -52,7 +52,7 @@ TEST(TopologyCleaning, SoupIsWeldedBackWithinTolerance) {
   Mesh soup = unweld(sphere);
   // Perturb copies far below the tolerance (1e-9 x diagonal 20 mm = 2e-8 mm).
   for (Eigen::Index i = 0; i < soup.vertices.rows(); i += 2) soup.vertices(i, 0) += 1e-9;
-  const CleaningReport r = clean_mesh(soup);
+  const topology::CleaningReport r = topology::clean_mesh(soup);
   EXPECT_EQ(soup.num_vertices(), sphere.num_vertices());
   EXPECT_EQ(r.merged_vertices, 3 * sphere.num_faces() - sphere.num_vertices());
   EXPECT_TRUE(r.closed);
@@ -68,7 +68,7 @@ TEST(TopologyCleaning, DegenerateDuplicateAndUnreferencedAreDropped) {
   m.faces.row(nf) << 0, 0, 1;                                     // repeated index
   m.faces.row(nf + 1) << m.faces(0, 0), m.faces(0, 2), m.faces(0, 1);  // same vertex set as face 0
   m.faces.row(nf + 2) << m.faces(1, 0), m.faces(1, 1), m.faces(1, 2);  // exact duplicate
-  const CleaningReport r = clean_mesh(m);
+  const topology::CleaningReport r = topology::clean_mesh(m);
   EXPECT_EQ(r.removed_degenerate_faces, 1u);
   EXPECT_EQ(r.removed_duplicate_faces, 2u);
   EXPECT_EQ(r.removed_unreferenced_vertices, 1u);
@@ -81,7 +81,7 @@ TEST(TopologyCleaning, FlippedFaceIsFixed) {
   const Mesh sphere = test::icosphere(10.0, 2);
   Mesh m = sphere;
   std::swap(m.faces(7, 1), m.faces(7, 2));
-  const CleaningReport r = clean_mesh(m);
+  const topology::CleaningReport r = topology::clean_mesh(m);
   EXPECT_EQ(r.flipped_faces, 1u);
   EXPECT_TRUE(r.orientable);
   EXPECT_EQ(m.faces, sphere.faces);
@@ -91,22 +91,22 @@ TEST(TopologyCleaning, InsideOutSphereIsTurnedOutward) {
   Mesh m = test::icosphere(10.0, 2);
   m.faces.col(1).swap(m.faces.col(2));
   ASSERT_LT(signed_volume(m), 0.0);
-  const CleaningReport r = clean_mesh(m);
+  const topology::CleaningReport r = topology::clean_mesh(m);
   EXPECT_EQ(r.flipped_faces, m.num_faces());
   EXPECT_NEAR(signed_volume(m), 4.0 / 3.0 * M_PI * 1000.0, 0.05 * 4.0 / 3.0 * M_PI * 1000.0);
 
   Mesh kept = test::icosphere(10.0, 2);
   kept.faces.col(1).swap(kept.faces.col(2));
-  CleaningParams no_outward;
+  topology::CleaningParams no_outward;
   no_outward.orient_outward = false;
-  EXPECT_EQ(clean_mesh(kept, no_outward).flipped_faces, 0u);
+  EXPECT_EQ(topology::clean_mesh(kept, no_outward).flipped_faces, 0u);
 }
 
 TEST(TopologyCleaning, TwoComponentsOneInsideOut) {
   Mesh inner = test::icosphere(3.0, 1, Vec3(50, 0, 0));
   inner.faces.col(1).swap(inner.faces.col(2));
   Mesh m = concat(test::icosphere(10.0, 2), inner);
-  const CleaningReport r = clean_mesh(m);
+  const topology::CleaningReport r = topology::clean_mesh(m);
   EXPECT_EQ(r.components, 2u);
   EXPECT_EQ(r.flipped_faces, inner.num_faces());
   EXPECT_GT(signed_volume(m), 0.0);
@@ -116,7 +116,7 @@ TEST(TopologyCleaning, TwoComponentsOneInsideOut) {
 TEST(TopologyCleaning, OpenPatchReportsBoundary) {
   Mesh m = test::icosphere(10.0, 1);
   m.faces.conservativeResize(m.faces.rows() - 1, 3);  // one hole: three boundary edges
-  const CleaningReport r = clean_mesh(m);
+  const topology::CleaningReport r = topology::clean_mesh(m);
   EXPECT_EQ(r.boundary_edges, 3u);
   EXPECT_FALSE(r.closed);
 }
@@ -128,7 +128,7 @@ TEST(TopologyCleaning, NonManifoldEdgeAndVertexAreReported) {
   fin.vertices << 0, 0, 0, 1, 0, 0, 0.5, 1, 0, 0.5, -1, 0, 0.5, 0, 1;
   fin.faces.resize(3, 3);
   fin.faces << 0, 1, 2, 1, 0, 3, 0, 1, 4;
-  CleaningReport r = inspect_mesh(fin);
+  topology::CleaningReport r = topology::inspect_mesh(fin);
   EXPECT_EQ(r.non_manifold_edges, 1u);
   EXPECT_FALSE(r.closed);
   EXPECT_EQ(r.components, 1u);
@@ -140,7 +140,7 @@ TEST(TopologyCleaning, NonManifoldEdgeAndVertexAreReported) {
   bowtie.faces.resize(8, 3);
   bowtie.faces << 0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3,  //
       0, 5, 4, 0, 4, 6, 0, 6, 5, 4, 5, 6;
-  r = inspect_mesh(bowtie);
+  r = topology::inspect_mesh(bowtie);
   EXPECT_EQ(r.non_manifold_vertices, 1u);
   EXPECT_EQ(r.non_manifold_edges, 0u);
   EXPECT_EQ(r.components, 2u);  // edge-connected components
@@ -166,7 +166,7 @@ TEST(TopologyCleaning, MobiusStripIsNotOrientable) {
     m.faces.row(2 * i) << a, c, b;
     m.faces.row(2 * i + 1) << b, c, d;
   }
-  const CleaningReport r = inspect_mesh(m);
+  const topology::CleaningReport r = topology::inspect_mesh(m);
   EXPECT_FALSE(r.orientable);
   EXPECT_EQ(r.components, 1u);
 }

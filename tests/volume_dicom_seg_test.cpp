@@ -36,7 +36,7 @@ Vec3 grid_centre(const SegFixture& fx, int slices) {
 
 ErrorKind kind_of(const std::string& bytes, const InputLimits& limits = {}, std::string* message = nullptr) {
   try {
-    io::read_volume_layers(bytes_of(bytes), io::VolumeFormat::DicomSeg, limits);
+    volume::read_volume_layers(bytes_of(bytes), volume::VolumeFormat::DicomSeg, limits);
   } catch (const Error& e) {
     if (message) *message = e.what();
     return e.kind();
@@ -56,9 +56,9 @@ TEST(DicomSeg, ObliqueAnisotropicMaskIsVoxelExactInLps) {
   ASSERT_EQ(fx.frames.back().slice, 9);
   ASSERT_LT(fx.frames.size(), 9u);
   const std::string bytes = test::write_seg(fx);
-  ASSERT_EQ(io::sniff_volume_format(bytes_of(bytes)), io::VolumeFormat::DicomSeg);
+  ASSERT_EQ(volume::sniff_volume_format(bytes_of(bytes)), volume::VolumeFormat::DicomSeg);
 
-  const io::LabelLayers layers = io::read_volume_layers(bytes_of(bytes), std::nullopt);
+  const volume::LabelLayers layers = volume::read_volume_layers(bytes_of(bytes), std::nullopt);
   EXPECT_TRUE(layers.per_segment);
   ASSERT_EQ(layers.layers.size(), 1u);
   const MaskVolume& v = layers.layers.front();
@@ -87,7 +87,7 @@ TEST(DicomSeg, ObliqueAnisotropicMaskIsVoxelExactInLps) {
   EXPECT_NEAR(v.spacing()[2], 2.5, 1e-9);  // from the positions, not Slice Thickness (1.25)
   EXPECT_TRUE(v.slice_direction().isApprox(fx.normal(), 1e-9));
   // read_volume and the file reader agree.
-  EXPECT_EQ(io::read_volume(bytes_of(bytes), std::nullopt).labels, v.labels);
+  EXPECT_EQ(volume::read_volume(bytes_of(bytes), std::nullopt).labels, v.labels);
 }
 
 TEST(DicomSeg, MarchingCubesLandsAtTheBallInWorldSpace) {
@@ -96,8 +96,8 @@ TEST(DicomSeg, MarchingCubesLandsAtTheBallInWorldSpace) {
   const Vec3 centre = grid_centre(fx, slices) + Vec3(0.3, -0.2, 0.1);
   const double r = 12.0;
   fx.add_segment(1, 0, slices - 1, ball(fx, centre, r));
-  const MaskVolume v = io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
-  const Mesh mesh = marching_cubes(v);
+  const MaskVolume v = volume::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
+  const Mesh mesh = volume::marching_cubes(v);
   EXPECT_EQ(mesh.frame, WorldFrame::LPS);
   const double voxel_volume = 0.7 * 0.9 * 2.5;
   std::size_t voxels = 0;
@@ -119,11 +119,11 @@ TEST(DicomSeg, FractionalIsThresholdedAtHalfTheMaximum) {
     const double d = (fx.world(i, j, k) - centre).norm();
     return d <= 6 ? 200 : d <= 8 ? 100 : d <= 10 ? 99 : 0;
   });
-  const MaskVolume v = io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
+  const MaskVolume v = volume::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
   ASSERT_EQ(v.dims[2], 7);  // the halo reaches the first and last slices: all planes present
   // Deflate is a stream encoding: read; RLE compresses the Pixel Data itself: refused by name.
   fx.transfer = EXS_DeflatedLittleEndianExplicit;
-  EXPECT_EQ(io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt).labels, v.labels);
+  EXPECT_EQ(volume::read_volume(bytes_of(test::write_seg(fx)), std::nullopt).labels, v.labels);
   fx.transfer = EXS_RLELossless;
   std::string message;
   EXPECT_EQ(kind_of(test::write_seg(fx), {}, &message), ErrorKind::UnsupportedFormat);
@@ -142,7 +142,7 @@ TEST(DicomSeg, OverlappingSegmentsStaySeparateSurfaces) {
   fx.add_segment(1, 0, slices - 1, ball(fx, centre, 13.0));  // "head"
   fx.add_segment(2, 0, slices - 1, ball(fx, centre, 7.0));   // "brain", inside the head
   fx.add_segment(3, 0, slices - 1, ball(fx, centre + 22.0 * fx.row(), 5.0));  // beside: no overlap
-  const io::LabelLayers layers = io::read_volume_layers(bytes_of(test::write_seg(fx)), std::nullopt);
+  const volume::LabelLayers layers = volume::read_volume_layers(bytes_of(test::write_seg(fx)), std::nullopt);
   ASSERT_EQ(layers.layers.size(), 2u);
   EXPECT_EQ(layers.present_labels(), (std::vector<std::int32_t>{1, 2, 3}));
   EXPECT_EQ(&layers.layer_of(1), &layers.layers[0]);
@@ -158,21 +158,21 @@ TEST(DicomSeg, OverlappingSegmentsStaySeparateSurfaces) {
   std::vector<Mesh> parts;
   const std::vector<std::int32_t> labels = layers.present_labels();
   for (const std::int32_t l : labels) {
-    MarchingCubesParams p;
+    volume::MarchingCubesParams p;
     p.label = l;
-    parts.push_back(marching_cubes(layers.layer_of(l), p));
+    parts.push_back(volume::marching_cubes(layers.layer_of(l), p));
   }
   const double head = 4.0 / 3.0 * std::numbers::pi * 13 * 13 * 13, brain = 4.0 / 3.0 * std::numbers::pi * 7 * 7 * 7;
   EXPECT_NEAR(signed_volume(parts[0]), head, 0.08 * head);    // the whole head, brain not cut out
   EXPECT_NEAR(signed_volume(parts[1]), brain, 0.12 * brain);
   std::vector<std::int32_t> vertex_labels;
-  const Mesh merged = merge_label_surfaces(parts, labels, vertex_labels);
+  const Mesh merged = volume::merge_label_surfaces(parts, labels, vertex_labels);
   ASSERT_EQ(vertex_labels.size(), merged.num_vertices());
   EXPECT_EQ(merged.num_faces(), parts[0].num_faces() + parts[1].num_faces() + parts[2].num_faces());
   EXPECT_EQ(std::count(vertex_labels.begin(), vertex_labels.end(), 2), static_cast<long>(parts[1].num_vertices()));
   EXPECT_NEAR(signed_volume(merged), signed_volume(parts[0]) + signed_volume(parts[1]) + signed_volume(parts[2]), 1e-6);
   // One label map cannot hold them.
-  EXPECT_THROW(io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt), Error);
+  EXPECT_THROW(volume::read_volume(bytes_of(test::write_seg(fx)), std::nullopt), Error);
 }
 
 TEST(DicomSeg, ByteAlignedFramesMatchDcmtksOwnPacking) {
@@ -183,9 +183,9 @@ TEST(DicomSeg, ByteAlignedFramesMatchDcmtksOwnPacking) {
   fx.spacing_between_slices = 2.5;
   const Vec3 centre = grid_centre(fx, 5);
   fx.add_segment(1, 0, 4, ball(fx, centre, 9.0));
-  const MaskVolume ours = io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
+  const MaskVolume ours = volume::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
   fx.dcmtk_packing = true;
-  const MaskVolume dcmtk = io::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
+  const MaskVolume dcmtk = volume::read_volume(bytes_of(test::write_seg(fx)), std::nullopt);
   EXPECT_EQ(dcmtk.labels, ours.labels);
   EXPECT_GT(std::count(ours.labels.begin(), ours.labels.end(), 1), 500);
 }
@@ -217,7 +217,7 @@ TEST(DicomSeg, MalformedInputsAreRefusedWithTheirKind) {
 
   SegFixture per_frame = fx;  // the same orientation given per frame is one stack
   per_frame.frames[1].orientation = fx.orientation;
-  EXPECT_NO_THROW(io::read_volume_layers(bytes_of(test::write_seg(per_frame)), std::nullopt));
+  EXPECT_NO_THROW(volume::read_volume_layers(bytes_of(test::write_seg(per_frame)), std::nullopt));
   // One frame off the stack's in-plane origin: another grid.
   std::string moved = test::write_seg(fx, [](DcmDataset& d) {
     DcmItem* item = nullptr;
@@ -264,7 +264,7 @@ TEST(DicomSeg, CorruptedBytesOnlyEverThrowErrors) {
       for (int n = 1 + int(rng() % 8); n > 0; --n) bad[132 + rng() % (good.size() - 132)] = char(rng());
     }
     try {
-      const io::LabelLayers layers = io::read_volume_layers(bytes_of(bad), std::nullopt);
+      const volume::LabelLayers layers = volume::read_volume_layers(bytes_of(bad), std::nullopt);
       EXPECT_FALSE(layers.layers.empty());
     } catch (const Error&) {
       ++refused;

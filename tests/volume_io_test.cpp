@@ -16,7 +16,7 @@ namespace {
 using medmesh::ErrorKind;
 using medmesh::MaskVolume;
 using medmesh::VoxelType;
-using medmesh::io::NiftiWriteOptions;
+using medmesh::volume::NiftiWriteOptions;
 
 std::vector<std::uint8_t> file_bytes(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -74,10 +74,10 @@ TEST(NiftiIo, RoundTripsEveryLabelTypeAsNiiAndNiiGz) {
       SCOPED_TRACE(std::string(medmesh::to_string(c.type)) + ext);
       const MaskVolume v = test_volume(c.max);
       const auto path = medmesh::test::temp_dir() / (std::string("rt_") + medmesh::to_string(c.type) + ext);
-      NiftiWriteOptions o;
+      medmesh::volume::NiftiWriteOptions o;
       o.type = c.type;
-      medmesh::io::write_nifti_file(v, path, o);
-      const MaskVolume r = medmesh::io::read_volume_file(path);
+      medmesh::volume::write_nifti_file(v, path, o);
+      const MaskVolume r = medmesh::volume::read_volume_file(path);
       EXPECT_EQ(r.dims, v.dims);
       EXPECT_EQ(r.labels, v.labels);
       EXPECT_EQ(r.source_type, c.type);
@@ -91,12 +91,12 @@ TEST(NiftiIo, WorldCoordinatesOfAVoxelCentreFollowSformThenQformThenPixdim) {
   const Eigen::Vector4d voxel(3, 2, 1, 1);
   const Eigen::Vector3d expected = (v.voxel_to_world * voxel).head<3>();
   for (int mode = 0; mode < 3; ++mode) {
-    NiftiWriteOptions o;
+    medmesh::volume::NiftiWriteOptions o;
     o.sform = mode == 0;
     o.qform = mode <= 1;
     const auto path = medmesh::test::temp_dir() / ("geom" + std::to_string(mode) + ".nii");
-    medmesh::io::write_nifti_file(v, path, o);
-    const MaskVolume r = medmesh::io::read_volume_file(path);
+    medmesh::volume::write_nifti_file(v, path, o);
+    const MaskVolume r = medmesh::volume::read_volume_file(path);
     const Eigen::Vector3d world = (r.voxel_to_world * voxel).head<3>();
     if (mode < 2) {
       EXPECT_LT((world - expected).norm(), 1e-3) << "mode " << mode;  // sform, or qform (rotation + offset)
@@ -110,10 +110,10 @@ TEST(NiftiIo, WorldCoordinatesOfAVoxelCentreFollowSformThenQformThenPixdim) {
 
 TEST(NiftiIo, ReadsNifti2AndScaledFloatLabels) {
   const MaskVolume v = test_volume(9);
-  NiftiWriteOptions o;
+  medmesh::volume::NiftiWriteOptions o;
   o.version = 2;
   const auto p2 = medmesh::test::temp_dir() / "v2.nii.gz";
-  medmesh::io::write_nifti_file(v, p2, o);
+  medmesh::volume::write_nifti_file(v, p2, o);
   std::vector<std::uint8_t> raw(540);
   gzFile gz = gzopen(p2.c_str(), "rb");
   ASSERT_EQ(gzread(gz, raw.data(), 540), 540);
@@ -121,25 +121,25 @@ TEST(NiftiIo, ReadsNifti2AndScaledFloatLabels) {
   std::int32_t sizeof_hdr;
   std::memcpy(&sizeof_hdr, raw.data(), 4);
   EXPECT_EQ(sizeof_hdr, 540);  // really NIfTI-2
-  const MaskVolume r2 = medmesh::io::read_volume_file(p2);
+  const MaskVolume r2 = medmesh::volume::read_volume_file(p2);
   EXPECT_EQ(r2.labels, v.labels);
   EXPECT_LT((r2.voxel_to_world - v.voxel_to_world).cwiseAbs().maxCoeff(), 1e-9);  // doubles in NIfTI-2
 
-  NiftiWriteOptions s;
+  medmesh::volume::NiftiWriteOptions s;
   s.type = VoxelType::Float32;
   s.scl_slope = 0.5;
   s.scl_inter = 1.0;
   const auto ps = medmesh::test::temp_dir() / "scaled.nii";
-  medmesh::io::write_nifti_file(v, ps, s);
-  EXPECT_EQ(medmesh::io::read_volume_file(ps).labels, v.labels);
+  medmesh::volume::write_nifti_file(v, ps, s);
+  EXPECT_EQ(medmesh::volume::read_volume_file(ps).labels, v.labels);
 }
 
 TEST(NiftiIo, LpsVolumeIsWrittenAsRas) {
   MaskVolume v = test_volume(1);
   v.frame = medmesh::WorldFrame::LPS;
   const auto path = medmesh::test::temp_dir() / "lps.nii";
-  medmesh::io::write_nifti_file(v, path);
-  const MaskVolume r = medmesh::io::read_volume_file(path);
+  medmesh::volume::write_nifti_file(v, path);
+  const MaskVolume r = medmesh::volume::read_volume_file(path);
   Eigen::Matrix4d ras = v.voxel_to_world;
   ras.row(0) *= -1;
   ras.row(1) *= -1;
@@ -149,43 +149,43 @@ TEST(NiftiIo, LpsVolumeIsWrittenAsRas) {
 TEST(NiftiIo, RefusesLyingTruncatedOversizedAndGarbageInput) {
   const MaskVolume v = test_volume(1);
   const auto path = medmesh::test::temp_dir() / "base.nii";
-  medmesh::io::write_nifti_file(v, path);
+  medmesh::volume::write_nifti_file(v, path);
   const std::vector<std::uint8_t> good = file_bytes(path);
-  using medmesh::io::read_volume;
-  using medmesh::io::VolumeFormat;
-  EXPECT_NO_THROW(read_volume(good, VolumeFormat::Nifti));
+  using medmesh::volume::read_volume;
+  using medmesh::volume::VolumeFormat;
+  EXPECT_NO_THROW(medmesh::volume::read_volume(good, medmesh::volume::VolumeFormat::Nifti));
 
   // dim[1..3] (int16 at byte 42) = 10000 each: 10^12 voxels, refused from the header.
   std::vector<std::uint8_t> huge = good;
   const std::int16_t d = 10000;
   for (int a = 1; a <= 3; ++a) std::memcpy(huge.data() + 40 + 2 * a, &d, 2);
-  EXPECT_EQ(kind_of([&] { read_volume(huge, VolumeFormat::Nifti); }), ErrorKind::TooLarge);
-  EXPECT_EQ(kind_of([&] { read_volume(gzip(huge), VolumeFormat::NiftiGz); }), ErrorKind::TooLarge);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(huge, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::TooLarge);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gzip(huge), medmesh::volume::VolumeFormat::NiftiGz); }), ErrorKind::TooLarge);
 
   // A 4-D image with two volumes.
   std::vector<std::uint8_t> four = good;
   const std::int16_t four_d[2] = {4, 2};
   std::memcpy(four.data() + 40, &four_d[0], 2);
   std::memcpy(four.data() + 48, &four_d[1], 2);
-  EXPECT_EQ(kind_of([&] { read_volume(four, VolumeFormat::Nifti); }), ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(four, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::UnsupportedFormat);
 
   const std::vector<std::uint8_t> truncated(good.begin(), good.end() - 10);
-  EXPECT_EQ(kind_of([&] { read_volume(truncated, VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(truncated, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
   std::vector<std::uint8_t> gz_cut = gzip(good);
   gz_cut.resize(gz_cut.size() / 2);
-  EXPECT_EQ(kind_of([&] { read_volume(gz_cut, VolumeFormat::NiftiGz); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gz_cut, medmesh::volume::VolumeFormat::NiftiGz); }), ErrorKind::InvalidInput);
   const std::vector<std::uint8_t> header_only(good.begin(), good.begin() + 200);
-  EXPECT_EQ(kind_of([&] { read_volume(header_only, VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(header_only, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
 
   std::mt19937 rng(7);
   std::vector<std::uint8_t> garbage(4096);
   for (auto& b : garbage) b = static_cast<std::uint8_t>(rng());
-  EXPECT_NE(kind_of([&] { read_volume(garbage, VolumeFormat::Nifti); }), ErrorKind::Internal);
-  EXPECT_EQ(kind_of([&] { read_volume(garbage, std::nullopt); }), ErrorKind::UnsupportedFormat);
-  EXPECT_EQ(kind_of([&] { read_volume({}, VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+  EXPECT_NE(kind_of([&] { medmesh::volume::read_volume(garbage, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::Internal);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(garbage, std::nullopt); }), ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume({}, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
   medmesh::InputLimits tiny;
   tiny.max_input_bytes = 100;
-  EXPECT_EQ(kind_of([&] { read_volume(good, VolumeFormat::Nifti, tiny); }), ErrorKind::TooLarge);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(good, medmesh::volume::VolumeFormat::Nifti, tiny); }), ErrorKind::TooLarge);
 }
 
 TEST(NiftiIo, GzipBombIsRefusedBeforeInflating) {
@@ -196,21 +196,21 @@ TEST(NiftiIo, GzipBombIsRefusedBeforeInflating) {
   v.labels.assign(v.num_voxels(), 0);
   v.labels[0] = 1;
   const auto path = medmesh::test::temp_dir() / "bomb.nii.gz";
-  medmesh::io::write_nifti_file(v, path);
+  medmesh::volume::write_nifti_file(v, path);
   const std::vector<std::uint8_t> bomb = file_bytes(path);
   EXPECT_LT(bomb.size(), 200000u);
   medmesh::InputLimits limits;
   limits.max_decompressed_bytes = 1u << 20;
-  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(bomb, std::nullopt, limits); }), ErrorKind::TooLarge);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(bomb, std::nullopt, limits); }), ErrorKind::TooLarge);
 
   MaskVolume small = test_volume(1);
   const auto small_path = medmesh::test::temp_dir() / "small.nii";
-  medmesh::io::write_nifti_file(small, small_path);
+  medmesh::volume::write_nifti_file(small, small_path);
   std::vector<std::uint8_t> padded = file_bytes(small_path);
-  EXPECT_EQ(medmesh::io::read_volume(gzip(padded), std::nullopt, limits).labels, small.labels);
+  EXPECT_EQ(medmesh::volume::read_volume(gzip(padded), std::nullopt, limits).labels, small.labels);
   padded.resize(padded.size() + (64u << 20), 0);  // 64 MiB of trailing zeros after the data
   // Refused at the first inflated byte past the image (finding: junk after any input was accepted).
-  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(gzip(padded), std::nullopt, limits); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gzip(padded), std::nullopt, limits); }), ErrorKind::InvalidInput);
 }
 
 std::vector<std::uint8_t> nrrd_bytes(const std::string& header, std::span<const std::uint8_t> data) {
@@ -229,7 +229,7 @@ TEST(NrrdIo, RawAndGzipWithSpaceDirectionsInLps) {
   for (const bool gz : {false, true}) {
     const auto bytes = gz ? nrrd_bytes("NRRD0004\n" + fields + "encoding: gzip\n\n", gzip(data))
                           : nrrd_bytes("NRRD0004\n" + fields + "encoding: raw\n\n", data);
-    const MaskVolume v = medmesh::io::read_volume(bytes, medmesh::io::VolumeFormat::Nrrd);
+    const MaskVolume v = medmesh::volume::read_volume(bytes, medmesh::volume::VolumeFormat::Nrrd);
     EXPECT_EQ(v.frame, medmesh::WorldFrame::LPS);
     EXPECT_EQ(v.dims, (std::array<std::int64_t, 3>{4, 3, 2}));
     EXPECT_EQ(v.labels, std::vector<std::int32_t>(data.begin(), data.end()));
@@ -242,7 +242,7 @@ TEST(NrrdIo, RawAndGzipWithSpaceDirectionsInLps) {
                           "space directions: (1,0,0) (0,1,0) (0,0,1)\nendian: little\nencoding: raw\n"
                           "space origin: (1,2,3)\n\n";
   const std::int16_t sdata[4] = {0, 5, 0, 5};
-  const MaskVolume r = medmesh::io::read_volume(
+  const MaskVolume r = medmesh::volume::read_volume(
       nrrd_bytes(ras, {reinterpret_cast<const std::uint8_t*>(sdata), sizeof sdata}), std::nullopt);
   EXPECT_EQ(r.source_type, VoxelType::Int16);
   EXPECT_EQ(r.labels, (std::vector<std::int32_t>{0, 5, 0, 5}));
@@ -261,8 +261,8 @@ TEST(NrrdIo, RasSphereMeshesAtItsLpsPlace) {
   const std::string header = "NRRD0004\ntype: uint8\ndimension: 3\nspace: right-anterior-superior\nsizes: 20 20 10\n"
                              "space directions: (1,0,0) (0,1,0) (0,0,2)\nkinds: domain domain domain\n"
                              "encoding: gzip\nspace origin: (0,10,20)\n\n";
-  const MaskVolume v = medmesh::io::read_volume(nrrd_bytes(header, gzip(data)), std::nullopt);
-  const medmesh::Mesh m = medmesh::marching_cubes(v);
+  const MaskVolume v = medmesh::volume::read_volume(nrrd_bytes(header, gzip(data)), std::nullopt);
+  const medmesh::Mesh m = medmesh::volume::marching_cubes(v);
   EXPECT_EQ(m.frame, medmesh::WorldFrame::LPS);
   EXPECT_GT(medmesh::signed_volume(m), 0);  // RAS->LPS keeps the orientation
   const Eigen::Vector3d centre = m.vertices.colwise().mean().transpose();
@@ -276,18 +276,18 @@ TEST(NrrdIo, SegNrrdLayersAreMergedOrRefusedWhenOverlapping) {
       "space directions: none (1,0,0) (0,1,0) (0,0,1)\nkinds: list domain domain domain\nencoding: raw\n"
       "space origin: (0,0,0)\nSegment0_ID:=a\nSegment0_Layer:=0\nSegment0_LabelValue:=1\n\n";
   const std::uint8_t distinct[8] = {1, 0, 0, 1, 0, 0, 1, 0};  // layer 0 label 1, layer 1 label 1
-  const MaskVolume v = medmesh::io::read_volume(nrrd_bytes(header, distinct), std::nullopt);
+  const MaskVolume v = medmesh::volume::read_volume(nrrd_bytes(header, distinct), std::nullopt);
   EXPECT_EQ(v.dims, (std::array<std::int64_t, 3>{2, 2, 1}));
   EXPECT_EQ(v.labels, (std::vector<std::int32_t>{1, 2, 0, 1}));  // layer 1 shifted above layer 0
   const std::uint8_t overlap[8] = {1, 1, 0, 0, 0, 0, 0, 0};
-  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(nrrd_bytes(header, overlap), std::nullopt); }),
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(nrrd_bytes(header, overlap), std::nullopt); }),
             ErrorKind::Unusable);
 }
 
 TEST(NrrdIo, RefusesLyingTruncatedDetachedAndUnknownSpaces) {
   const auto read = [](const std::string& header, std::size_t data_bytes) {
     const std::vector<std::uint8_t> data(data_bytes, 1);
-    return medmesh::io::read_volume(nrrd_bytes(header, data), medmesh::io::VolumeFormat::Nrrd);
+    return medmesh::volume::read_volume(nrrd_bytes(header, data), medmesh::volume::VolumeFormat::Nrrd);
   };
   const std::string base = "NRRD0004\ntype: unsigned char\ndimension: 3\nspace: left-posterior-superior\n"
                            "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\n";
@@ -304,7 +304,7 @@ TEST(NrrdIo, RefusesLyingTruncatedDetachedAndUnknownSpaces) {
   const std::string gz = base + "sizes: 4 4 4\n\n";
   std::vector<std::uint8_t> bad(gz.begin(), gz.end());
   bad[bad.size() - 20] = 'Z';  // corrupt the header keys
-  EXPECT_NE(kind_of([&] { medmesh::io::read_volume(bad, std::nullopt); }), ErrorKind::Internal);
+  EXPECT_NE(kind_of([&] { medmesh::volume::read_volume(bad, std::nullopt); }), ErrorKind::Internal);
 }
 
 }  // namespace
@@ -330,7 +330,7 @@ TEST(VolumeHardening, NrrdAsciiEncodingIsRefusedBeforeTeemScansIt) {
     SCOPED_TRACE(encoding);
     const std::string header = "NRRD0004\n" + kNrrdFields + "encoding: " + encoding + "\n\n";
     const std::vector<std::uint8_t> data(token.begin(), token.end());
-    EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(nrrd_bytes(header, data), std::nullopt); }),
+    EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(nrrd_bytes(header, data), std::nullopt); }),
               ErrorKind::UnsupportedFormat);
   }
 }
@@ -340,12 +340,12 @@ TEST(VolumeHardening, NrrdDataFileIsRefusedWhateverTheLineEnds) {
   for (const std::string eol : {"\n", "\r\n", "\r"}) {
     SCOPED_TRACE(eol == "\r" ? "CR" : eol == "\n" ? "LF" : "CRLF");
     const std::string good = with_line_ends("NRRD0004\n" + kNrrdFields + "encoding: raw\n\n", eol);
-    EXPECT_EQ(medmesh::io::read_volume(nrrd_bytes(good, voxels), std::nullopt).labels.size(), 64u);
+    EXPECT_EQ(medmesh::volume::read_volume(nrrd_bytes(good, voxels), std::nullopt).labels.size(), 64u);
     for (const std::string field : {"data file: /etc/passwd", "datafile: /etc/passwd", "DATA  FILE : /etc/hostname",
                                     "byte skip: 12", "line skip: 1"}) {
       SCOPED_TRACE(field);
       const std::string header = with_line_ends("NRRD0004\n" + kNrrdFields + field + "\nencoding: raw\n\n", eol);
-      EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(nrrd_bytes(header, {}), std::nullopt); }),
+      EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(nrrd_bytes(header, {}), std::nullopt); }),
                 ErrorKind::UnsupportedFormat);
     }
   }
@@ -356,7 +356,7 @@ TEST(VolumeHardening, CorruptGzipAndTrailingBytesAreRefused) {
   for (std::size_t n = 0; n < voxels.size(); ++n) voxels[n] = static_cast<std::uint8_t>(n % 2);
   const std::string header = "NRRD0004\n" + kNrrdFields + "encoding: gzip\n\n";
   const std::vector<std::uint8_t> z = gzip(voxels);
-  EXPECT_EQ(medmesh::io::read_volume(nrrd_bytes(header, z), std::nullopt).labels,
+  EXPECT_EQ(medmesh::volume::read_volume(nrrd_bytes(header, z), std::nullopt).labels,
             std::vector<std::int32_t>(voxels.begin(), voxels.end()));
   std::vector<std::uint8_t> crc = z;
   crc[crc.size() - 6] ^= 0x01;  // inside the CRC-32 of the gzip trailer
@@ -366,32 +366,32 @@ TEST(VolumeHardening, CorruptGzipAndTrailingBytesAreRefused) {
   std::vector<std::uint8_t> junk = z;
   junk.push_back('x');
   for (const std::vector<std::uint8_t>* bad : {&crc, &flipped, &dropped, &junk})
-    EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(nrrd_bytes(header, *bad), std::nullopt); }),
+    EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(nrrd_bytes(header, *bad), std::nullopt); }),
               ErrorKind::InvalidInput);
   std::vector<std::uint8_t> raw_junk = voxels;
   raw_junk.push_back(0);
   EXPECT_EQ(kind_of([&] {
-              medmesh::io::read_volume(nrrd_bytes("NRRD0004\n" + kNrrdFields + "encoding: raw\n\n", raw_junk),
+              medmesh::volume::read_volume(nrrd_bytes("NRRD0004\n" + kNrrdFields + "encoding: raw\n\n", raw_junk),
                                        std::nullopt);
             }),
             ErrorKind::InvalidInput);
 
   const MaskVolume v = test_volume(1);
   const auto path = medmesh::test::temp_dir() / "junk.nii";
-  medmesh::io::write_nifti_file(v, path);
+  medmesh::volume::write_nifti_file(v, path);
   std::vector<std::uint8_t> nii = file_bytes(path);
   nii.push_back(7);
-  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(nii, std::nullopt); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(nii, std::nullopt); }), ErrorKind::InvalidInput);
   nii.pop_back();
   std::vector<std::uint8_t> niigz = gzip(nii);
   niigz[niigz.size() - 6] ^= 0x01;
-  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(niigz, std::nullopt); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(niigz, std::nullopt); }), ErrorKind::InvalidInput);
 }
 
 TEST(VolumeHardening, NiftiMagicMustBeASingleFileImage) {
   const MaskVolume v = test_volume(1);
   const auto path = medmesh::test::temp_dir() / "magic.nii";
-  medmesh::io::write_nifti_file(v, path);
+  medmesh::volume::write_nifti_file(v, path);
   const std::vector<std::uint8_t> good = file_bytes(path);
   for (const char* magic : {"XXXX", "ni1", "n+1"}) {
     std::vector<std::uint8_t> bytes = good;
@@ -399,7 +399,7 @@ TEST(VolumeHardening, NiftiMagicMustBeASingleFileImage) {
     const ErrorKind want = std::string(magic) == "n+1" ? ErrorKind::Internal  // no error: it reads
                            : std::string(magic) == "ni1" ? ErrorKind::UnsupportedFormat
                                                          : ErrorKind::InvalidInput;
-    EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(bytes, medmesh::io::VolumeFormat::Nifti); }), want) << magic;
+    EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(bytes, medmesh::volume::VolumeFormat::Nifti); }), want) << magic;
   }
 }
 
@@ -408,7 +408,7 @@ TEST(VolumeHardening, NiftiIsDecodedWithoutTemporaryFiles) {
   // left behind. With TMPDIR pointing nowhere, reading must still work.
   const MaskVolume v = test_volume(3);
   const auto path = medmesh::test::temp_dir() / "notmp.nii.gz";
-  medmesh::io::write_nifti_file(v, path);
+  medmesh::volume::write_nifti_file(v, path);
   const std::vector<std::uint8_t> bytes = file_bytes(path);
   const char* old = std::getenv("TMPDIR");
   const std::string saved = old ? old : "";
@@ -416,7 +416,7 @@ TEST(VolumeHardening, NiftiIsDecodedWithoutTemporaryFiles) {
   for (const bool sandboxed : {false, true}) {
     medmesh::DecodeOptions options;
     options.sandboxed = sandboxed;
-    EXPECT_EQ(medmesh::io::read_volume(bytes, std::nullopt, {}, options).labels, v.labels) << sandboxed;
+    EXPECT_EQ(medmesh::volume::read_volume(bytes, std::nullopt, {}, options).labels, v.labels) << sandboxed;
   }
   if (old) setenv("TMPDIR", saved.c_str(), 1);
   else unsetenv("TMPDIR");
@@ -450,10 +450,10 @@ std::vector<std::uint8_t> big_endian_nifti1(std::vector<std::uint8_t> le) {
 TEST(VolumeHardening, BigEndianNiftiReadsLikeLittleEndian) {
   const MaskVolume v = test_volume(300);  // int16 labels
   const auto path = medmesh::test::temp_dir() / "le.nii";
-  medmesh::io::write_nifti_file(v, path);
+  medmesh::volume::write_nifti_file(v, path);
   const std::vector<std::uint8_t> le = file_bytes(path);
-  const MaskVolume a = medmesh::io::read_volume(le, std::nullopt);
-  const MaskVolume b = medmesh::io::read_volume(big_endian_nifti1(le), std::nullopt);
+  const MaskVolume a = medmesh::volume::read_volume(le, std::nullopt);
+  const MaskVolume b = medmesh::volume::read_volume(big_endian_nifti1(le), std::nullopt);
   EXPECT_EQ(b.labels, v.labels);
   EXPECT_EQ(b.dims, v.dims);
   EXPECT_LT((b.voxel_to_world - a.voxel_to_world).cwiseAbs().maxCoeff(), 1e-9);
@@ -462,12 +462,12 @@ TEST(VolumeHardening, BigEndianNiftiReadsLikeLittleEndian) {
 TEST(VolumeHardening, SandboxedAndInProcessDecodesAgree) {
   const MaskVolume v = test_volume(5);
   const auto path = medmesh::test::temp_dir() / "agree.nii";
-  medmesh::io::write_nifti_file(v, path);
+  medmesh::volume::write_nifti_file(v, path);
   const std::vector<std::uint8_t> bytes = file_bytes(path);
   medmesh::DecodeOptions in_process;
   in_process.sandboxed = false;
-  const MaskVolume a = medmesh::io::read_volume(bytes, std::nullopt, {}, in_process);
-  const MaskVolume b = medmesh::io::read_volume(bytes, std::nullopt);
+  const MaskVolume a = medmesh::volume::read_volume(bytes, std::nullopt, {}, in_process);
+  const MaskVolume b = medmesh::volume::read_volume(bytes, std::nullopt);
   EXPECT_EQ(a.labels, b.labels);
   EXPECT_EQ(a.dims, b.dims);
   EXPECT_EQ(a.voxel_to_world, b.voxel_to_world);
@@ -476,7 +476,7 @@ TEST(VolumeHardening, SandboxedAndInProcessDecodesAgree) {
   // A decoder error crosses the sandbox with its kind.
   std::vector<std::uint8_t> bad = bytes;
   std::memcpy(bad.data() + 344, "XXXX", 4);
-  EXPECT_EQ(kind_of([&] { medmesh::io::read_volume(bad, medmesh::io::VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(bad, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
 }
 
 }  // namespace

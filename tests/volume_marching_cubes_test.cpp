@@ -99,7 +99,7 @@ bool has_duplicate_faces(const Mesh& m) {
 // Closed (each undirected edge in two faces of opposite direction), no duplicate faces, a disc
 // around every vertex; the empty string when all hold.
 std::string closed_surface_failure(const MaskVolume& v) {
-  const Mesh m = medmesh::marching_cubes(v);
+  const Mesh m = medmesh::volume::marching_cubes(v);
   const TopologyReport r = check_topology(m);
   std::string why;
   if (!r.closed_oriented) why += " not closed/oriented;";
@@ -126,8 +126,8 @@ MaskVolume ellipsoid_mask(std::array<std::int64_t, 3> dims, const Eigen::Matrix4
   return v;
 }
 
-medmesh::MarchingCubesParams params_for(std::optional<std::int32_t> label, std::optional<Vec3> slice) {
-  medmesh::MarchingCubesParams p;
+medmesh::volume::MarchingCubesParams params_for(std::optional<std::int32_t> label, std::optional<Vec3> slice) {
+  medmesh::volume::MarchingCubesParams p;
   p.label = label;
   p.slice_direction = slice;
   return p;
@@ -144,7 +144,7 @@ TEST(MarchingCubes, SingleVoxelIsAClosedOctahedronAroundItsCentre) {
   MaskVolume v;
   v.dims = {1, 1, 1};
   v.labels = {1};
-  const Mesh m = medmesh::marching_cubes(v);
+  const Mesh m = medmesh::volume::marching_cubes(v);
   EXPECT_EQ(m.num_vertices(), 6u);
   EXPECT_EQ(m.num_faces(), 8u);
   expect_closed_sphere_topology(m);
@@ -158,7 +158,7 @@ TEST(MarchingCubes, EveryCaseOfATwoByTwoBlockIsClosedAndOriented) {
     v.dims = {2, 2, 2};
     v.labels.resize(8);
     for (int c = 0; c < 8; ++c) v.labels[static_cast<std::size_t>(c)] = (cs >> c) & 1;
-    const Mesh m = medmesh::marching_cubes(v);
+    const Mesh m = medmesh::volume::marching_cubes(v);
     const TopologyReport r = check_topology(m);
     EXPECT_TRUE(r.closed_oriented) << "case " << cs;
     EXPECT_TRUE(r.manifold_vertices) << "case " << cs;
@@ -203,7 +203,7 @@ TEST(MarchingCubes, FrogHeartMaskGivesAClosedSurface) {
   if (!data) GTEST_SKIP() << "shared data directory not available";
   const auto path = *data / "real" / "frog_heart" / "hr_mask.nii.gz";
   if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not available";
-  const MaskVolume v = medmesh::io::read_volume_file(path);
+  const MaskVolume v = medmesh::volume::read_volume_file(path);
   EXPECT_EQ(closed_surface_failure(v), "");
 }
 
@@ -211,7 +211,7 @@ TEST(MarchingCubes, SphereOnAnisotropicGridHasAnalyticVolumeAndCentroid) {
   const Vec3 centre(3.0, -2.0, 10.0);
   const double r = 12.0;
   const Eigen::Matrix4d a = affine_from(Eigen::Vector3d(0.4, 0.5, 0.8).asDiagonal(), Vec3(-12, -16, -8));
-  const Mesh m = medmesh::marching_cubes(ellipsoid_mask({80, 72, 45}, a, centre, Vec3::Constant(r)));
+  const Mesh m = medmesh::volume::marching_cubes(ellipsoid_mask({80, 72, 45}, a, centre, Vec3::Constant(r)));
   expect_closed_sphere_topology(m);
   const double analytic = 4.0 / 3.0 * std::numbers::pi * r * r * r;
   EXPECT_NEAR(medmesh::signed_volume(m) / analytic, 1.0, 0.01);
@@ -236,7 +236,7 @@ TEST(MarchingCubes, EllipsoidOnFlippedAndObliqueGridsStaysOutward) {
   for (const Case& c : cases) {
     // Origin chosen so that the ellipsoid centre sits in the middle of a 72^3 grid.
     const Vec3 origin = centre - c.linear * Vec3::Constant(35.5);
-    const Mesh m = medmesh::marching_cubes(ellipsoid_mask({72, 72, 72}, affine_from(c.linear, origin), centre, axes));
+    const Mesh m = medmesh::volume::marching_cubes(ellipsoid_mask({72, 72, 72}, affine_from(c.linear, origin), centre, axes));
     SCOPED_TRACE(c.name);
     expect_closed_sphere_topology(m);
     EXPECT_NEAR(medmesh::signed_volume(m) / analytic, 1.0, 0.01);
@@ -257,7 +257,7 @@ TEST(MarchingCubes, SignedDistanceFieldGivesAnalyticArea) {
         const Eigen::Vector4d w = g.voxel_to_world * Eigen::Vector4d(double(i), double(j), double(k), 1);
         field[g.index(i, j, k)] = static_cast<float>(r - (w.head<3>() - centre).norm());
       }
-  const Mesh m = medmesh::marching_cubes_field(field, g, 0.0);
+  const Mesh m = medmesh::volume::marching_cubes_field(field, g, 0.0);
   expect_closed_sphere_topology(m);
   EXPECT_NEAR(medmesh::surface_area(m) / (4 * std::numbers::pi * r * r), 1.0, 0.01);
   EXPECT_NEAR(medmesh::signed_volume(m) / (4.0 / 3.0 * std::numbers::pi * r * r * r), 1.0, 0.01);
@@ -270,14 +270,14 @@ TEST(MarchingCubes, LabelSelectionAndBorderClosure) {
   v.voxel_to_world = affine_from(Eigen::Vector3d(1.0, 2.0, 3.0).asDiagonal(), Vec3::Zero());
   v.labels.assign(v.num_voxels(), 2);
   v.labels[v.index(5, 4, 3)] = 1;
-  const Mesh m = medmesh::marching_cubes(v, params_for(1, std::nullopt));
+  const Mesh m = medmesh::volume::marching_cubes(v, params_for(1, std::nullopt));
   expect_closed_sphere_topology(m);
   EXPECT_NEAR(medmesh::signed_volume(m), 6.0 / 6.0, 1e-9);  // octahedron of one 1x2x3 voxel
-  const Mesh all = medmesh::marching_cubes(v);
+  const Mesh all = medmesh::volume::marching_cubes(v);
   expect_closed_sphere_topology(all);
   ASSERT_TRUE(all.slice_direction);
   EXPECT_NEAR((*all.slice_direction - Vec3::UnitZ()).norm(), 0, 1e-12);
-  const Mesh given = medmesh::marching_cubes(v, params_for(std::nullopt, Vec3(2, 0, 0)));
+  const Mesh given = medmesh::volume::marching_cubes(v, params_for(std::nullopt, Vec3(2, 0, 0)));
   EXPECT_NEAR((*given.slice_direction - Vec3::UnitX()).norm(), 0, 1e-12);
 }
 
@@ -289,25 +289,25 @@ TEST(MarchingCubes, EmptyMaskAndAbsentLabelAreUnusable) {
     try { f(); } catch (const medmesh::Error& e) { return e.kind(); }
     return medmesh::ErrorKind::Internal;
   };
-  EXPECT_EQ(kind_of([&] { medmesh::marching_cubes(v); }), medmesh::ErrorKind::Unusable);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes(v); }), medmesh::ErrorKind::Unusable);
   v.labels[5] = 3;
-  EXPECT_EQ(kind_of([&] { medmesh::marching_cubes(v, params_for(4, std::nullopt)); }), medmesh::ErrorKind::Unusable);
-  EXPECT_EQ(kind_of([&] { medmesh::marching_cubes_field(std::vector<float>(64, -1.f), v, 0.0); }),
+  EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes(v, params_for(4, std::nullopt)); }), medmesh::ErrorKind::Unusable);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes_field(std::vector<float>(64, -1.f), v, 0.0); }),
             medmesh::ErrorKind::Unusable);
   v.labels.pop_back();
-  EXPECT_EQ(kind_of([&] { medmesh::marching_cubes(v); }), medmesh::ErrorKind::InvalidArgument);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes(v); }), medmesh::ErrorKind::InvalidArgument);
 }
 
 TEST(MarchingCubes, OutputIsDeterministic) {
   const Eigen::Matrix4d a = affine_from(Eigen::Vector3d(0.7, 0.7, 2.0).asDiagonal(), Vec3::Zero());
   const MaskVolume v = ellipsoid_mask({64, 64, 40}, a, Vec3(22, 20, 40), Vec3(15, 12, 30));
-  const Mesh m1 = medmesh::marching_cubes(v), m2 = medmesh::marching_cubes(v);
+  const Mesh m1 = medmesh::volume::marching_cubes(v), m2 = medmesh::volume::marching_cubes(v);
   EXPECT_EQ(m1.vertices, m2.vertices);
   EXPECT_EQ(m1.faces, m2.faces);
   // Independent of the thread count: slabs are fixed-size and merged in order.
   Mesh serial;
   tbb::task_arena one(1);
-  one.execute([&] { serial = medmesh::marching_cubes(v); });
+  one.execute([&] { serial = medmesh::volume::marching_cubes(v); });
   EXPECT_EQ(serial.vertices, m1.vertices);
   EXPECT_EQ(serial.faces, m1.faces);
 }

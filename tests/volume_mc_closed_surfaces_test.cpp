@@ -25,8 +25,8 @@ TEST(MarchingCubesClosedSurfaces, CoarseSheetPhantomMasksAreClosed) {
     std::transform(f.begin(), f.end(), hr.labels.begin(), [](float v) { return v < 0 ? 1 : 0; });
     for (const int axis : {0, 1, 2}) {
       SCOPED_TRACE(axis);
-      const medmesh::Mesh m = medmesh::marching_cubes(medmesh::synth::keep_every_kth_slice(hr, axis, 4));
-      const medmesh::CleaningReport r = medmesh::inspect_mesh(m);
+      const medmesh::Mesh m = medmesh::volume::marching_cubes(medmesh::synth::keep_every_kth_slice(hr, axis, 4));
+      const medmesh::topology::CleaningReport r = medmesh::topology::inspect_mesh(m);
       EXPECT_TRUE(r.closed);
       EXPECT_EQ(r.removed_duplicate_faces, 0u);
       EXPECT_EQ(r.non_manifold_edges, 0u);

@@ -22,7 +22,7 @@ TEST(DistanceTransform, MatchesBruteForceOnAnisotropicPixels) {
   std::mt19937 rng(3);
   std::vector<std::uint8_t> feature(nx * ny);
   for (auto& f : feature) f = rng() % 13 == 0;
-  const std::vector<double> d = medmesh::squared_distance_transform_2d(feature, nx, ny, sx, sy);
+  const std::vector<double> d = medmesh::volume::squared_distance_transform_2d(feature, nx, ny, sx, sy);
   double worst = 0;
   for (std::int64_t y = 0; y < ny; ++y)
     for (std::int64_t x = 0; x < nx; ++x) {
@@ -34,14 +34,14 @@ TEST(DistanceTransform, MatchesBruteForceOnAnisotropicPixels) {
     }
   EXPECT_LT(worst, 1e-9);
   const std::vector<std::uint8_t> none(nx * ny, 0);
-  EXPECT_TRUE(std::isinf(medmesh::squared_distance_transform_2d(none, nx, ny, sx, sy)[5]));
+  EXPECT_TRUE(std::isinf(medmesh::volume::squared_distance_transform_2d(none, nx, ny, sx, sy)[5]));
 }
 
 TEST(DistanceTransform, SignedDistanceIsPositiveInsideAndClamped) {
   std::vector<std::uint8_t> inside(9 * 9, 0);
   for (int y = 2; y <= 6; ++y)
     for (int x = 2; x <= 6; ++x) inside[x + 9 * y] = 1;
-  const std::vector<float> s = medmesh::signed_distance_2d(inside, 9, 9, 1.0, 1.0, 2.5);
+  const std::vector<float> s = medmesh::volume::signed_distance_2d(inside, 9, 9, 1.0, 1.0, 2.5);
   EXPECT_FLOAT_EQ(s[4 + 9 * 4], 2.5f);   // 3 px from the outside, clamped
   EXPECT_FLOAT_EQ(s[2 + 9 * 4], 1.0f);   // boundary pixel
   EXPECT_FLOAT_EQ(s[1 + 9 * 4], -1.0f);  // its outside neighbour: zero level halfway
@@ -74,8 +74,8 @@ TEST(ShapeInterpolation, CoarselySlicedSphereIsCloserThanPlainMarchingCubes) {
   const Vec3 centre(10.3, 14.1, 121.5);
   const double r = 11.0;
   const MaskVolume v = coarse_sphere(centre, r, Eigen::Vector3d(0.6, 0.6, 3.0), {56, 52, 14});
-  const Mesh plain = medmesh::marching_cubes(v);
-  const Mesh interp = medmesh::shape_interpolated_surface(v);
+  const Mesh plain = medmesh::volume::marching_cubes(v);
+  const Mesh interp = medmesh::volume::shape_interpolated_surface(v);
   const double e_plain = mean_sphere_distance(plain, centre, r);
   const double e_interp = mean_sphere_distance(interp, centre, r);
   EXPECT_LT(e_interp, 0.75 * e_plain) << "plain " << e_plain << " interpolated " << e_interp;
@@ -98,9 +98,9 @@ TEST(ShapeInterpolation, CoarselySlicedSphereIsCloserThanPlainMarchingCubes) {
 
 TEST(ShapeInterpolation, FineGridAndErrors) {
   const MaskVolume v = coarse_sphere(Vec3(10, 12, 115), 6.0, Eigen::Vector3d(0.5, 0.5, 2.0), {40, 40, 10});
-  medmesh::ShapeInterpolationParams p;
+  medmesh::volume::ShapeInterpolationParams p;
   p.target_spacing_mm = 0.25;
-  const medmesh::InterpolatedField f = medmesh::interpolate_slices(v, p);
+  const medmesh::volume::InterpolatedField f = medmesh::volume::interpolate_slices(v, p);
   // 8 fine steps per 2 mm slab, every 8th fine plane a kept slice, on the coarse pixel centres (the
   // fine grid is cropped to the sphere plus margins: its first sample is some whole coarse voxel).
   EXPECT_EQ((f.geometry.dims[2] - 1) % 8, 0);
@@ -122,12 +122,12 @@ TEST(ShapeInterpolation, FineGridAndErrors) {
         for (std::int64_t i = 0; i < v.dims[0]; ++i) out.labels[out.index(i + pad, j + pad, k)] = v.at(i, j, k);
     return out;
   };
-  const Mesh narrow = medmesh::shape_interpolated_surface(v, p), wide = medmesh::shape_interpolated_surface(padded(40), p);
+  const Mesh narrow = medmesh::volume::shape_interpolated_surface(v, p), wide = medmesh::volume::shape_interpolated_surface(padded(40), p);
   EXPECT_EQ(narrow.num_faces(), wide.num_faces());
   EXPECT_NEAR(signed_volume(narrow), signed_volume(wide), 1e-9 * signed_volume(narrow));
 
   // The surface computed row by row is the stored field's, vertex for vertex.
-  const Mesh stored = medmesh::marching_cubes_field(f.field, f.geometry, 0.0);
+  const Mesh stored = medmesh::volume::marching_cubes_field(f.field, f.geometry, 0.0);
   ASSERT_EQ(stored.num_vertices(), narrow.num_vertices());
   EXPECT_EQ(stored.faces, narrow.faces);
   EXPECT_EQ(stored.vertices, narrow.vertices);
@@ -136,12 +136,12 @@ TEST(ShapeInterpolation, FineGridAndErrors) {
     try { fn(); } catch (const medmesh::Error& e) { return e.kind(); }
     return medmesh::ErrorKind::Internal;
   };
-  medmesh::ShapeInterpolationParams absent;
+  medmesh::volume::ShapeInterpolationParams absent;
   absent.label = 9;
-  EXPECT_EQ(kind([&] { medmesh::shape_interpolated_surface(v, absent); }), medmesh::ErrorKind::Unusable);
-  medmesh::ShapeInterpolationParams tiny;
+  EXPECT_EQ(kind([&] { medmesh::volume::shape_interpolated_surface(v, absent); }), medmesh::ErrorKind::Unusable);
+  medmesh::volume::ShapeInterpolationParams tiny;
   tiny.max_field_voxels = 1000;
-  EXPECT_EQ(kind([&] { medmesh::shape_interpolated_surface(v, tiny); }), medmesh::ErrorKind::TooLarge);
+  EXPECT_EQ(kind([&] { medmesh::volume::shape_interpolated_surface(v, tiny); }), medmesh::ErrorKind::TooLarge);
 }
 
 }  // namespace

@@ -137,13 +137,13 @@ Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, c
   }
   Mesh mesh;
   if (model.settings.mask_start == MaskStart::ShapeInterpolation) {
-    ShapeInterpolationParams interpolation;
+    volume::ShapeInterpolationParams interpolation;
     interpolation.label = surface.label;
-    mesh = shape_interpolated_surface(volume, interpolation);
+    mesh = volume::shape_interpolated_surface(volume, interpolation);
   } else {
-    MarchingCubesParams mc;
+    volume::MarchingCubesParams mc;
     mc.label = surface.label;
-    mesh = marching_cubes(volume, mc);
+    mesh = volume::marching_cubes(volume, mc);
   }
   if (params.slice_direction) mesh.slice_direction = params.slice_direction->normalized();
   const double surface_seconds = seconds_since(start);

@@ -11,7 +11,7 @@
 #include "medmesh/cascade/cascade_model.hpp"
 #include "medmesh/mesh.hpp"
 #include "medmesh/progress.hpp"
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::cascade {
 

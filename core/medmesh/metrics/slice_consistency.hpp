@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "medmesh/metrics/triangle_index.hpp"
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::metrics {
 

@@ -31,7 +31,7 @@ Surfaces optimize_mesh_input(Mesh mesh, const OptimizeJob& job, const InputLimit
   if (job.labels.label || job.labels.all_labels)
     throw Error(ErrorKind::InvalidArgument, "labels apply to mask inputs only");
   progress.report("clean", 0.0);
-  clean_mesh(mesh);
+  topology::clean_mesh(mesh);
   if (mesh.empty()) throw Error(ErrorKind::Unusable, "no faces left after cleaning the mesh");
   Surfaces out;
   if (job.params.mask_pipeline == cascade::MaskPipeline::SliceAware) {
@@ -55,15 +55,15 @@ Surfaces optimize_mesh_input(Mesh mesh, const OptimizeJob& job, const InputLimit
   return out;
 }
 
-Surfaces optimize_mask_input(const io::LabelLayers& layers, const OptimizeJob& job, const InputLimits& limits,
+Surfaces optimize_mask_input(const volume::LabelLayers& layers, const OptimizeJob& job, const InputLimits& limits,
                              const Progress& progress) {
   if (layers.layers.front().num_voxels() * layers.layers.size() > limits.max_voxels)
     throw Error(ErrorKind::TooLarge, "mask volume over the voxel limit of " + std::to_string(limits.max_voxels));
   Surfaces out;
-  for (const auto& label : surface_labels(layers, job.labels.label, job.labels.all_labels)) {
+  for (const auto& label : volume::surface_labels(layers, job.labels.label, job.labels.all_labels)) {
     SurfaceSummary summary;
     summary.label = label.value_or(0);
-    Mesh mesh = cascade::optimize_mask(surface_layer(layers, label), {.label = label}, *job.model, job.params,
+    Mesh mesh = cascade::optimize_mask(volume::surface_layer(layers, label), {.label = label}, *job.model, job.params,
                                        &summary.report, progress);
     check_face_limit(mesh, limits);
     out.meshes.push_back(std::move(mesh));
@@ -80,12 +80,12 @@ DecimationSummary decimate_surfaces(std::vector<Mesh>& meshes, const DecimateTar
   summary.max_error_mm = target.max_error_mm;
   for (Mesh& m : meshes) {
     const double faces = static_cast<double>(m.num_faces());
-    DecimateParams p;
+    topology::DecimateParams p;
     p.max_error_mm = target.max_error_mm;
     p.target_faces = static_cast<std::size_t>(std::llround(
         target.fraction ? *target.fraction * faces : faces / static_cast<double>(total) * double(target.faces.value_or(total))));
     p.target_faces = std::clamp<std::size_t>(p.target_faces, 4, m.num_faces());
-    const DecimateReport r = decimate_mesh(m, p, progress);
+    const topology::DecimateReport r = topology::decimate_mesh(m, p, progress);
     summary.faces_before += r.faces_before;
     summary.faces_after += r.faces_after;
     summary.reached_target = summary.reached_target && r.reached_target;
@@ -100,15 +100,15 @@ OptimizeOutcome optimize_input(OptimizeInput input, const OptimizeJob& job, cons
   if (!job.model) throw Error(ErrorKind::InvalidArgument, "no model given");
   Surfaces surfaces = std::holds_alternative<Mesh>(input)
                           ? optimize_mesh_input(std::move(std::get<Mesh>(input)), job, limits, progress)
-                          : optimize_mask_input(std::get<io::LabelLayers>(input), job, limits, progress);
+                          : optimize_mask_input(std::get<volume::LabelLayers>(input), job, limits, progress);
   OptimizeOutcome out;
   OptimizeSummary& s = out.summary;
   s.model_name = job.model_name.empty() ? job.model->name : job.model_name;
   s.model_checksum = job.model->checksum;
   s.pipeline = surfaces.summaries.front().report.pipeline;
   s.mesh_grid = std::move(surfaces.mesh_grid);
-  s.labels_chosen = std::holds_alternative<io::LabelLayers>(input) &&
-                    (job.labels.label || job.labels.all_labels || std::get<io::LabelLayers>(input).per_segment);
+  s.labels_chosen = std::holds_alternative<volume::LabelLayers>(input) &&
+                    (job.labels.label || job.labels.all_labels || std::get<volume::LabelLayers>(input).per_segment);
   double surface_s = 0, detect_s = 0, cascade_s = 0;
   for (const SurfaceSummary& surface : surfaces.summaries) {
     s.volume_before += surface.report.volume_before;
@@ -139,7 +139,7 @@ OptimizeOutcome optimize_input(OptimizeInput input, const OptimizeJob& job, cons
   if (split) {
     std::vector<std::int32_t> labels;
     for (const SurfaceSummary& surface : surfaces.summaries) labels.push_back(surface.label);
-    out.mesh = merge_label_surfaces(surfaces.meshes, labels, out.vertex_labels);
+    out.mesh = volume::merge_label_surfaces(surfaces.meshes, labels, out.vertex_labels);
   } else {
     out.mesh = std::move(surfaces.meshes.front());
   }

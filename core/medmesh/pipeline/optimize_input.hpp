@@ -22,7 +22,7 @@
 
 namespace medmesh::pipeline {
 
-using OptimizeInput = std::variant<Mesh, io::LabelLayers>;
+using OptimizeInput = std::variant<Mesh, volume::LabelLayers>;
 
 // Which surfaces a mask yields: one label; every label (one surface each, labelled per vertex);
 // by default a segmentation's segments one by one and a label map's non-zero voxels as one.

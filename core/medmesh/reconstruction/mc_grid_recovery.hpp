@@ -12,7 +12,7 @@
 #include <string>
 
 #include "medmesh/mesh.hpp"
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::reconstruction {
 

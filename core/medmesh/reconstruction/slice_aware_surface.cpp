@@ -27,9 +27,9 @@ filters::DisplacementBox slice_aligned_box(const MaskVolume& volume, double in_p
 Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& params, const Progress& progress) {
   progress.report("slice-aware: interpolation", 0.0);
   const double in_plane = in_plane_spacing(volume);
-  ShapeInterpolationParams interpolation = params.interpolation;
+  volume::ShapeInterpolationParams interpolation = params.interpolation;
   if (!interpolation.target_spacing_mm) interpolation.target_spacing_mm = params.axial_step_pixels * in_plane;
-  Mesh mesh = shape_interpolated_surface(volume, interpolation);
+  Mesh mesh = volume::shape_interpolated_surface(volume, interpolation);
   if (!params.smooth) return mesh;
   progress.report("slice-aware: smoothing", 0.4);
   const Positions interpolated = mesh.vertices;
@@ -38,7 +38,7 @@ Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& param
   if (params.consistency_clamp) {
     filters::clamp_displacement(mesh, interpolated,
                                 slice_aligned_box(volume, params.clamp_in_plane_pixels * in_plane,
-                                                  0.5 * fine_slice_step(volume, interpolation)));
+                                                  0.5 * volume::fine_slice_step(volume, interpolation)));
   }
   progress.report("slice-aware: done", 1.0);
   return mesh;

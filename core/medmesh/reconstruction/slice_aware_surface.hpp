@@ -8,15 +8,15 @@
 #include "medmesh/filters/windowed_sinc.hpp"
 #include "medmesh/mesh.hpp"
 #include "medmesh/progress.hpp"
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
 
 namespace medmesh::reconstruction {
 
 struct SliceAwareParams {
-  ShapeInterpolationParams interpolation = [] {
-    ShapeInterpolationParams p;
-    p.interpolation = SliceInterpolation::CatmullRom;
+  volume::ShapeInterpolationParams interpolation = [] {
+    volume::ShapeInterpolationParams p;
+    p.interpolation = volume::SliceInterpolation::CatmullRom;
     p.dome_caps = true;
     p.clamp_slices = 2.0;
     return p;

@@ -4,7 +4,7 @@
 // grid.
 #include <vector>
 
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::synth {
 

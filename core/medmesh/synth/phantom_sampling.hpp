@@ -5,7 +5,7 @@
 
 #include "medmesh/mesh.hpp"
 #include "medmesh/synth/phantoms.hpp"
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::synth {
 

@@ -4,7 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::synth {
 

@@ -55,9 +55,9 @@ void make_coarse(SynthPair& pair, int axis, const PairParams& params, const Prog
   if (count_foreground(pair.coarse_mask) == 0)
     throw Error(ErrorKind::Unusable, "no kept slice meets the shape; use a smaller k");
   const Vec3 direction = axis_direction(pair.hr_mask, axis);
-  MarchingCubesParams mc;
+  volume::MarchingCubesParams mc;
   mc.slice_direction = direction;
-  pair.coarse = marching_cubes(pair.coarse_mask, mc);
+  pair.coarse = volume::marching_cubes(pair.coarse_mask, mc);
   pair.coarse.frame = pair.coarse_mask.frame;
   pair.coarse.slice_direction = direction;
 
@@ -77,8 +77,8 @@ void make_coarse(SynthPair& pair, int axis, const PairParams& params, const Prog
 }
 
 void finish_meta(SynthPair& pair) {
-  const CleaningReport coarse_report = inspect_mesh(pair.coarse);
-  const CleaningReport reference_report = inspect_mesh(pair.reference);
+  const topology::CleaningReport coarse_report = topology::inspect_mesh(pair.coarse);
+  const topology::CleaningReport reference_report = topology::inspect_mesh(pair.reference);
   pair.meta["counts"] = {{"hr_dims", dims_json(pair.hr_mask)},
                          {"hr_foreground_voxels", count_foreground(pair.hr_mask)},
                          {"coarse_dims", dims_json(pair.coarse_mask)},
@@ -142,10 +142,10 @@ SynthPair make_phantom_pair(const Phantom& phantom, const PairParams& params, co
   check_grid_size(grid, "reference");
   std::vector<float> field = sample_phantom(phantom, grid);
   for (float& v : field) v = -v;
-  pair.reference = marching_cubes_field(field, grid, 0.0);
+  pair.reference = volume::marching_cubes_field(field, grid, 0.0);
   double projected = 0.0;
   if (params.project_reference) projected = project_to_zero_set(pair.reference, phantom);
-  clean_mesh(pair.reference);
+  topology::clean_mesh(pair.reference);
   pair.reference.frame = WorldFrame::RAS;
   pair.reference.slice_direction = pair.coarse.slice_direction;
   pair.meta["reference"] = {{"method", params.project_reference ? "mc_of_phantom_field_projected" : "mc_of_phantom_field"},
@@ -174,8 +174,8 @@ SynthPair make_mask_pair(const MaskVolume& hr, const PairParams& params, const P
 
   progress.report("synth: reference surface", 0.7);
   const std::vector<float> blurred = gaussian_blur_indicator(pair.hr_mask, params.blur_sigma_voxels);
-  pair.reference = marching_cubes_field(blurred, pair.hr_mask, 0.5);
-  clean_mesh(pair.reference);
+  pair.reference = volume::marching_cubes_field(blurred, pair.hr_mask, 0.5);
+  topology::clean_mesh(pair.reference);
   pair.reference.frame = pair.hr_mask.frame;
   pair.reference.slice_direction = pair.coarse.slice_direction;
   pair.meta["reference"] = {{"method", "mc_of_blurred_hr_mask"}, {"blur_sigma_voxels", params.blur_sigma_voxels},
@@ -189,8 +189,8 @@ void write_pair(const SynthPair& pair, const std::filesystem::path& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw Error(ErrorKind::Internal, "cannot create " + dir.string() + ": " + ec.message());
-  io::write_nifti_file(pair.hr_mask, dir / "hr_mask.nii.gz");
-  io::write_nifti_file(pair.coarse_mask, dir / "coarse_mask.nii.gz");
+  volume::write_nifti_file(pair.hr_mask, dir / "hr_mask.nii.gz");
+  volume::write_nifti_file(pair.coarse_mask, dir / "coarse_mask.nii.gz");
   io::MeshWriteOptions options;
   options.binary = true;
   options.comment = std::string("medmesh synth coarse MC mesh; frame ") + to_string(pair.coarse.frame);

@@ -22,7 +22,7 @@
 #include "medmesh/progress.hpp"
 #include "medmesh/synth/phantoms.hpp"
 #include "medmesh/synth/slice_subsample.hpp"
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::synth {
 

@@ -13,7 +13,7 @@
 
 #include "medmesh/error.hpp"
 
-namespace medmesh {
+namespace medmesh::topology {
 namespace {
 
 struct DecimationTraits : OpenMesh::DefaultTraits {
@@ -86,4 +86,4 @@ DecimateReport decimate_mesh(Mesh& mesh, const DecimateParams& params, const Pro
   return report;
 }
 
-}  // namespace medmesh
+}  // namespace medmesh::topology

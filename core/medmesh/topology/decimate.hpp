@@ -6,7 +6,7 @@
 #include "medmesh/mesh.hpp"
 #include "medmesh/progress.hpp"
 
-namespace medmesh {
+namespace medmesh::topology {
 
 struct DecimateParams {
   std::size_t target_faces = 0;      // collapse until this many faces remain (or the bound stops it)
@@ -25,4 +25,4 @@ struct DecimateReport {
 // above the face count or below 4, Unusable for a mesh OpenMesh cannot hold (non-manifold).
 DecimateReport decimate_mesh(Mesh& mesh, const DecimateParams& params, const Progress& progress = {});
 
-}  // namespace medmesh
+}  // namespace medmesh::topology

@@ -10,7 +10,7 @@
 #include <unordered_map>
 #include <vector>
 
-namespace medmesh {
+namespace medmesh::topology {
 namespace {
 
 struct UnionFind {
@@ -266,4 +266,4 @@ CleaningReport inspect_mesh(const Mesh& mesh) {
   return clean_mesh(copy);
 }
 
-}  // namespace medmesh
+}  // namespace medmesh::topology

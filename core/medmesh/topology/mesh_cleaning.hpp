@@ -5,7 +5,7 @@
 
 #include "medmesh/mesh.hpp"
 
-namespace medmesh {
+namespace medmesh::topology {
 
 struct CleaningParams {
   double merge_tolerance = 1e-9;   // relative to the bounding-box diagonal
@@ -33,4 +33,4 @@ CleaningReport clean_mesh(Mesh& mesh, const CleaningParams& params = {});
 // changing the mesh (raw STL soups would otherwise show every edge as boundary).
 CleaningReport inspect_mesh(const Mesh& mesh);
 
-}  // namespace medmesh
+}  // namespace medmesh::topology

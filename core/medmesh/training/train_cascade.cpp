@@ -67,8 +67,8 @@ TrainingCase load_training_case(const std::filesystem::path& dir) {
   c.name = meta.value("name", dir.filename().string());
   c.coarse = io::read_mesh_file(dir / meta["files"].value("coarse", "coarse.ply"));
   c.reference = io::read_mesh_file(dir / meta["files"].value("reference", "reference.ply"));
-  clean_mesh(c.coarse);
-  clean_mesh(c.reference);
+  topology::clean_mesh(c.coarse);
+  topology::clean_mesh(c.reference);
   if (meta.contains("slice_direction") && meta["slice_direction"].is_array()) {
     const auto d = meta["slice_direction"].get<std::vector<double>>();
     if (d.size() == 3) c.coarse.slice_direction = Vec3(d[0], d[1], d[2]).normalized();

@@ -22,7 +22,7 @@
 
 #include "medmesh/volume/volume_io_internal.hpp"
 
-namespace medmesh::io {
+namespace medmesh::volume {
 namespace {
 
 // Geometry tolerances, as fractions of the in-plane pixel spacing: DS strings carry ~6-16
@@ -340,4 +340,4 @@ LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimit
 }
 
 }  // namespace detail
-}  // namespace medmesh::io
+}  // namespace medmesh::volume

@@ -9,7 +9,7 @@
 
 #include "medmesh/error.hpp"
 
-namespace medmesh {
+namespace medmesh::volume {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -86,4 +86,4 @@ std::vector<float> signed_distance_2d(std::span<const std::uint8_t> inside, std:
   return sdf;
 }
 
-}  // namespace medmesh
+}  // namespace medmesh::volume

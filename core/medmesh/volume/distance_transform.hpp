@@ -5,7 +5,7 @@
 #include <span>
 #include <vector>
 
-namespace medmesh {
+namespace medmesh::volume {
 
 // Squared distance (mm^2) from every pixel of an nx x ny image (x fastest, spacing sx, sy) to the
 // nearest pixel with feature != 0; +infinity everywhere when there is none.
@@ -18,4 +18,4 @@ std::vector<double> squared_distance_transform_2d(std::span<const std::uint8_t> 
 std::vector<float> signed_distance_2d(std::span<const std::uint8_t> inside, std::int64_t nx, std::int64_t ny,
                                       double sx, double sy, double clamp);
 
-}  // namespace medmesh
+}  // namespace medmesh::volume

@@ -6,7 +6,7 @@
 
 #include "medmesh/error.hpp"
 
-namespace medmesh::io::detail {
+namespace medmesh::volume::detail {
 
 GzipStream::GzipStream(std::span<const std::uint8_t> compressed, std::string what) : what_(std::move(what)) {
   if (compressed.size() > UINT32_MAX) throw Error(ErrorKind::TooLarge, what_ + ": compressed input over 4 GiB");
@@ -45,4 +45,4 @@ void GzipStream::expect_end() {
     throw Error(ErrorKind::InvalidInput, what_ + ": the gzip stream holds data after the image");
 }
 
-}  // namespace medmesh::io::detail
+}  // namespace medmesh::volume::detail

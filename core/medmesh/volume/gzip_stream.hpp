@@ -9,7 +9,7 @@
 
 #include <zlib.h>
 
-namespace medmesh::io::detail {
+namespace medmesh::volume::detail {
 
 class GzipStream {
  public:
@@ -32,4 +32,4 @@ class GzipStream {
   bool finished_ = false;
 };
 
-}  // namespace medmesh::io::detail
+}  // namespace medmesh::volume::detail

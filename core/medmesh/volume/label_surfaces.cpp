@@ -4,7 +4,7 @@
 
 #include "medmesh/error.hpp"
 
-namespace medmesh {
+namespace medmesh::volume {
 
 Mesh merge_label_surfaces(const std::vector<Mesh>& parts, const std::vector<std::int32_t>& labels,
                           std::vector<std::int32_t>& vertex_labels) {
@@ -34,11 +34,11 @@ Mesh merge_label_surfaces(const std::vector<Mesh>& parts, const std::vector<std:
   return out;
 }
 
-}  // namespace medmesh
+}  // namespace medmesh::volume
 
-namespace medmesh {
+namespace medmesh::volume {
 
-std::vector<std::optional<std::int32_t>> surface_labels(const io::LabelLayers& layers, std::optional<std::int32_t> label,
+std::vector<std::optional<std::int32_t>> surface_labels(const LabelLayers& layers, std::optional<std::int32_t> label,
                                                         bool all_labels) {
   if (label) {
     layers.layer_of(*label);  // throws Unusable naming the present labels
@@ -50,11 +50,11 @@ std::vector<std::optional<std::int32_t>> surface_labels(const io::LabelLayers& l
   return {present.begin(), present.end()};
 }
 
-const MaskVolume& surface_layer(const io::LabelLayers& layers, std::optional<std::int32_t> label) {
+const MaskVolume& surface_layer(const LabelLayers& layers, std::optional<std::int32_t> label) {
   return label ? layers.layer_of(*label) : layers.layers.front();
 }
 
-Mesh layered_surface(const io::LabelLayers& layers, std::optional<std::int32_t> label, const LayerSurface& surface,
+Mesh layered_surface(const LabelLayers& layers, std::optional<std::int32_t> label, const LayerSurface& surface,
                      std::vector<std::int32_t>& vertex_labels) {
   vertex_labels.clear();
   const auto wanted = surface_labels(layers, label);
@@ -68,4 +68,4 @@ Mesh layered_surface(const io::LabelLayers& layers, std::optional<std::int32_t> 
   return merge_label_surfaces(parts, labels, vertex_labels);
 }
 
-}  // namespace medmesh
+}  // namespace medmesh::volume

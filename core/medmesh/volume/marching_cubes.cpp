@@ -14,7 +14,7 @@
 #include "medmesh/error.hpp"
 #include "medmesh/parallel.hpp"
 
-namespace medmesh {
+namespace medmesh::volume {
 namespace {
 
 // Cube corner c sits at (c & 1, (c >> 1) & 1, (c >> 2) & 1); edge e joins corners differing in one bit.
@@ -385,4 +385,4 @@ Mesh marching_cubes_field(const std::vector<float>& field, const MaskVolume& geo
   });
 }
 
-}  // namespace medmesh
+}  // namespace medmesh::volume

@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "medmesh/mesh.hpp"
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
-namespace medmesh {
+namespace medmesh::volume {
 
 struct MarchingCubesParams {
   std::optional<std::int32_t> label;  // extract voxels == label; nullopt: all non-zero voxels
@@ -30,4 +30,4 @@ Mesh marching_cubes_field(const std::vector<float>& field, const MaskVolume& geo
 using FieldRows = std::function<void(std::int64_t k, std::int64_t j, float* out)>;
 Mesh marching_cubes_rows(const MaskVolume& geometry, double level, const FieldRows& rows);
 
-}  // namespace medmesh
+}  // namespace medmesh::volume

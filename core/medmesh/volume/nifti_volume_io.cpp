@@ -15,7 +15,7 @@
 #include "medmesh/volume/volume_io.hpp"
 #include "medmesh/volume/volume_io_internal.hpp"
 
-namespace medmesh::io {
+namespace medmesh::volume {
 namespace {
 
 // Inflated bytes decoded before the header is parsed: the header plus typical extensions.
@@ -298,4 +298,4 @@ void write_nifti_file(const MaskVolume& volume, const std::filesystem::path& pat
     throw Error(ErrorKind::Internal, "nifti: writing " + path.string() + " failed");
 }
 
-}  // namespace medmesh::io
+}  // namespace medmesh::volume

@@ -16,7 +16,7 @@
 #include "medmesh/volume/volume_io.hpp"
 #include "medmesh/volume/volume_io_internal.hpp"
 
-namespace medmesh::io {
+namespace medmesh::volume {
 namespace {
 
 std::string biff_message() {
@@ -300,4 +300,4 @@ MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& lim
 }
 
 }  // namespace detail
-}  // namespace medmesh::io
+}  // namespace medmesh::volume

@@ -16,7 +16,7 @@
 #include "medmesh/volume/distance_transform.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 
-namespace medmesh {
+namespace medmesh::volume {
 namespace {
 
 // Fritsch–Carlson slope at a knot from the secants on either side (unit spacing): their harmonic
@@ -318,4 +318,4 @@ Mesh shape_interpolated_surface(const MaskVolume& volume, const ShapeInterpolati
   return mesh;
 }
 
-}  // namespace medmesh
+}  // namespace medmesh::volume

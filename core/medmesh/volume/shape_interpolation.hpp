@@ -7,9 +7,9 @@
 #include <vector>
 
 #include "medmesh/mesh.hpp"
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
-namespace medmesh {
+namespace medmesh::volume {
 
 enum class SliceInterpolation {
   Linear,  // the classic method: a chord between two slices
@@ -49,4 +49,4 @@ double fine_slice_step(const MaskVolume& volume, const ShapeInterpolationParams&
 // Throws Error(Unusable) for an empty mask or an absent label, Error(TooLarge) past max_field_voxels.
 Mesh shape_interpolated_surface(const MaskVolume& volume, const ShapeInterpolationParams& params = {});
 
-}  // namespace medmesh
+}  // namespace medmesh::volume

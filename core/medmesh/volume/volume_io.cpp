@@ -11,7 +11,7 @@
 #include "medmesh/error.hpp"
 #include "medmesh/volume/volume_io_internal.hpp"
 
-namespace medmesh::io {
+namespace medmesh::volume {
 
 std::optional<VolumeFormat> volume_format_from_path(const std::filesystem::path& path) {
   std::string name = path.filename().string();
@@ -193,4 +193,4 @@ MaskVolume read_volume_file(const std::filesystem::path& path, const InputLimits
   return read_volume(read_whole_file(path, limits), volume_format_from_path(path), limits);
 }
 
-}  // namespace medmesh::io
+}  // namespace medmesh::volume

@@ -10,9 +10,9 @@
 
 #include "medmesh/limits.hpp"
 #include "medmesh/sandbox.hpp"
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
-namespace medmesh::io {
+namespace medmesh::volume {
 
 enum class VolumeFormat { Nifti, NiftiGz, Nrrd, DicomSeg };
 
@@ -70,4 +70,4 @@ struct NiftiWriteOptions {
 void write_nifti_file(const MaskVolume& volume, const std::filesystem::path& path,
                       const NiftiWriteOptions& options);
 
-}  // namespace medmesh::io
+}  // namespace medmesh::volume

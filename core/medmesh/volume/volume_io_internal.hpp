@@ -12,10 +12,10 @@
 
 #include "medmesh/error.hpp"
 #include "medmesh/limits.hpp"
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 #include "medmesh/volume/volume_io.hpp"
 
-namespace medmesh::io::detail {
+namespace medmesh::volume::detail {
 
 // Rounds (optionally scaled) voxel values to labels: NaN counts as background, values that do not
 // fit int32 are lying input. slope == 0 means "no scaling" (NIfTI convention).
@@ -65,4 +65,4 @@ MaskVolume read_nifti(std::span<const std::uint8_t> bytes, const InputLimits& li
 MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& limits, bool lock);
 LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimits& limits);
 
-}  // namespace medmesh::io::detail
+}  // namespace medmesh::volume::detail

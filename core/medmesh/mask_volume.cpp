@@ -1,6 +1,6 @@
 // MaskVolume geometry helpers: voxel spacing, the slice axis rule of the README's "Coordinates and frames" (largest spacing,
 // ties to the highest axis) and label inventory.
-#include "medmesh/volume/mask_volume.hpp"
+#include "medmesh/mask_volume.hpp"
 
 #include <algorithm>
 
