@@ -73,9 +73,21 @@ void BM_WindowedSincSameMesh(benchmark::State& state) {
   state.counters["faces"] = static_cast<double>(staircase_mesh().num_faces());
 }
 
-BENCHMARK(BM_DefaultCascade)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)
-    ->ReportAggregatesOnly(true)->UseRealTime();
-BENCHMARK(BM_WindowedSincSameMesh)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)
-    ->ReportAggregatesOnly(true)->UseRealTime();
+BENCHMARK(BM_DefaultCascade)
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true)
+    ->UseRealTime();
+BENCHMARK(BM_WindowedSincSameMesh)
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true)
+    ->UseRealTime();
 
 }  // namespace

@@ -33,8 +33,8 @@ const Mesh& noisy_torus() {
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < m; ++j) {
         const double u = 2 * M_PI * i / n, v = 2 * M_PI * j / m, r = 20.0 + noise(rng);
-        t.vertices.row(i * m + j) << (60.0 + r * std::cos(v)) * std::cos(u),
-            (60.0 + r * std::cos(v)) * std::sin(u), r * std::sin(v);
+        t.vertices.row(i * m + j) << (60.0 + r * std::cos(v)) * std::cos(u), (60.0 + r * std::cos(v)) * std::sin(u),
+            r * std::sin(v);
       }
     t.faces.resize(2 * n * m, 3);
     for (int i = 0; i < n; ++i)
@@ -88,18 +88,19 @@ const FilterCall hc_cot = [](Mesh& m, const MeshTopology& t) {
 const FilterCall unilateral_normals = [](Mesh& m, const MeshTopology& t) {
   benchmark::DoNotOptimize(unilateral_normal_filter(face_normals(m), t, {}).data());
 };
-const FilterCall vertex_update_10 = [](Mesh& m, const MeshTopology& t) {
-  vertex_update(m, t, face_normals(m), {});
-};
-const FilterCall unilateral = [](Mesh& m, const MeshTopology& t) {
-  unilateral_denoising(m, t, {});
-};
+const FilterCall vertex_update_10 = [](Mesh& m, const MeshTopology& t) { vertex_update(m, t, face_normals(m), {}); };
+const FilterCall unilateral = [](Mesh& m, const MeshTopology& t) { unilateral_denoising(m, t, {}); };
 const FilterCall bilateral = [](Mesh& m, const MeshTopology& t) { bilateral_denoising(m, t, {}); };
 const FilterCall sinc = [](Mesh& m, const MeshTopology& t) { windowed_sinc(m, t, {}); };
 
-#define MEDMESH_FILTER_BENCH(call)                                                       \
-  BENCHMARK_CAPTURE(run_filter, call, call)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond) \
-      ->UseRealTime()->Repetitions(3)->ReportAggregatesOnly(true)
+#define MEDMESH_FILTER_BENCH(call)          \
+  BENCHMARK_CAPTURE(run_filter, call, call) \
+      ->Arg(1)                              \
+      ->Arg(0)                              \
+      ->Unit(benchmark::kMillisecond)       \
+      ->UseRealTime()                       \
+      ->Repetitions(3)                      \
+      ->ReportAggregatesOnly(true)
 
 MEDMESH_FILTER_BENCH(laplacian);
 MEDMESH_FILTER_BENCH(laplacian_cot);

@@ -22,8 +22,8 @@ medmesh::Mesh lat_long_sphere(int lat, int lon, Radius&& radius) {
   for (int i = 1; i < lat; ++i)
     for (int j = 0; j < lon; ++j) {
       const double theta = pi * i / lat, phi = 2 * pi * j / lon, r = radius(theta, phi);
-      m.vertices.row(2 + (i - 1) * lon + j) << r * std::sin(theta) * std::cos(phi),
-          r * std::sin(theta) * std::sin(phi), r * std::cos(theta);
+      m.vertices.row(2 + (i - 1) * lon + j) << r * std::sin(theta) * std::cos(phi), r * std::sin(theta) * std::sin(phi),
+          r * std::cos(theta);
     }
   auto v = [&](int i, int j) { return 2 + (i - 1) * lon + (j % lon); };
   m.faces.resize(2 * lon * (lat - 1), 3);
@@ -45,9 +45,8 @@ const medmesh::Mesh& reference_mesh() {
   return m;
 }
 const medmesh::Mesh& result_mesh() {
-  static const auto m = lat_long_sphere(640, 800, [](double theta, double phi) {
-    return 50.0 + 0.5 * std::sin(5 * theta) * std::cos(3 * phi);
-  });
+  static const auto m = lat_long_sphere(
+      640, 800, [](double theta, double phi) { return 50.0 + 0.5 * std::sin(5 * theta) * std::cos(3 * phi); });
   return m;
 }
 
@@ -66,11 +65,19 @@ BENCHMARK(BM_Evaluate1M)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetiti
 void BM_TriangleIndexBuild1M(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(medmesh::metrics::TriangleIndex(reference_mesh()));
 }
-BENCHMARK(BM_TriangleIndexBuild1M)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_TriangleIndexBuild1M)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 
 void BM_SelfIntersections1M(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(medmesh::metrics::self_intersections(result_mesh()));
 }
-BENCHMARK(BM_SelfIntersections1M)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_SelfIntersections1M)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 
 }  // namespace

@@ -28,7 +28,8 @@ const medmesh::Mesh& staircase_mesh() {
     for (std::int64_t k = 0; k < mask.dims[2]; ++k)
       for (std::int64_t j = 0; j < mask.dims[1]; ++j)
         for (std::int64_t i = 0; i < mask.dims[0]; ++i) {
-          const Eigen::Vector3d p((i - mask.dims[0] / 2) * dx, (j - mask.dims[1] / 2) * dx, (k - mask.dims[2] / 2) * dz);
+          const Eigen::Vector3d p((i - mask.dims[0] / 2) * dx, (j - mask.dims[1] / 2) * dx,
+                                  (k - mask.dims[2] / 2) * dz);
           const double r = p.cwiseQuotient(radii).norm();
           const double wobble = 0.05 * std::sin(0.15 * p.x()) * std::cos(0.12 * p.y());
           mask.labels[mask.index(i, j, k)] = r < 1.0 + wobble;
@@ -42,12 +43,18 @@ int all_cores() { return static_cast<int>(std::max(1u, std::thread::hardware_con
 
 // Median of 3 single runs on one thread and on all cores.
 void one_thread_and_all_cores(benchmark::internal::Benchmark* b) {
-  b->Arg(1)->Arg(all_cores())->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)
+  b->Arg(1)
+      ->Arg(all_cores())
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime()
+      ->Iterations(1)
+      ->Repetitions(3)
       ->ReportAggregatesOnly(true);
 }
 
 void BM_StaircaseDetectAndFilter(benchmark::State& state) {
-  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(state.range(0)));
+  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
+                                    static_cast<std::size_t>(state.range(0)));
   const medmesh::Mesh& mesh = staircase_mesh();
   const medmesh::MeshTopology topo = medmesh::MeshTopology::build(mesh);
   medmesh::staircase::StaircaseParams params;
@@ -67,7 +74,8 @@ void BM_StaircaseDetectAndFilter(benchmark::State& state) {
 BENCHMARK(BM_StaircaseDetectAndFilter)->Apply(one_thread_and_all_cores);
 
 void BM_StaircaseDetectOnly(benchmark::State& state) {
-  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(state.range(0)));
+  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
+                                    static_cast<std::size_t>(state.range(0)));
   const medmesh::Mesh& mesh = staircase_mesh();
   const medmesh::MeshTopology topo = medmesh::MeshTopology::build(mesh);
   medmesh::staircase::StaircaseParams params;
@@ -77,7 +85,8 @@ void BM_StaircaseDetectOnly(benchmark::State& state) {
 BENCHMARK(BM_StaircaseDetectOnly)->Apply(one_thread_and_all_cores);
 
 void BM_SliceCreases(benchmark::State& state) {
-  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(state.range(0)));
+  const tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
+                                    static_cast<std::size_t>(state.range(0)));
   const medmesh::Mesh& mesh = staircase_mesh();
   const medmesh::MeshTopology topo = medmesh::MeshTopology::build(mesh);
   const medmesh::Positions normals = medmesh::face_normals(mesh);

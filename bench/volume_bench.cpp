@@ -71,7 +71,10 @@ void BM_RecoverGridOfBlob512x512x128Mesh(benchmark::State& state) {
   if (!recovered) state.SkipWithError("grid not recovered");
   state.counters["faces"] = static_cast<double>(mesh.num_faces());
 }
-BENCHMARK(BM_RecoverGridOfBlob512x512x128Mesh)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_RecoverGridOfBlob512x512x128Mesh)
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 
 void BM_DefaultPipelineLiverSizedMaskToDraco(benchmark::State& state) {
   static const medmesh::MaskVolume v = make_mask({512, 512, 60}, Eigen::Vector3d(0.6, 0.6, 5.0), true);
@@ -94,7 +97,10 @@ void BM_DefaultPipelineLiverSizedMaskToDraco(benchmark::State& state) {
   state.counters["mc_faces"] = static_cast<double>(medmesh::volume::marching_cubes(v).num_faces());
   state.counters["peak_rss_mb"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
 }
-BENCHMARK(BM_DefaultPipelineLiverSizedMaskToDraco)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_DefaultPipelineLiverSizedMaskToDraco)
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 
 void BM_ShapeInterpolation256x256x40(benchmark::State& state) {
   static const medmesh::MaskVolume v = make_mask({256, 256, 40}, Eigen::Vector3d(0.8, 0.8, 5.0), true);

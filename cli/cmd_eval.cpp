@@ -28,8 +28,8 @@ void print_table(const medmesh::metrics::EvalReport& r) {
   auto row = [](const char* name, double value, const char* unit) {
     std::printf("  %-34s %14.6g %s\n", name, value, unit);
   };
-  std::printf("meshes\n  result     %zu vertices, %zu faces\n  reference  %zu vertices, %zu faces\n",
-              r.result_vertices, r.result_faces, r.reference_vertices, r.reference_faces);
+  std::printf("meshes\n  result     %zu vertices, %zu faces\n  reference  %zu vertices, %zu faces\n", r.result_vertices,
+              r.result_faces, r.reference_vertices, r.reference_faces);
   std::printf("surface distance (vertices + samples)     symmetric    result->ref    ref->result\n");
   auto dist = [](const char* name, double s, double a, double b) {
     std::printf("  %-36s %12.6g %14.6g %14.6g mm\n", name, s, a, b);
@@ -70,11 +70,13 @@ void print_table(const medmesh::metrics::EvalReport& r) {
   else if (r.self_intersections->skipped)
     std::printf("  self-intersecting face pairs       skipped (mesh above the face cap)\n");
   else
-    std::printf("  self-intersecting face pairs       %zu%s%s\n", r.self_intersections->pairs,
-                r.self_intersections->capped ? " (capped)" : "",
-                r.self_intersections->faces_not_tested
-                    ? (" (" + std::to_string(r.self_intersections->faces_not_tested) + " non-manifold faces not tested)").c_str()
-                    : "");
+    std::printf(
+        "  self-intersecting face pairs       %zu%s%s\n", r.self_intersections->pairs,
+        r.self_intersections->capped ? " (capped)" : "",
+        r.self_intersections->faces_not_tested
+            ? (" (" + std::to_string(r.self_intersections->faces_not_tested) + " non-manifold faces not tested)")
+                  .c_str()
+            : "");
   if (r.flipped_faces) std::printf("  flipped faces against the input   %zu\n", *r.flipped_faces);
 }
 
@@ -91,12 +93,12 @@ void print_bins(const medmesh::metrics::SliceErrorBins& b) {
 }
 
 const medmesh::cli::CommandRegistration registration{
-    "eval", "Quality metrics of a result mesh against a reference mesh (mm, degrees)",
-    [](CLI::App& app) {
+    "eval", "Quality metrics of a result mesh against a reference mesh (mm, degrees)", [](CLI::App& app) {
       auto options = std::make_shared<EvalOptions>();
       app.add_option("RESULT", options->result, "mesh to evaluate")->required()->check(CLI::ExistingFile);
       app.add_option("REFERENCE", options->reference, "reference mesh, same world frame")
-          ->required()->check(CLI::ExistingFile);
+          ->required()
+          ->check(CLI::ExistingFile);
       app.add_flag("--json", options->json, "print one JSON object on stdout");
       app.add_option("--samples", options->samples, "area-uniform samples per mesh, besides vertices")
           ->capture_default_str();
@@ -106,10 +108,11 @@ const medmesh::cli::CommandRegistration registration{
       app.add_flag("--same-connectivity", options->same_connectivity,
                    "also compare normals face by face when the face counts match");
       app.add_flag("--no-self-intersections", options->no_self_intersections, "skip the slowest metric");
-      app.add_option("--slices", options->slices,
-                     "thick-slice mask the result was reconstructed from: also bin the reference-to-result "
-                     "distance by height between its kept slices and by |n.d| (walls to caps), and count the kept-slice "
-                     "pixel centres on the wrong side of the result")
+      app.add_option(
+             "--slices", options->slices,
+             "thick-slice mask the result was reconstructed from: also bin the reference-to-result "
+             "distance by height between its kept slices and by |n.d| (walls to caps), and count the kept-slice "
+             "pixel centres on the wrong side of the result")
           ->check(CLI::ExistingFile);
       return [options] {
         const auto result = medmesh::io::read_mesh_file(options->result);
@@ -125,8 +128,7 @@ const medmesh::cli::CommandRegistration registration{
           medmesh::cli::print_progress(stage, fraction);
           return true;
         });
-        const auto report =
-            medmesh::metrics::evaluate(result, reference, params, input ? &*input : nullptr, progress);
+        const auto report = medmesh::metrics::evaluate(result, reference, params, input ? &*input : nullptr, progress);
         std::optional<medmesh::metrics::SliceErrorBins> bins;
         std::optional<medmesh::metrics::SliceConsistency> consistency;
         if (!options->slices.empty()) {
@@ -144,10 +146,11 @@ const medmesh::cli::CommandRegistration registration{
           print_table(report);
           if (bins) print_bins(*bins);
           if (consistency)
-            std::printf("slice consistency\n  interior pixels on the wrong side   %zu of %zu\n"
-                        "  boundary pixels agreeing with the mask  %zu of %zu\n",
-                        consistency->interior_wrong, consistency->interior_pixels, consistency->boundary_agree,
-                        consistency->boundary_pixels);
+            std::printf(
+                "slice consistency\n  interior pixels on the wrong side   %zu of %zu\n"
+                "  boundary pixels agreeing with the mask  %zu of %zu\n",
+                consistency->interior_wrong, consistency->interior_pixels, consistency->boundary_agree,
+                consistency->boundary_pixels);
         }
       };
     }};

@@ -5,7 +5,6 @@
 
 namespace {
 const medmesh::cli::CommandRegistration registration{
-    "info", "Print version and build information", [](CLI::App&) {
-      return [] { std::cout << "medmesh " << MEDMESH_VERSION << "\n"; };
-    }};
+    "info", "Print version and build information",
+    [](CLI::App&) { return [] { std::cout << "medmesh " << MEDMESH_VERSION << "\n"; }; }};
 }  // namespace

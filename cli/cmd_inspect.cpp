@@ -44,28 +44,26 @@ nlohmann::json inspect(const std::string& path) {
 }
 
 void print_text(const nlohmann::json& j) {
-  auto triple = [](const nlohmann::json& a) {
-    return a[0].dump() + " " + a[1].dump() + " " + a[2].dump();
-  };
+  auto triple = [](const nlohmann::json& a) { return a[0].dump() + " " + a[1].dump() + " " + a[2].dump(); };
   std::cout << j["file"].get<std::string>() << "\n"
             << "  vertices " << j["vertices"] << ", faces " << j["faces"] << "\n"
-            << "  bbox min " << triple(j["bbox_min_mm"]) << " mm, max " << triple(j["bbox_max_mm"])
-            << " mm\n"
+            << "  bbox min " << triple(j["bbox_min_mm"]) << " mm, max " << triple(j["bbox_max_mm"]) << " mm\n"
             << "  area " << j["area_mm2"] << " mm^2, volume " << j["volume_mm3"] << " mm^3\n";
   for (const auto& [key, value] : j["cleaning"].items()) std::cout << "  " << key << " " << value << "\n";
 }
 
 const medmesh::cli::CommandRegistration registration{
-    "inspect", "Print counts, bounding box, area, volume and topology defects of a mesh",
-    [](CLI::App& app) {
+    "inspect", "Print counts, bounding box, area, volume and topology defects of a mesh", [](CLI::App& app) {
       auto path = std::make_shared<std::string>();
       auto json = std::make_shared<bool>(false);
       app.add_option("IN", *path, "mesh file")->required()->check(CLI::ExistingFile);
       app.add_flag("--json", *json, "one JSON object on stdout");
       return [path, json] {
         const nlohmann::json j = inspect(*path);
-        if (*json) std::cout << j.dump() << "\n";
-        else print_text(j);
+        if (*json)
+          std::cout << j.dump() << "\n";
+        else
+          print_text(j);
       };
     }};
 

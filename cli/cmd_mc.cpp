@@ -11,9 +11,9 @@
 #include "commands.hpp"
 #include "medmesh/error.hpp"
 #include "medmesh/filters/displacement_clamp.hpp"
-#include "medmesh/smoothing/smoothing_registry.hpp"
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/reconstruction/slice_aware_surface.hpp"
+#include "medmesh/smoothing/smoothing_registry.hpp"
 #include "medmesh/volume/label_surfaces.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
@@ -58,7 +58,8 @@ void run(const McArgs& args) {
   medmesh::cli::print_progress("surface", 0.0);
   std::vector<std::int32_t> vertex_labels;
   medmesh::Mesh mesh = medmesh::volume::layered_surface(
-      layers, args.label, [&](const medmesh::MaskVolume& layer, std::optional<std::int32_t> label) {
+      layers, args.label,
+      [&](const medmesh::MaskVolume& layer, std::optional<std::int32_t> label) {
         if (args.interpolate == "slice-aware") {
           medmesh::reconstruction::SliceAwareParams p;
           p.interpolation.label = label;
@@ -86,19 +87,21 @@ void run(const McArgs& args) {
         p.label = label;
         p.slice_direction = direction;
         return medmesh::volume::marching_cubes(layer, p);
-      }, vertex_labels);
+      },
+      vertex_labels);
   medmesh::cli::print_progress("surface", 1.0);
   const medmesh::Positions unsmoothed = mesh.vertices;
   if (!args.smooth.empty())
     medmesh::smoothing::apply_filter(mesh, args.smooth, {}, medmesh::Progress([](std::string_view stage, double f) {
-                                     medmesh::cli::print_progress(stage, f);
-                                     return true;
-                                   }));
+                                       medmesh::cli::print_progress(stage, f);
+                                       return true;
+                                     }));
   if (args.consistency_clamp) {
     const double in_plane = medmesh::reconstruction::in_plane_spacing(volume);
-    medmesh::filters::clamp_displacement(mesh, unsmoothed,
-                                         medmesh::reconstruction::slice_aligned_box(
-                                             volume, args.clamp_pixels * in_plane, 0.5 * args.interp_spacing.value_or(in_plane)));
+    medmesh::filters::clamp_displacement(
+        mesh, unsmoothed,
+        medmesh::reconstruction::slice_aligned_box(volume, args.clamp_pixels * in_plane,
+                                                   0.5 * args.interp_spacing.value_or(in_plane)));
   }
   if (!args.frame.empty()) {
     const auto target = medmesh::parse_world_frame(args.frame);
@@ -121,24 +124,25 @@ void run(const McArgs& args) {
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   const double volume_mm3 = medmesh::signed_volume(mesh), area = medmesh::surface_area(mesh);
   if (args.json) {
-    nlohmann::json j = {{"input", args.input},
-                        {"output", args.output},
-                        {"dims", volume.dims},
-                        {"spacing_mm", {volume.spacing()[0], volume.spacing()[1], volume.spacing()[2]}},
-                        {"source_type", medmesh::to_string(volume.source_type)},
-                        {"label", args.label ? nlohmann::json(*args.label) : nlohmann::json("all")},
-                        {"segments", vertex_labels.empty() ? nlohmann::json(nullptr) : nlohmann::json(layers.present_labels())},
-                        {"interpolate", args.interpolate},
-                        {"smooth", args.smooth.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.smooth)},
-                        {"vertices", mesh.num_vertices()},
-                        {"faces", mesh.num_faces()},
-                        {"volume_mm3", volume_mm3},
-                        {"area_mm2", area},
-                        {"frame", medmesh::to_string(mesh.frame)},
-                        {"seconds", seconds}};
+    nlohmann::json j = {
+        {"input", args.input},
+        {"output", args.output},
+        {"dims", volume.dims},
+        {"spacing_mm", {volume.spacing()[0], volume.spacing()[1], volume.spacing()[2]}},
+        {"source_type", medmesh::to_string(volume.source_type)},
+        {"label", args.label ? nlohmann::json(*args.label) : nlohmann::json("all")},
+        {"segments", vertex_labels.empty() ? nlohmann::json(nullptr) : nlohmann::json(layers.present_labels())},
+        {"interpolate", args.interpolate},
+        {"smooth", args.smooth.empty() ? nlohmann::json(nullptr) : nlohmann::json(args.smooth)},
+        {"vertices", mesh.num_vertices()},
+        {"faces", mesh.num_faces()},
+        {"volume_mm3", volume_mm3},
+        {"area_mm2", area},
+        {"frame", medmesh::to_string(mesh.frame)},
+        {"seconds", seconds}};
     if (mesh.slice_direction)
       j["slice_direction"] = {(*mesh.slice_direction)[0] + 0.0, (*mesh.slice_direction)[1] + 0.0,
-                             (*mesh.slice_direction)[2] + 0.0};
+                              (*mesh.slice_direction)[2] + 0.0};
     std::cout << j.dump() << "\n";
   } else {
     std::cerr << "wrote " << args.output << ": " << mesh.num_faces() << " faces, " << mesh.num_vertices()
@@ -153,15 +157,18 @@ const medmesh::cli::CommandRegistration registration{
       app.add_option("MASK", args->input,
                      "mask volume: .nii, .nii.gz, .nrrd, .seg.nrrd, or a DICOM SEG .dcm (each segment its own "
                      "surface; .drc keeps the segment numbers as the per-vertex 'label' attribute)")
-          ->required()->check(CLI::ExistingFile);
+          ->required()
+          ->check(CLI::ExistingFile);
       app.add_option("OUT", args->output, "output mesh; the extension picks the format (.ply .obj .stl .off .drc)")
           ->required();
-      auto* label = app.add_option("--label", args->label, "extract voxels with this label (DICOM SEG: segment number)");
+      auto* label =
+          app.add_option("--label", args->label, "extract voxels with this label (DICOM SEG: segment number)");
       app.add_flag("--all", args->all, "extract all non-zero voxels (default; a DICOM SEG: every segment)")
           ->excludes(label);
       app.add_option("--interpolate", args->interpolate,
                      "none: MC of the mask; sdf: shape-based slice interpolation (Raya & Udupa 1990), linear "
-                     "between slices, then MC; pchip: the same with a monotone cubic over four slices; catmull-rom: a cubic with "
+                     "between slices, then MC; pchip: the same with a monotone cubic over four slices; catmull-rom: a "
+                     "cubic with "
                      "central-difference slopes; spline: a natural cubic spline; slice-aware: medmesh's "
                      "slice-aware reconstruction (Catmull-Rom, domed caps, windowed sinc, consistency clamp)")
           ->check(CLI::IsMember({"none", "sdf", "pchip", "catmull-rom", "spline", "slice-aware"}));
@@ -173,14 +180,16 @@ const medmesh::cli::CommandRegistration registration{
                    "along the slice axis of where the interpolation put it");
       app.add_option("--clamp-pixels", args->clamp_pixels,
                      "in-plane half-extent of the consistency box, in pixels (slice-aware and --consistency-clamp)")
-          ->check(CLI::Range(0.0, 10.0))->capture_default_str();
+          ->check(CLI::Range(0.0, 10.0))
+          ->capture_default_str();
       app.add_flag("--dome-caps", args->dome_caps,
                    "empty slices next to the object continue the last contour's distance (domed caps)");
       app.add_option("--interp-spacing", args->interp_spacing,
                      "slice spacing (mm) of the interpolated grid; default: the in-plane spacing")
           ->check(CLI::PositiveNumber);
       app.add_option("--smooth", args->smooth, "run this comparison filter on the mesh (see `medmesh smooth`)");
-      app.add_option("--frame", args->frame, "output frame; default: the mask's own (RAS for NIfTI, LPS for NRRD and DICOM)")
+      app.add_option("--frame", args->frame,
+                     "output frame; default: the mask's own (RAS for NIfTI, LPS for NRRD and DICOM)")
           ->check(CLI::IsMember({"ras", "lps", "RAS", "LPS"}));
       app.add_option("--slice-direction", args->slice_direction,
                      "slice axis stored with the mesh: x, y, z or X,Y,Z in the mask's world frame; "

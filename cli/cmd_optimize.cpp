@@ -41,8 +41,9 @@ void run(const OptimizeArgs& args) {
                                       ? pipeline::OptimizeInput(volume::read_volume_layers_file(args.input))
                                       : pipeline::OptimizeInput(io::read_mesh_file(args.input));
   const pipeline::OptimizeOutcome out = pipeline::optimize_input(std::move(input), job, InputLimits{}, progress);
-  io::write_mesh_file(out.mesh, args.output,
-                      pipeline::write_options(out, io::mesh_format_from_path(args.output).value_or(io::MeshFormat::Ply)));
+  io::write_mesh_file(
+      out.mesh, args.output,
+      pipeline::write_options(out, io::mesh_format_from_path(args.output).value_or(io::MeshFormat::Ply)));
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (args.json) {
     nlohmann::json j = cli::optimize_summary_json(out.summary);
@@ -56,8 +57,7 @@ void run(const OptimizeArgs& args) {
 }
 
 const medmesh::cli::CommandRegistration registration{
-    "optimize", "Optimise a staircase MC mesh or a mask volume with the learned cascade",
-    [](CLI::App& app) {
+    "optimize", "Optimise a staircase MC mesh or a mask volume with the learned cascade", [](CLI::App& app) {
       auto args = std::make_shared<OptimizeArgs>();
       app.add_option("IN", args->input,
                      "mesh (ply, obj, stl, off, drc) or mask (nii, nii.gz, nrrd, seg.nrrd, DICOM SEG dcm: every "
@@ -72,7 +72,8 @@ const medmesh::cli::CommandRegistration registration{
                      "MC, then the learned stages)")
           ->check(CLI::IsMember({"slice-aware", "cascade"}));
       app.add_option("--slice-direction", args->slice_direction, "x | y | z | X,Y,Z (default: known or estimated)");
-      app.add_option("--label", args->label, "mask inputs: extract voxels with this label (DICOM SEG: segment number; default: all "
+      app.add_option("--label", args->label,
+                     "mask inputs: extract voxels with this label (DICOM SEG: segment number; default: all "
                      "non-zero, a SEG's every segment)");
       app.add_flag("--json", args->json, "print one JSON object on stdout");
       return [args] { run(*args); };

@@ -8,8 +8,8 @@
 
 #include "commands.hpp"
 #include "medmesh/error.hpp"
-#include "medmesh/smoothing/smoothing_registry.hpp"
 #include "medmesh/io/mesh_io.hpp"
+#include "medmesh/smoothing/smoothing_registry.hpp"
 
 namespace {
 
@@ -26,8 +26,7 @@ medmesh::smoothing::FilterOverrides parse_overrides(const SmoothOptions& o) {
   for (const auto& text : o.params) {
     const auto eq = text.find('=');
     if (eq == std::string::npos || eq == 0)
-      throw medmesh::Error(medmesh::ErrorKind::InvalidArgument,
-                           "--param expects key=value, got '" + text + "'");
+      throw medmesh::Error(medmesh::ErrorKind::InvalidArgument, "--param expects key=value, got '" + text + "'");
     const std::string key = text.substr(0, eq), value = text.substr(eq + 1);
     std::size_t used = 0;
     double number = 0.0;
@@ -37,8 +36,7 @@ medmesh::smoothing::FilterOverrides parse_overrides(const SmoothOptions& o) {
       used = 0;
     }
     if (used == 0 || used != value.size())
-      throw medmesh::Error(medmesh::ErrorKind::InvalidArgument,
-                           "--param " + key + ": '" + value + "' is not a number");
+      throw medmesh::Error(medmesh::ErrorKind::InvalidArgument, "--param " + key + ": '" + value + "' is not a number");
     overrides[key] = number;
   }
   if (o.iterations) overrides["iterations"] = *o.iterations;
@@ -64,19 +62,17 @@ void list_filters(bool json) {
 void run(const SmoothOptions& o) {
   if (o.list) return list_filters(o.json);
   if (o.input.empty() || o.output.empty() || o.method.empty())
-    throw medmesh::Error(medmesh::ErrorKind::InvalidArgument,
-                         "smooth needs IN, OUT and --method (see --list)");
+    throw medmesh::Error(medmesh::ErrorKind::InvalidArgument, "smooth needs IN, OUT and --method (see --list)");
   const auto overrides = parse_overrides(o);
   medmesh::Mesh mesh = medmesh::io::read_mesh_file(o.input);
   const double volume_before = medmesh::signed_volume(mesh);
   const auto start = std::chrono::steady_clock::now();
   medmesh::smoothing::apply_filter(mesh, o.method, overrides,
-                                 medmesh::Progress([](std::string_view stage, double fraction) {
-                                   medmesh::cli::print_progress(stage, fraction);
-                                   return true;
-                                 }));
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+                                   medmesh::Progress([](std::string_view stage, double fraction) {
+                                     medmesh::cli::print_progress(stage, fraction);
+                                     return true;
+                                   }));
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   medmesh::io::write_mesh_file(mesh, o.output);
   if (!o.json) return;
   nlohmann::json parameters;
@@ -97,8 +93,7 @@ void run(const SmoothOptions& o) {
 }
 
 const medmesh::cli::CommandRegistration registration{
-    "smooth", "Smooth a mesh file with one comparison filter (--list shows them)",
-    [](CLI::App& app) {
+    "smooth", "Smooth a mesh file with one comparison filter (--list shows them)", [](CLI::App& app) {
       auto options = std::make_shared<SmoothOptions>();
       app.add_option("IN", options->input, "input mesh (ply, obj, stl, off, drc)");
       app.add_option("OUT", options->output, "output mesh; format from the extension");

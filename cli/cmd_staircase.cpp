@@ -33,12 +33,14 @@ void run(const StaircaseArgs& args) {
   if (is_mask) {
     progress.report("read mask", 0.0);
     std::vector<std::int32_t> vertex_labels;  // a SEG: every segment's surface in one mesh
-    mesh = volume::layered_surface(volume::read_volume_layers_file(args.input), std::nullopt,
-                           [](const MaskVolume& layer, std::optional<std::int32_t> label) {
-                             volume::MarchingCubesParams p;
-                             p.label = label;
-                             return volume::marching_cubes(layer, p);  // carries the mask's slice axis
-                           }, vertex_labels);
+    mesh = volume::layered_surface(
+        volume::read_volume_layers_file(args.input), std::nullopt,
+        [](const MaskVolume& layer, std::optional<std::int32_t> label) {
+          volume::MarchingCubesParams p;
+          p.label = label;
+          return volume::marching_cubes(layer, p);  // carries the mask's slice axis
+        },
+        vertex_labels);
     progress.report("read mask", 1.0);
   } else {
     mesh = io::read_mesh_file(args.input);
@@ -91,7 +93,8 @@ const medmesh::cli::CommandRegistration registration{
     [](CLI::App& app) {
       auto args = std::make_shared<StaircaseArgs>();
       app.add_option("IN", args->input, "mesh file, or a NIfTI/NRRD/DICOM SEG mask (Marching Cubes first)")
-          ->required()->check(CLI::ExistingFile);
+          ->required()
+          ->check(CLI::ExistingFile);
       app.add_option("--slice-direction", args->slice_direction,
                      "x, y, z (world axes), X,Y,Z, or auto (always estimate); default: a mask's own axis, "
                      "estimated for meshes");

@@ -33,7 +33,8 @@ struct SliceSteps {
         used = 0;
       }
       if (used == 0 || used != part.size() || value < 1 || value > 16)
-        throw Error(ErrorKind::InvalidArgument, "--k expects 1..16, a range like 2..6 or a list like 2,4; got '" + text + "'");
+        throw Error(ErrorKind::InvalidArgument,
+                    "--k expects 1..16, a range like 2..6 or a list like 2,4; got '" + text + "'");
       return value;
     };
     if (const auto dots = text.find(".."); dots != std::string::npos) {
@@ -169,8 +170,8 @@ void run(const Options& o) {
   for (const auto& p : summary["pairs"])
     std::cout << p["name"].get<std::string>() << "  " << p["kind"].get<std::string>() << "  k=" << p["k"]
               << " axis=" << p["axis"].get<std::string>() << "  coarse " << p["coarse_faces"] << " faces, reference "
-              << p["reference_faces"] << " faces  " << std::fixed << std::setprecision(2)
-              << p["seconds"].get<double>() << " s  -> " << p["path"].get<std::string>() << "\n";
+              << p["reference_faces"] << " faces  " << std::fixed << std::setprecision(2) << p["seconds"].get<double>()
+              << " s  -> " << p["path"].get<std::string>() << "\n";
 }
 
 const cli::CommandRegistration registration{
@@ -187,7 +188,8 @@ const cli::CommandRegistration registration{
                      "Slice axis x|y|z|random|auto (auto: z for phantoms, the largest-spacing axis for masks)")
           ->capture_default_str();
       app.add_option("--hr-spacing", options->hr_spacing, "Phantom HR mask spacing (mm)")->capture_default_str();
-      app.add_option("--ref-spacing", options->ref_spacing, "Phantom reference grid spacing (mm)")->capture_default_str();
+      app.add_option("--ref-spacing", options->ref_spacing, "Phantom reference grid spacing (mm)")
+          ->capture_default_str();
       app.add_option("--noise", options->noise, "In-slice contour noise amplitude (voxels)")->capture_default_str();
       app.add_option("--blur-sigma", options->blur_sigma, "Mask pairs: blur of the HR indicator (voxels)")
           ->capture_default_str();

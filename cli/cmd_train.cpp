@@ -6,8 +6,8 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "medmesh/training/train_cascade.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/training/train_cascade.hpp"
 
 namespace {
 
@@ -67,7 +67,8 @@ void run(const TrainArgs& args) {
       args.frame == "tensor" ? cascade::DescriptorFrame::NeighbourhoodTensor : cascade::DescriptorFrame::SliceAware;
   if (!args.thresholds.empty()) settings.descriptor.thresholds = args.thresholds;
   if (args.descriptor_iterations) settings.descriptor.iterations = *args.descriptor_iterations;
-  if (args.laplacian_floor) {  // the Laplacian's local falloff (docs/algorithms.md, "Cascade guards"): every vertex smoothed at least this much
+  if (args.laplacian_floor) {  // the Laplacian's local falloff (docs/algorithms.md, "Cascade guards"): every vertex
+                               // smoothed at least this much
     settings.laplacian.falloff = staircase::StaircaseFalloff::Local;
     settings.laplacian.local_floor = *args.laplacian_floor;
   }
@@ -75,11 +76,11 @@ void run(const TrainArgs& args) {
   settings.laplacian_every_stage = !args.laplacian_first_stage_only;
   if (args.vertex_iterations) settings.vertex_update.iterations = *args.vertex_iterations;
   training::CascadeTrainingReport report;
-  cascade::CascadeModel model = training::train_cascade(std::move(cases), params, &report,
-                                                       Progress([](std::string_view stage, double fraction) {
-                                                         cli::print_progress(stage, fraction);
-                                                         return true;
-                                                       }));
+  cascade::CascadeModel model =
+      training::train_cascade(std::move(cases), params, &report, Progress([](std::string_view stage, double fraction) {
+                                cli::print_progress(stage, fraction);
+                                return true;
+                              }));
   model.name = args.name;
   model.description = args.description;
   std::vector<std::string> data;
@@ -88,7 +89,9 @@ void run(const TrainArgs& args) {
   model.provenance["medmesh_version"] = MEDMESH_VERSION;
   cascade::save_model_file(model, args.out);
   if (args.json) {
-    std::cout << nlohmann::json{{"out", args.out}, {"checksum", model.checksum}, {"stages", model.stages.size()},
+    std::cout << nlohmann::json{{"out", args.out},
+                                {"checksum", model.checksum},
+                                {"stages", model.stages.size()},
                                 {"training", model.provenance["training"]}}
                      .dump()
               << "\n";
@@ -96,14 +99,12 @@ void run(const TrainArgs& args) {
   }
   std::cerr << args.out << ": " << model.stages.size() << " stages, validation distance "
             << report.input_validation_distance_mm << " mm →";
-  for (const auto& s : report.stages)
-    std::cerr << " " << s.validation_distance_mm << (s.kept ? "" : " (dropped)");
+  for (const auto& s : report.stages) std::cerr << " " << s.validation_distance_mm << (s.kept ? "" : " (dropped)");
   std::cerr << " mm, " << report.seconds << " s\n";
 }
 
 const medmesh::cli::CommandRegistration registration{
-    "train", "Train a cascade model on `medmesh synth` pair folders",
-    [](CLI::App& app) {
+    "train", "Train a cascade model on `medmesh synth` pair folders", [](CLI::App& app) {
       auto args = std::make_shared<TrainArgs>();
       app.add_option("--data", args->data, "pair folder or a folder of pair folders; repeatable")->required();
       app.add_option("--out", args->out, "model file to write (*.mmodel.json)")->required();

@@ -28,13 +28,16 @@ nlohmann::json optimize_summary_json(const pipeline::OptimizeSummary& s) {
   const Totals t = totals(s);
   nlohmann::json stages = nlohmann::json::array();
   for (const auto& stage : first.stages)
-    stages.push_back({{"seconds", stage.seconds}, {"volume_after", stage.volume_after}, {"flips_prevented", stage.flips_prevented}});
+    stages.push_back(
+        {{"seconds", stage.seconds}, {"volume_after", stage.volume_after}, {"flips_prevented", stage.flips_prevented}});
   nlohmann::json segments = nullptr;
   if (s.labels_chosen && s.surfaces.size() > 1) {
     segments = nlohmann::json::array();
     for (const auto& surface : s.surfaces)
-      segments.push_back({{"label", surface.label}, {"faces", surface.report.faces},
-                          {"volume_before", surface.report.volume_before}, {"volume_after", surface.report.volume_after}});
+      segments.push_back({{"label", surface.label},
+                          {"faces", surface.report.faces},
+                          {"volume_before", surface.report.volume_before},
+                          {"volume_after", surface.report.volume_after}});
   }
   const Vec3& d = first.slice_direction;
   return {{"pipeline", cascade::to_string(s.pipeline)},

@@ -101,9 +101,9 @@ void resolve_compute_budget(ServerConfig& c) {
   const int holders = c.workers + c.queue;
   if (c.http_threads == 0) c.http_threads = holders + 8;
   if (c.http_threads < holders + 2)
-    throw Error(ErrorKind::InvalidArgument, "--http-threads " + std::to_string(c.http_threads) +
-                                                " must be at least workers + queue + 2 = " + std::to_string(holders + 2) +
-                                                " so that health checks answer while the queue is full");
+    throw Error(ErrorKind::InvalidArgument,
+                "--http-threads " + std::to_string(c.http_threads) + " must be at least workers + queue + 2 = " +
+                    std::to_string(holders + 2) + " so that health checks answer while the queue is full");
 }
 
 std::optional<ServerConfig> parse_config(int argc, char** argv) {
@@ -127,7 +127,8 @@ std::optional<ServerConfig> parse_config(int argc, char** argv) {
   opt("threads-per-job", c.threads_per_job, "TBB threads per job (0: cores / workers)")->check(CLI::NonNegativeNumber);
   opt("cores", c.cores, "cores the compute budget may use (0: detect)")->check(CLI::NonNegativeNumber);
   opt("queue", c.queue, "jobs waiting for a worker before 503")->check(CLI::Range(1, 100000));
-  opt("http-threads", c.http_threads, "connections served at once (0: workers + queue + 8)")->check(CLI::Range(0, 4096));
+  opt("http-threads", c.http_threads, "connections served at once (0: workers + queue + 8)")
+      ->check(CLI::Range(0, 4096));
   opt("max-body-mb", c.max_body_mb, "largest upload in MiB")->check(CLI::PositiveNumber);
   opt("max-voxels", c.max_voxels, "largest mask volume in voxels")->check(CLI::PositiveNumber);
   opt("max-faces", c.max_faces, "largest mesh in faces (input and output)")->check(CLI::PositiveNumber);
@@ -146,7 +147,8 @@ std::optional<ServerConfig> parse_config(int argc, char** argv) {
       ->check(CLI::Range(1, 65536));
   opt("cors-origin", c.cors_origins, "allowed browser origin(s), comma separated; * for any")->delimiter(',');
   std::string web_root;
-  opt("web-root", web_root, "folder of the web viewer (index.html, node_modules/three; default: found beside the executable)");
+  opt("web-root", web_root,
+      "folder of the web viewer (index.html, node_modules/three; default: found beside the executable)");
   opt("web-api-origin", c.web_api_origins,
       "origin(s) of other medmeshd instances the viewer page may call, comma separated (CSP connect-src)")
       ->delimiter(',')

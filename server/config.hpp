@@ -14,33 +14,33 @@ namespace medmesh::server {
 
 struct ServerConfig {
   std::string host = "127.0.0.1";
-  int port = 8080;                   // 0: any free port (tests; see port_file)
-  std::optional<std::filesystem::path> port_file;  // written with the bound port once listening
-  std::optional<std::filesystem::path> models_dir; // unset: the default model file alone
-  int workers = 0;                   // 0: cores / threads_per_job
-  int threads_per_job = 0;           // 0: cores / workers (at least 1)
-  int cores = 0;                     // 0: CPUs this process may use (affinity and cgroup quota)
-  int queue = 16;                    // jobs waiting for a worker before 503
-  int http_threads = 0;              // connections served at once; 0: workers + queue + 8, so that
-                                     // waiting synchronous requests never starve /healthz
-  double max_body_mb = 256;          // encoded upload bytes, refused before the body is read
-  std::uint64_t max_voxels = 256ull * 512 * 512;  // mask inputs: 67 M voxels, 256 MiB of labels
+  int port = 8080;                                  // 0: any free port (tests; see port_file)
+  std::optional<std::filesystem::path> port_file;   // written with the bound port once listening
+  std::optional<std::filesystem::path> models_dir;  // unset: the default model file alone
+  int workers = 0;                                  // 0: cores / threads_per_job
+  int threads_per_job = 0;                          // 0: cores / workers (at least 1)
+  int cores = 0;                                    // 0: CPUs this process may use (affinity and cgroup quota)
+  int queue = 16;                                   // jobs waiting for a worker before 503
+  int http_threads = 0;                             // connections served at once; 0: workers + queue + 8, so that
+                                                    // waiting synchronous requests never starve /healthz
+  double max_body_mb = 256;                         // encoded upload bytes, refused before the body is read
+  std::uint64_t max_voxels = 256ull * 512 * 512;    // mask inputs: 67 M voxels, 256 MiB of labels
   std::uint64_t max_faces = 5'000'000;
-  double max_decode_mb = 2048;       // address-space cap of a sandboxed mesh decode
-  double deadline_s = 120;           // per request/job, from its arrival; past it: 504, work cancelled
-  double job_ttl_s = 3600;           // finished jobs (and their results) are kept this long
-  double grace_s = 30;               // SIGTERM: in-flight work gets this long to finish
-  double read_timeout_s = 10;        // an upload must arrive within this total time
-  double header_timeout_s = 10;      // request line and headers must arrive within this time
-  double max_header_kb = 32;         // request line and headers together; beyond it 431
-  int max_connections_per_client = 256;  // open connections per client address; beyond it 429
-  int max_waiting_connections = 512;     // connections still sending headers; beyond it 503
-  std::vector<std::string> cors_origins;  // empty: no CORS headers; "*" any origin
+  double max_decode_mb = 2048;                    // address-space cap of a sandboxed mesh decode
+  double deadline_s = 120;                        // per request/job, from its arrival; past it: 504, work cancelled
+  double job_ttl_s = 3600;                        // finished jobs (and their results) are kept this long
+  double grace_s = 30;                            // SIGTERM: in-flight work gets this long to finish
+  double read_timeout_s = 10;                     // an upload must arrive within this total time
+  double header_timeout_s = 10;                   // request line and headers must arrive within this time
+  double max_header_kb = 32;                      // request line and headers together; beyond it 431
+  int max_connections_per_client = 256;           // open connections per client address; beyond it 429
+  int max_waiting_connections = 512;              // connections still sending headers; beyond it 503
+  std::vector<std::string> cors_origins;          // empty: no CORS headers; "*" any origin
   std::optional<std::filesystem::path> web_root;  // the viewer's web/ folder (parse_config: --web-root,
                                                   // else default_web_root()); nullopt: none found
-  std::vector<std::string> web_api_origins;  // other medmeshd origins the page may call (CSP connect-src)
-  std::string token;                 // non-empty: /v1/* need "Authorization: Bearer <token>"
-                                     // (--token, or --token-file: the file's first line)
+  std::vector<std::string> web_api_origins;       // other medmeshd origins the page may call (CSP connect-src)
+  std::string token;                              // non-empty: /v1/* need "Authorization: Bearer <token>"
+                                                  // (--token, or --token-file: the file's first line)
   std::string log_level = "info";
 
   std::uint64_t max_body_bytes() const { return static_cast<std::uint64_t>(max_body_mb * 1024 * 1024); }

@@ -208,7 +208,8 @@ void ConnectionGate::take_incoming() {
     }
     if (in.refuse_status != 0) {
       connections_[fd]->refused = true;  // not counted as waiting
-      refuse(fd, in.refuse_status, in.refuse_detail, in.refuse_status == 429 ? "client_connections" : "waiting_connections");
+      refuse(fd, in.refuse_status, in.refuse_detail,
+             in.refuse_status == 429 ? "client_connections" : "waiting_connections");
     } else {
       on_readable(fd);  // the headers may all be here already
     }
@@ -247,8 +248,7 @@ void ConnectionGate::on_readable(int fd) {
     return;
   }
   if (size > limits_.max_header_bytes)
-    refuse(fd, 431,
-           "the request line and headers exceed " + std::to_string(limits_.max_header_bytes) + " bytes",
+    refuse(fd, 431, "the request line and headers exceed " + std::to_string(limits_.max_header_bytes) + " bytes",
            "headers_too_large");
 }
 
@@ -287,10 +287,10 @@ void ConnectionGate::expire(Clock::time_point now) {
   for (const int fd : late) {
     const auto it = connections_.find(fd);
     if (it == connections_.end()) continue;
-    if (it->second->refused) close_connection(fd);
+    if (it->second->refused)
+      close_connection(fd);
     else
-      refuse(fd, 408,
-             "the request line and headers did not arrive within " + seconds_text(limits_.header_timeout_s),
+      refuse(fd, 408, "the request line and headers did not arrive within " + seconds_text(limits_.header_timeout_s),
              "slow_headers");
   }
 }

@@ -20,10 +20,10 @@
 namespace medmesh::server {
 
 struct ConnectionGateLimits {
-  double header_timeout_s = 10;           // request line + headers must arrive within this time
-  std::size_t max_header_bytes = 32768;   // request line + headers; beyond it: 431
-  int max_connections_per_client = 256;   // open connections (waiting or served) per peer address
-  int max_waiting_connections = 512;      // connections whose headers have not arrived yet
+  double header_timeout_s = 10;          // request line + headers must arrive within this time
+  std::size_t max_header_bytes = 32768;  // request line + headers; beyond it: 431
+  int max_connections_per_client = 256;  // open connections (waiting or served) per peer address
+  int max_waiting_connections = 512;     // connections whose headers have not arrived yet
 };
 
 // One client address's share of connections; released when the connection is closed.

@@ -51,7 +51,8 @@ void register_job_routes(Router& router, Service& service) {
               /*reads_body=*/true});
 
   router.add({"GET", "/v1/jobs/{id}", [&service](const HttpRequest& request, HttpResponse& response) {
-                if (const auto job = find_or_404(service, request, response)) write_json(response, 200, job_json(*job, service));
+                if (const auto job = find_or_404(service, request, response))
+                  write_json(response, 200, job_json(*job, service));
               }});
 
   router.add({"GET", "/v1/jobs/{id}/result", [&service](const HttpRequest& request, HttpResponse& response) {

@@ -9,12 +9,17 @@ void register_model_routes(Router& router, Service& service) {
                 nlohmann::json j;
                 j["default"] = service.models.default_name();
                 j["models"] = service.models.describe();
-                j["defaults"] = {{"format", "drc"},       {"quantization", 16},     {"frame", "input"},
-                                 {"slice_direction", "auto"}, {"decimate_error", 0.1}, {"stages", "all"},
+                j["defaults"] = {{"format", "drc"},
+                                 {"quantization", 16},
+                                 {"frame", "input"},
+                                 {"slice_direction", "auto"},
+                                 {"decimate_error", 0.1},
+                                 {"stages", "all"},
                                  // Which path each input takes unless pipeline= says otherwise.
-                                 {"pipeline", {{"mask", cascade::to_string(cascade::OptimizeParams{}.mask_pipeline)},
-                                               {"marching_cubes_mesh", cascade::to_string(cascade::OptimizeParams{}.mask_pipeline)},
-                                               {"mesh", "cascade"}}}};
+                                 {"pipeline",
+                                  {{"mask", cascade::to_string(cascade::OptimizeParams{}.mask_pipeline)},
+                                   {"marching_cubes_mesh", cascade::to_string(cascade::OptimizeParams{}.mask_pipeline)},
+                                   {"mesh", "cascade"}}}};
                 j["limits"] = {{"max_body_bytes", service.config.max_body_bytes()},
                                {"max_faces", service.config.max_faces},
                                {"max_voxels", service.config.max_voxels},

@@ -6,11 +6,12 @@
 namespace medmesh::server {
 
 void register_ops_routes(Router& router, Service& service) {
-  router.add({"GET", "/healthz", [](const HttpRequest&, HttpResponse& response) {
-                response.body = R"({"status":"ok"})";
-              }, false, /*protected_by_token=*/false});
+  router.add({"GET", "/healthz",
+              [](const HttpRequest&, HttpResponse& response) { response.body = R"({"status":"ok"})"; }, false,
+              /*protected_by_token=*/false});
 
-  router.add({"GET", "/readyz", [&service](const HttpRequest&, HttpResponse& response) {
+  router.add({"GET", "/readyz",
+              [&service](const HttpRequest&, HttpResponse& response) {
                 nlohmann::json reasons = nlohmann::json::array();
                 if (service.draining) reasons.push_back("shutting down");
                 if (service.models.size() == 0) reasons.push_back("no model loaded");
@@ -23,18 +24,23 @@ void register_ops_routes(Router& router, Service& service) {
                                                {"workers_busy", service.pool.busy()},
                                                {"models", service.models.size()}}
                                     .dump();
-              }, false, false});
+              },
+              false, false});
 
-  router.add({"GET", "/metrics", [&service](const HttpRequest&, HttpResponse& response) {
+  router.add({"GET", "/metrics",
+              [&service](const HttpRequest&, HttpResponse& response) {
                 service.refresh_gauges();
                 response.content_type = "text/plain; version=0.0.4; charset=utf-8";
                 response.body = service.metrics.render();
-              }, false, false});
+              },
+              false, false});
 
-  router.add({"GET", "/openapi.yaml", [](const HttpRequest&, HttpResponse& response) {
+  router.add({"GET", "/openapi.yaml",
+              [](const HttpRequest&, HttpResponse& response) {
                 response.content_type = "application/yaml";
                 response.body = std::string(openapi_yaml());
-              }, false, false});
+              },
+              false, false});
 }
 
 }  // namespace medmesh::server

@@ -14,15 +14,18 @@ void register_optimize_routes(Router& router, Service& service) {
                 if (!admit(service, job, request, response)) return;
                 if (!job->wait_until(job->deadline())) {
                   job->cancel();
-                  write_problem(response,
-                                make_problem(504, "the request did not finish within its deadline of " +
-                                                      std::to_string(service.config.deadline_s) + " s; its work was cancelled"),
-                                request.request_id, request.path);
+                  write_problem(
+                      response,
+                      make_problem(504, "the request did not finish within its deadline of " +
+                                            std::to_string(service.config.deadline_s) + " s; its work was cancelled"),
+                      request.request_id, request.path);
                   return;
                 }
                 const Job::Snapshot s = job->snapshot();
-                if (s.state == JobState::Succeeded) write_result(response, *job->result());
-                else write_problem(response, *s.error, request.request_id, request.path);
+                if (s.state == JobState::Succeeded)
+                  write_result(response, *job->result());
+                else
+                  write_problem(response, *s.error, request.request_id, request.path);
               },
               /*reads_body=*/true});
 }

@@ -28,9 +28,12 @@ struct StaticType {
   const char* media_type;
 };
 constexpr StaticType kStaticTypes[] = {
-    {".html", "text/html; charset=utf-8"}, {".js", "text/javascript; charset=utf-8"},
-    {".mjs", "text/javascript; charset=utf-8"}, {".css", "text/css; charset=utf-8"},
-    {".wasm", "application/wasm"},             {".json", "application/json"},
+    {".html", "text/html; charset=utf-8"},
+    {".js", "text/javascript; charset=utf-8"},
+    {".mjs", "text/javascript; charset=utf-8"},
+    {".css", "text/css; charset=utf-8"},
+    {".wasm", "application/wasm"},
+    {".json", "application/json"},
 };
 
 const char* static_type(const fs::path& file) {
@@ -145,7 +148,8 @@ void register_web_routes(Router& router, Service& service) {
   const std::optional<fs::path> root = service.config.web_root;
   const std::vector<std::string> api_origins = service.config.web_api_origins;
 
-  router.add({"GET", "/", [root, api_origins](const HttpRequest& request, HttpResponse& response) {
+  router.add({"GET", "/",
+              [root, api_origins](const HttpRequest& request, HttpResponse& response) {
                 if (!root) return viewer_missing(request, response, "no web root was found beside medmeshd");
                 const auto page = read_file(*root / "index.html");
                 if (!page) return viewer_missing(request, response, "no index.html in " + root->string());
@@ -156,25 +160,30 @@ void register_web_routes(Router& router, Service& service) {
                 response.set_header("Content-Security-Policy", page_policy(import_map_hash(*page), api_origins));
                 response.set_header("Referrer-Policy", "no-referrer");
                 send_file(request, response, *page, "text/html; charset=utf-8");
-              }, false, /*protected_by_token=*/false});
+              },
+              false, /*protected_by_token=*/false});
 
   // The page's own files; node_modules is a folder, so one segment never reaches it.
-  router.add({"GET", "/web/{file}", [root](const HttpRequest& request, HttpResponse& response) {
+  router.add({"GET", "/web/{file}",
+              [root](const HttpRequest& request, HttpResponse& response) {
                 if (!root) return not_found(request, response);
                 serve_under(*root, request, response);
-              }, false, false});
+              },
+              false, false});
 
   // three.js: only the module builds and the examples/jsm add-ons, never its package metadata.
   std::string path = "/vendor/three";
   for (int depth = 1; depth <= kMaxVendorDepth; ++depth) {
     path += "/{p" + std::to_string(depth) + "}";
-    router.add({"GET", path, [root](const HttpRequest& request, HttpResponse& response) {
+    router.add({"GET", path,
+                [root](const HttpRequest& request, HttpResponse& response) {
                   const auto& p = request.path_params;
-                  const bool allowed = (p.size() == 2 && p[0] == "build") ||
-                                       (p.size() >= 3 && p[0] == "examples" && p[1] == "jsm");
+                  const bool allowed =
+                      (p.size() == 2 && p[0] == "build") || (p.size() >= 3 && p[0] == "examples" && p[1] == "jsm");
                   if (!root || !allowed) return not_found(request, response);
                   serve_under(*root / "node_modules/three", request, response);
-                }, false, false});
+                },
+                false, false});
   }
 }
 

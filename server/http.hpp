@@ -23,8 +23,8 @@ using QueryMap = std::multimap<std::string, std::string>;
 // the `file` part; content_type and filename then come from that part.
 struct Upload {
   std::shared_ptr<const std::string> body;  // shared with the job that processes it (no copy)
-  std::string content_type;  // media type without parameters, lower case; "" when absent
-  std::string filename;      // multipart only
+  std::string content_type;                 // media type without parameters, lower case; "" when absent
+  std::string filename;                     // multipart only
   bool multipart = false;
 
   const std::string& bytes() const { return *body; }
@@ -33,11 +33,11 @@ struct Upload {
 struct HttpRequest {
   std::string method;
   std::string path;
-  std::string route;                  // the matched route's template, e.g. /v1/jobs/{id}
+  std::string route;  // the matched route's template, e.g. /v1/jobs/{id}
   std::vector<std::string> path_params;
   HeaderMap headers;
   QueryMap query;
-  std::optional<Upload> upload;       // routes declared with a body only
+  std::optional<Upload> upload;  // routes declared with a body only
   std::string request_id;
   std::chrono::steady_clock::time_point received;
 
@@ -57,10 +57,10 @@ struct HttpResponse {
 using Handler = std::function<void(const HttpRequest&, HttpResponse&)>;
 
 struct Route {
-  std::string method;      // GET, POST, DELETE
-  std::string path;        // template with {name} segments; {name} matches [A-Za-z0-9._-]+
+  std::string method;  // GET, POST, DELETE
+  std::string path;    // template with {name} segments; {name} matches [A-Za-z0-9._-]+
   Handler handler;
-  bool reads_body = false; // POST uploads: the adapter reads the body under the limits
+  bool reads_body = false;         // POST uploads: the adapter reads the body under the limits
   bool protected_by_token = true;  // /v1/* need the bearer token when one is configured
 };
 
@@ -69,9 +69,9 @@ class Router {
   void add(Route route);
 
   struct Match {
-    const Route* route = nullptr;     // null: no route for this path and method
+    const Route* route = nullptr;  // null: no route for this path and method
     std::vector<std::string> params;
-    std::vector<std::string> allowed; // methods the path supports (for 405 and Allow)
+    std::vector<std::string> allowed;  // methods the path supports (for 405 and Allow)
   };
   Match match(const std::string& method, const std::string& path) const;
 

@@ -147,7 +147,8 @@ std::string media_type(const std::string& header) {
 
 bool constant_time_equal(const std::string& a, const std::string& b) {
   unsigned char diff = a.size() == b.size() ? 0 : 1;
-  for (std::size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i % std::max<std::size_t>(b.size(), 1)]);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    diff |= static_cast<unsigned char>(a[i] ^ b[i % std::max<std::size_t>(b.size(), 1)]);
   return diff == 0;
 }
 
@@ -218,8 +219,10 @@ struct HttpServer::Impl {
       res.headers.erase(k);
       res.set_header(k, v);
     }
-    if (out.status == 204 || out.status == 304) res.body.clear();
-    else res.set_content(out.body, out.content_type.c_str());
+    if (out.status == 204 || out.status == 304)
+      res.body.clear();
+    else
+      res.set_content(out.body, out.content_type.c_str());
   }
 
   std::optional<std::string> allowed_origin(const httplib::Request& req) const {
@@ -266,8 +269,7 @@ struct HttpServer::Impl {
       if (length > kMaxBodylessBytes) return make_problem(413, "this request takes no body");
       return std::nullopt;
     }
-    if (!req.has_header("Content-Length"))
-      return make_problem(411, "uploads need a Content-Length header");
+    if (!req.has_header("Content-Length")) return make_problem(411, "uploads need a Content-Length header");
     if (length > service.config.max_body_bytes()) {
       Problem p = make_problem(413, "the body of " + std::to_string(length) + " bytes exceeds the limit of " +
                                         std::to_string(service.config.max_body_bytes()) + " bytes");
@@ -275,9 +277,10 @@ struct HttpServer::Impl {
       return p;
     }
     if (media_type(req.get_header_value("Content-Type")) == "application/x-www-form-urlencoded")
-      return make_problem(415, "application/x-www-form-urlencoded bodies are not accepted; send the file with its "
-                               "own Content-Type or application/octet-stream (curl: -H 'Content-Type: "
-                               "application/octet-stream')");
+      return make_problem(415,
+                          "application/x-www-form-urlencoded bodies are not accepted; send the file with its "
+                          "own Content-Type or application/octet-stream (curl: -H 'Content-Type: "
+                          "application/octet-stream')");
     return std::nullopt;
   }
 
@@ -392,7 +395,8 @@ struct HttpServer::Impl {
           return false;
         }
         if (Clock::now() > upload_deadline) {
-          failure = make_problem(408, "the upload took longer than " + std::to_string(service.config.read_timeout_s) + " s");
+          failure =
+              make_problem(408, "the upload took longer than " + std::to_string(service.config.read_timeout_s) + " s");
           return false;
         }
         if (target) target->append(data, n);
@@ -401,9 +405,9 @@ struct HttpServer::Impl {
     };
     bool ok;
     if (current.after_body) {
-      ok = req.is_multipart_form_data() ? reader([](const httplib::MultipartFormData&) { return true; },
-                                                 receive_into(nullptr))
-                                        : reader(receive_into(nullptr));
+      ok = req.is_multipart_form_data()
+               ? reader([](const httplib::MultipartFormData&) { return true; }, receive_into(nullptr))
+               : reader(receive_into(nullptr));
       current.bytes_in = total;
       return problem(res, req, failure ? *failure : *current.after_body);
     }
@@ -433,7 +437,8 @@ struct HttpServer::Impl {
     }
     current.bytes_in = total;
     if (failure) return problem(res, req, *failure);
-    if (!ok) return problem(res, req, make_problem(400, "the body could not be read (truncated or malformed multipart)"));
+    if (!ok)
+      return problem(res, req, make_problem(400, "the body could not be read (truncated or malformed multipart)"));
     body->shrink_to_fit();
     upload.body = std::move(body);
     request.upload = std::move(upload);
@@ -446,15 +451,9 @@ struct HttpServer::Impl {
     const std::string route = current.route;
     current = RequestContext{};
     service.metrics.record_request(route, req.method, res.status, seconds, bytes_in, res.body.size());
-    nlohmann::json record = {{"msg", "request"},
-                             {"request_id", request_id(res)},
-                             {"method", req.method},
-                             {"route", route},
-                             {"status", res.status},
-                             {"duration_ms", seconds * 1000.0},
-                             {"bytes_in", bytes_in},
-                             {"bytes_out", res.body.size()},
-                             {"remote", req.remote_addr}};
+    nlohmann::json record = {{"msg", "request"},     {"request_id", request_id(res)}, {"method", req.method},
+                             {"route", route},       {"status", res.status},          {"duration_ms", seconds * 1000.0},
+                             {"bytes_in", bytes_in}, {"bytes_out", res.body.size()},  {"remote", req.remote_addr}};
     if (res.has_header("X-Medmesh-Faces")) record["faces"] = std::stoll(res.get_header_value("X-Medmesh-Faces"));
     log_event(res.status >= 500 ? "warn" : "info", std::move(record));
   }
@@ -468,12 +467,15 @@ struct HttpServer::Impl {
       gate = std::make_unique<ConnectionGate>(
           service.config.gate_limits(),
           [this](int fd, bool probe, std::shared_ptr<ClientSlot> slot) {
-            (probe ? probe_threads : http_threads)->enqueue([this, fd, slot = std::move(slot)] { server.serve_connection(fd); });
+            (probe ? probe_threads : http_threads)->enqueue([this, fd, slot = std::move(slot)] {
+              server.serve_connection(fd);
+            });
           },
           [](int status, const std::string& detail) { return refusal(status, detail); },
           [this](int status, const std::string& reason, const std::string& remote) {
             service.metrics.add_counter("medmesh_rejected_total", {{"reason", reason}});
-            log_event("warn", {{"msg", "connection refused"}, {"status", status}, {"reason", reason}, {"remote", remote}});
+            log_event("warn",
+                      {{"msg", "connection refused"}, {"status", status}, {"reason", reason}, {"remote", remote}});
           });
       return new AcceptedConnections([this] {
         gate->stop();
@@ -486,7 +488,8 @@ struct HttpServer::Impl {
     server.set_read_timeout(5, 0);
     server.set_write_timeout(30, 0);
     server.set_payload_max_length(static_cast<std::size_t>(c.max_body_bytes()));
-    server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) { return pre_routing(req, res); });
+    server.set_pre_routing_handler(
+        [this](const httplib::Request& req, httplib::Response& res) { return pre_routing(req, res); });
     server.set_expect_100_continue_handler([this](const httplib::Request& req, httplib::Response& res) {
       if (const auto p = admission_checks(req, match(req))) {
         res.set_header("X-Request-Id", random_id());
@@ -499,7 +502,7 @@ struct HttpServer::Impl {
       problem(res, req, make_problem(500, "internal error; see the service log"));
     });
     server.set_error_handler(httplib::Server::HandlerWithResponse([this](const httplib::Request& req,
-                                                                          httplib::Response& res) {
+                                                                         httplib::Response& res) {
       // Errors httplib raises itself (bad request line, URI too long, payload over the limit)
       // get a problem body; responses that already have one are left alone.
       if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
@@ -510,13 +513,13 @@ struct HttpServer::Impl {
     }));
     // Metrics and the access log are written just before the response goes out (httplib's logger runs
     // after it is sent, so a client could read /metrics without the request it had just been answered).
-    server.set_post_routing_handler([this](const httplib::Request& req, httplib::Response& res) { log_request(req, res); });
+    server.set_post_routing_handler(
+        [this](const httplib::Request& req, httplib::Response& res) { log_request(req, res); });
     const auto plain = [this](const httplib::Request& req, httplib::Response& res) { handle_plain(req, res); };
     server.Get(".*", plain);
     server.Delete(".*", plain);
-    server.Post(".*", [this](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
-      handle_upload(req, res, reader);
-    });
+    server.Post(".*", [this](const httplib::Request& req, httplib::Response& res,
+                             const httplib::ContentReader& reader) { handle_upload(req, res, reader); });
   }
 };
 
@@ -529,10 +532,11 @@ HttpServer::~HttpServer() = default;
 int HttpServer::bind() {
   const auto& c = impl_->service.config;
   int port = c.port;
-  if (port == 0) port = impl_->server.bind_to_any_port(c.host);
-  else if (!impl_->server.bind_to_port(c.host, port)) port = -1;
-  if (port <= 0)
-    throw Error(ErrorKind::Internal, "cannot listen on " + c.host + ":" + std::to_string(c.port));
+  if (port == 0)
+    port = impl_->server.bind_to_any_port(c.host);
+  else if (!impl_->server.bind_to_port(c.host, port))
+    port = -1;
+  if (port <= 0) throw Error(ErrorKind::Internal, "cannot listen on " + c.host + ":" + std::to_string(c.port));
   impl_->server.set_backlog(128);
   return port;
 }

@@ -152,8 +152,10 @@ std::size_t JobStore::sweep() {
   const auto now = Clock::now();
   for (auto it = jobs_.begin(); it != jobs_.end();) {
     const auto done = it->second->finished_at();
-    if (done && now - *done > ttl_) it = jobs_.erase(it);
-    else ++it;
+    if (done && now - *done > ttl_)
+      it = jobs_.erase(it);
+    else
+      ++it;
   }
   return jobs_.size();
 }

@@ -27,12 +27,12 @@ enum class JobState { Queued, Running, Succeeded, Failed, Cancelled };
 const char* to_string(JobState state) noexcept;
 
 struct JobResult {
-  std::string body;                            // the encoded mesh
+  std::string body;  // the encoded mesh
   std::string content_type;
   std::string filename;
-  pipeline::OptimizeSummary summary;           // what ran; formatted by result_format.hpp
+  pipeline::OptimizeSummary summary;                          // what ran; formatted by result_format.hpp
   std::vector<std::pair<std::string, double>> stage_seconds;  // decode … encode, for metrics and Server-Timing
-  double seconds = 0.0;                        // the whole work, decode to encode
+  double seconds = 0.0;                                       // the whole work, decode to encode
 };
 
 class Job {

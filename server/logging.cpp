@@ -35,8 +35,12 @@ std::string iso_time() {
 // Only async-signal-safe calls: the process is crashing, and the spdlog queue may be what broke.
 void write_fatal_record(int sig) {
   char line[160] = "{\"level\":\"critical\",\"msg\":\"fatal signal\",\"signal\":\"";
-  const char* name = sig == SIGSEGV ? "SIGSEGV" : sig == SIGBUS ? "SIGBUS" : sig == SIGFPE ? "SIGFPE"
-                   : sig == SIGILL  ? "SIGILL"  : sig == SIGABRT ? "SIGABRT" : "other";
+  const char* name = sig == SIGSEGV   ? "SIGSEGV"
+                     : sig == SIGBUS  ? "SIGBUS"
+                     : sig == SIGFPE  ? "SIGFPE"
+                     : sig == SIGILL  ? "SIGILL"
+                     : sig == SIGABRT ? "SIGABRT"
+                                      : "other";
   std::strcat(line, name);
   std::strcat(line, "\",\"epoch_s\":");
   timespec now{};

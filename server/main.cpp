@@ -96,25 +96,26 @@ int main(int argc, char** argv) {
     std::cerr << "medmeshd: " << e.what() << '\n';
     return 4;
   }
-  nlohmann::json started = {{"msg", "listening"},
-                            {"host", config->host},
-                            {"port", port},
-                            {"version", MEDMESH_VERSION},
-                            {"workers", config->workers},
-                            {"threads_per_job", config->threads_per_job},
-                            {"http_threads", config->http_threads},
-                            {"queue", config->queue},
-                            {"default_model", service.models.default_name()},
-                            {"models", service.models.size()},
-                            {"web_root", config->web_root ? nlohmann::json(config->web_root->string()) : nlohmann::json(nullptr)}};
+  nlohmann::json started = {
+      {"msg", "listening"},
+      {"host", config->host},
+      {"port", port},
+      {"version", MEDMESH_VERSION},
+      {"workers", config->workers},
+      {"threads_per_job", config->threads_per_job},
+      {"http_threads", config->http_threads},
+      {"queue", config->queue},
+      {"default_model", service.models.default_name()},
+      {"models", service.models.size()},
+      {"web_root", config->web_root ? nlohmann::json(config->web_root->string()) : nlohmann::json(nullptr)}};
   log_event("info", started);
   if (config->port_file) write_port_file(*config->port_file, port);
 
   std::thread signal_thread([&] {
     int sig = 0;
     sigwait(&signals, &sig);
-    log_event("info", {{"msg", "draining"}, {"signal", sig == SIGTERM ? "SIGTERM" : "SIGINT"},
-                       {"grace_s", config->grace_s}});
+    log_event("info",
+              {{"msg", "draining"}, {"signal", sig == SIGTERM ? "SIGTERM" : "SIGINT"}, {"grace_s", config->grace_s}});
     service.draining = true;
     service.pool.drain(std::chrono::duration<double>(config->grace_s));
     server.stop();

@@ -33,7 +33,7 @@ class Metrics {
     std::vector<double> buckets;  // histograms
   };
   struct Series {
-    double value = 0;                 // counter/gauge; histogram sum
+    double value = 0;                   // counter/gauge; histogram sum
     std::vector<std::uint64_t> counts;  // histogram bucket counts (not cumulative) + overflow
     std::uint64_t count = 0;
   };

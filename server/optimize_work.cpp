@@ -29,9 +29,10 @@ JobResult run_optimize(const OptimizeRequest& request, const std::string& body, 
   DecodeOptions decode;
   decode.sandboxed = sandbox_caps_memory();
   progress.report("decode", 0.0);
-  pipeline::OptimizeInput input = request.input.volume
-                                      ? pipeline::OptimizeInput(volume::read_volume_layers(bytes, *request.input.volume_format, limits, decode))
-                                      : pipeline::OptimizeInput(io::read_mesh(bytes, *request.input.mesh_format, limits, decode));
+  pipeline::OptimizeInput input =
+      request.input.volume
+          ? pipeline::OptimizeInput(volume::read_volume_layers(bytes, *request.input.volume_format, limits, decode))
+          : pipeline::OptimizeInput(io::read_mesh(bytes, *request.input.mesh_format, limits, decode));
   const double decode_s = seconds_since(started);
 
   pipeline::OptimizeOutcome outcome = pipeline::optimize_input(std::move(input), request.job, limits, progress);

@@ -88,7 +88,8 @@ void write_problem(HttpResponse& response, const Problem& problem, const std::st
                    const std::string& instance) {
   response.status = problem.status;
   response.content_type = "application/problem+json";
-  response.body = problem_json(problem, request_id, instance).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  response.body =
+      problem_json(problem, request_id, instance).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   if (problem.retry_after_s > 0) response.set_header("Retry-After", std::to_string(problem.retry_after_s));
 }
 

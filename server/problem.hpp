@@ -11,11 +11,11 @@ namespace medmesh::server {
 
 struct Problem {
   int status = 500;
-  std::string slug;    // short kind, e.g. "payload-too-large"; the type URI ends with it
+  std::string slug;  // short kind, e.g. "payload-too-large"; the type URI ends with it
   std::string title;
   std::string detail;
   nlohmann::json extra = nlohmann::json::object();  // extension members (limit_bytes, allowed …)
-  int retry_after_s = 0;  // > 0: a Retry-After header (503 backpressure)
+  int retry_after_s = 0;                            // > 0: a Retry-After header (503 backpressure)
 };
 
 // core's error kinds on HTTP (Cancelled is the deadline: 504).

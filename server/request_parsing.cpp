@@ -95,8 +95,9 @@ long long parse_integer(const std::string& name, const std::string& text, long l
 
 Vec3 parse_slice_direction(const std::string& text) {
   if (const auto v = parse_direction(text)) return *v;
-  throw Error(ErrorKind::InvalidArgument,
-              "slice_direction must be x, y, z, auto or three comma-separated numbers (not all zero), got '" + text + "'");
+  throw Error(
+      ErrorKind::InvalidArgument,
+      "slice_direction must be x, y, z, auto or three comma-separated numbers (not all zero), got '" + text + "'");
 }
 
 }  // namespace
@@ -112,8 +113,8 @@ InputType classify_upload(const Upload& upload) {
     for (const MediaType& m : kMediaTypes)
       if (type == m.type) declared = InputType{m.volume, m.mesh, m.vol};
     if (!declared)
-      throw Error(ErrorKind::UnsupportedFormat, "unsupported Content-Type '" + type +
-                                                    "'; see GET /openapi.yaml for the accepted media types");
+      throw Error(ErrorKind::UnsupportedFormat,
+                  "unsupported Content-Type '" + type + "'; see GET /openapi.yaml for the accepted media types");
   } else if (upload.multipart) {
     declared = from_filename(upload.filename);
   }
@@ -122,8 +123,10 @@ InputType classify_upload(const Upload& upload) {
   const std::span<const std::uint8_t> bytes(data, upload.bytes().size());
   std::optional<InputType> sniffed;
   // Volumes first: their magic numbers are exact, while the binary-STL size rule can match anything.
-  if (const auto v = volume::sniff_volume_format(bytes)) sniffed = InputType{true, std::nullopt, v};
-  else if (const auto m = io::sniff_mesh_format(bytes)) sniffed = InputType{false, m, std::nullopt};
+  if (const auto v = volume::sniff_volume_format(bytes))
+    sniffed = InputType{true, std::nullopt, v};
+  else if (const auto m = io::sniff_mesh_format(bytes))
+    sniffed = InputType{false, m, std::nullopt};
 
   if (!sniffed && !declared)
     throw Error(ErrorKind::UnsupportedFormat,
@@ -134,18 +137,18 @@ InputType classify_upload(const Upload& upload) {
                       (declared->volume ? family(*declared->volume_format) == family(*sniffed->volume_format)
                                         : declared->mesh_format == sniffed->mesh_format);
     if (!same)
-      throw Error(ErrorKind::UnsupportedFormat, "the body is declared as " + describe(*declared) +
-                                                    " but its bytes are " + describe(*sniffed));
+      throw Error(ErrorKind::UnsupportedFormat,
+                  "the body is declared as " + describe(*declared) + " but its bytes are " + describe(*sniffed));
   }
   return *sniffed;
 }
 
 OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRegistry& models) {
-  static const std::set<std::string> known{"model", "pipeline", "stages", "label", "labels", "slice_direction", "format",
-                                           "quantization", "frame", "decimate", "decimate_error"};
+  static const std::set<std::string> known{"model",  "pipeline",        "stages",        "label",
+                                           "labels", "slice_direction", "format",        "quantization",
+                                           "frame",  "decimate",        "decimate_error"};
   for (const auto& [key, value] : request.query) {
-    if (!known.count(key))
-      throw Error(ErrorKind::InvalidArgument, "unknown query parameter '" + key + "'");
+    if (!known.count(key)) throw Error(ErrorKind::InvalidArgument, "unknown query parameter '" + key + "'");
     if (request.query.count(key) > 1)
       throw Error(ErrorKind::InvalidArgument, "query parameter '" + key + "' given more than once");
   }
@@ -181,18 +184,23 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
     if (*labels != "all") throw Error(ErrorKind::InvalidArgument, "labels accepts only 'all'");
     job.labels.all_labels = true;
   }
-  if (const auto d = request.query_value("slice_direction"); d && *d != "auto") job.params.slice_direction = parse_slice_direction(*d);
+  if (const auto d = request.query_value("slice_direction"); d && *d != "auto")
+    job.params.slice_direction = parse_slice_direction(*d);
 
   if (const auto f = request.query_value("format")) {
-    static const std::pair<const char*, io::MeshFormat> formats[] = {
-        {"drc", io::MeshFormat::Draco}, {"draco", io::MeshFormat::Draco}, {"ply", io::MeshFormat::Ply},
-        {"obj", io::MeshFormat::Obj},   {"stl", io::MeshFormat::Stl}};
+    static const std::pair<const char*, io::MeshFormat> formats[] = {{"drc", io::MeshFormat::Draco},
+                                                                     {"draco", io::MeshFormat::Draco},
+                                                                     {"ply", io::MeshFormat::Ply},
+                                                                     {"obj", io::MeshFormat::Obj},
+                                                                     {"stl", io::MeshFormat::Stl}};
     const auto it = std::find_if(std::begin(formats), std::end(formats), [&](const auto& p) { return *f == p.first; });
-    if (it == std::end(formats)) throw Error(ErrorKind::InvalidArgument, "format must be drc, ply, obj or stl, got '" + *f + "'");
+    if (it == std::end(formats))
+      throw Error(ErrorKind::InvalidArgument, "format must be drc, ply, obj or stl, got '" + *f + "'");
     r.output = it->second;
   }
   if (const auto q = request.query_value("quantization")) {
-    if (r.output != io::MeshFormat::Draco) throw Error(ErrorKind::InvalidArgument, "quantization applies to format=drc");
+    if (r.output != io::MeshFormat::Draco)
+      throw Error(ErrorKind::InvalidArgument, "quantization applies to format=drc");
     r.quantization_bits = static_cast<int>(parse_integer("quantization", *q, 8, 30));
   }
   // A SEG's segments are separate surfaces whatever the format (its default); only Draco keeps
@@ -203,7 +211,8 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
     throw Error(ErrorKind::InvalidArgument,
                 "labels=all returns one Draco mesh with a per-vertex 'label' attribute; use format=drc");
   if (const auto fr = request.query_value("frame")) {
-    if (*fr != "ras" && *fr != "lps") throw Error(ErrorKind::InvalidArgument, "frame must be ras or lps, got '" + *fr + "'");
+    if (*fr != "ras" && *fr != "lps")
+      throw Error(ErrorKind::InvalidArgument, "frame must be ras or lps, got '" + *fr + "'");
     if (!r.input.volume)
       throw Error(ErrorKind::InvalidArgument, "frame needs a mask volume input: mesh files carry no world frame");
     job.frame = *fr == "ras" ? WorldFrame::RAS : WorldFrame::LPS;
@@ -214,9 +223,13 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
   if (dec) {
     pipeline::DecimateTarget d;
     const double v = parse_number("decimate", *dec);
-    if (v > 0 && v < 1) d.fraction = v;
-    else if (v >= 4 && v == std::floor(v) && v <= 1e12) d.faces = static_cast<std::size_t>(v);
-    else throw Error(ErrorKind::InvalidArgument, "decimate must be a fraction in (0, 1) or a face count ≥ 4, got '" + *dec + "'");
+    if (v > 0 && v < 1)
+      d.fraction = v;
+    else if (v >= 4 && v == std::floor(v) && v <= 1e12)
+      d.faces = static_cast<std::size_t>(v);
+    else
+      throw Error(ErrorKind::InvalidArgument,
+                  "decimate must be a fraction in (0, 1) or a face count ≥ 4, got '" + *dec + "'");
     if (dec_err) {
       d.max_error_mm = parse_number("decimate_error", *dec_err);
       if (d.max_error_mm <= 0) throw Error(ErrorKind::InvalidArgument, "decimate_error must be positive (mm)");

@@ -6,17 +6,17 @@
 #include <string>
 
 #include "http.hpp"
-#include "medmesh/pipeline/optimize_input.hpp"
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/mesh.hpp"
+#include "medmesh/pipeline/optimize_input.hpp"
 #include "medmesh/volume/volume_io.hpp"
 #include "model_registry.hpp"
 
 namespace medmesh::server {
 
 struct InputType {
-  bool volume = false;                          // mask volume, else mesh
-  std::optional<io::MeshFormat> mesh_format;    // set for meshes
+  bool volume = false;                        // mask volume, else mesh
+  std::optional<io::MeshFormat> mesh_format;  // set for meshes
   std::optional<volume::VolumeFormat> volume_format;
 };
 
@@ -27,7 +27,7 @@ InputType classify_upload(const Upload& upload);
 
 struct OptimizeRequest {
   InputType input;
-  pipeline::OptimizeJob job;           // model, stages, pipeline, labels, slice direction, decimation, frame
+  pipeline::OptimizeJob job;  // model, stages, pipeline, labels, slice direction, decimation, frame
   io::MeshFormat output = io::MeshFormat::Draco;
   int quantization_bits = 16;
 };

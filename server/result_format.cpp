@@ -52,7 +52,8 @@ void write_result(HttpResponse& response, const JobResult& result) {
     response.set_header("X-Medmesh-Labels", list);
   }
   std::string timing;
-  for (const auto& [stage, seconds] : result.stage_seconds) timing += stage + ";dur=" + number_text(seconds * 1000.0) + ", ";
+  for (const auto& [stage, seconds] : result.stage_seconds)
+    timing += stage + ";dur=" + number_text(seconds * 1000.0) + ", ";
   response.set_header("Server-Timing", timing + "work;dur=" + number_text(result.seconds * 1000.0));
   response.set_header("Content-Disposition", "attachment; filename=\"" + result.filename + "\"");
   response.set_header("ETag", etag(result.body));
@@ -63,12 +64,16 @@ nlohmann::json result_stats(const JobResult& result) {
   const cascade::OptimizeReport& first = s.first();
   nlohmann::json surfaces = nlohmann::json::array();
   for (const auto& surface : s.surfaces)
-    surfaces.push_back({{"label", surface.label}, {"faces", surface.report.faces},
-                        {"volume_before", surface.report.volume_before}, {"volume_after", surface.report.volume_after}});
+    surfaces.push_back({{"label", surface.label},
+                        {"faces", surface.report.faces},
+                        {"volume_before", surface.report.volume_before},
+                        {"volume_after", surface.report.volume_after}});
   nlohmann::json decimation = nullptr;
   if (s.decimation)
-    decimation = {{"faces_before", s.decimation->faces_before}, {"faces_after", s.decimation->faces_after},
-                  {"reached_target", s.decimation->reached_target}, {"max_error_mm", s.decimation->max_error_mm}};
+    decimation = {{"faces_before", s.decimation->faces_before},
+                  {"faces_after", s.decimation->faces_after},
+                  {"reached_target", s.decimation->reached_target},
+                  {"max_error_mm", s.decimation->max_error_mm}};
   nlohmann::json timings = nlohmann::json::object();
   for (const auto& [stage, seconds] : result.stage_seconds) timings[stage] = seconds;
   return {{"pipeline", cascade::to_string(s.pipeline)},

@@ -36,17 +36,18 @@ std::shared_ptr<Job> make_optimize_job(const HttpRequest& request, Service& serv
   // The job owns the upload until it finishes (Job::finish drops the work and with it the bytes).
   std::shared_ptr<const std::string> body = request.upload->body;
   Service* svc = &service;
-  return std::make_shared<Job>(std::move(id), request.request_id, deadline,
-                               [parsed, body, svc, deadline](const Progress& progress) {
-                                 JobResult r = run_optimize(*parsed, *body, svc->limits, deadline, progress);
-                                 for (const auto& [stage, s] : r.stage_seconds)
-                                   svc->metrics.observe("medmesh_stage_duration_seconds", {{"stage", stage}}, s);
-                                 return r;
-                               },
-                               [svc](JobState state, double seconds) {
-                                 svc->metrics.add_counter("medmesh_jobs_total", {{"state", to_string(state)}});
-                                 svc->metrics.observe("medmesh_job_duration_seconds", {{"state", to_string(state)}}, seconds);
-                               });
+  return std::make_shared<Job>(
+      std::move(id), request.request_id, deadline,
+      [parsed, body, svc, deadline](const Progress& progress) {
+        JobResult r = run_optimize(*parsed, *body, svc->limits, deadline, progress);
+        for (const auto& [stage, s] : r.stage_seconds)
+          svc->metrics.observe("medmesh_stage_duration_seconds", {{"stage", stage}}, s);
+        return r;
+      },
+      [svc](JobState state, double seconds) {
+        svc->metrics.add_counter("medmesh_jobs_total", {{"state", to_string(state)}});
+        svc->metrics.observe("medmesh_job_duration_seconds", {{"state", to_string(state)}}, seconds);
+      });
 }
 
 bool admit(Service& service, const std::shared_ptr<Job>& job, const HttpRequest& request, HttpResponse& response) {

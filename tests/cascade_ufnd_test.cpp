@@ -1,7 +1,7 @@
 // The uFND descriptor: invariant to a rigid rotation of mesh and slice direction together, frames
 // that are proper rotations and round-trip normals, clear errors for missing inputs.
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "medmesh/cascade/ufnd_descriptor.hpp"
 #include "medmesh/error.hpp"

@@ -41,8 +41,8 @@ inline std::string ds(double v) {
 
 struct SegFrame {
   std::uint16_t segment = 1;
-  int slice = 0;                      // position = origin + slice * step * normal
-  std::vector<std::uint8_t> pixels;   // rows * columns, row by row; BINARY: 0 / non-zero
+  int slice = 0;                                     // position = origin + slice * step * normal
+  std::vector<std::uint8_t> pixels;                  // rows * columns, row by row; BINARY: 0 / non-zero
   std::optional<std::array<double, 6>> orientation;  // overrides the stack's (per-frame groups)
 };
 
@@ -52,9 +52,9 @@ struct SegFixture {
   // orthonormal, normal (0.768, -0.576, 0.28).
   std::array<double, 6> orientation{0.6, 0.8, 0.0, -0.224, 0.168, 0.96};
   double row_spacing = 0.9, column_spacing = 0.7;  // Pixel Spacing [0], [1]
-  double step = 2.5;                                // between slice planes, mm
+  double step = 2.5;                               // between slice planes, mm
   std::optional<double> spacing_between_slices;
-  Vec3 origin{-20.5, 10.25, 33.75};                 // Image Position (Patient) of slice 0
+  Vec3 origin{-20.5, 10.25, 33.75};  // Image Position (Patient) of slice 0
   bool fractional = false;
   std::uint16_t max_fractional = 255;
   int segments = 1;
@@ -115,11 +115,11 @@ inline std::string write_seg(const SegFixture& fx, const std::function<void(DcmD
   IODGeneralEquipmentModule::EquipmentInfo equipment("medmesh", "tests", "1", "0");
   ContentIdentificationMacro content("1", "TEST", "medmesh fixture", "medmesh");
   DcmSegmentation* created = nullptr;
-  OFCondition c = fx.fractional ? DcmSegmentation::createFractionalSegmentation(
-                                      created, fx.rows, fx.columns, DcmSegTypes::SFT_PROBABILITY, fx.max_fractional,
-                                      equipment, content)
-                                : DcmSegmentation::createBinarySegmentation(created, fx.rows, fx.columns, equipment,
-                                                                            content);
+  OFCondition c =
+      fx.fractional
+          ? DcmSegmentation::createFractionalSegmentation(created, fx.rows, fx.columns, DcmSegTypes::SFT_PROBABILITY,
+                                                          fx.max_fractional, equipment, content)
+          : DcmSegmentation::createBinarySegmentation(created, fx.rows, fx.columns, equipment, content);
   std::unique_ptr<DcmSegmentation> seg(created);
   if (c.bad()) throw std::runtime_error(std::string("fixture: create: ") + c.text());
   for (int s = 1; s <= fx.segments; ++s) {
@@ -171,7 +171,8 @@ inline std::string write_seg(const SegFixture& fx, const std::function<void(DcmD
   seg->getPatient().setPatientName("Fixture^Patient");
   seg->getPatient().setPatientID("FIXTURE-PATIENT-ID");
   DcmFileFormat file;
-  if ((c = seg->writeDataset(*file.getDataset())).bad()) throw std::runtime_error(std::string("fixture: write: ") + c.text());
+  if ((c = seg->writeDataset(*file.getDataset())).bad())
+    throw std::runtime_error(std::string("fixture: write: ") + c.text());
   DcmDataset& dataset = *file.getDataset();
   if (!fx.fractional && !fx.dcmtk_packing) {
     const std::vector<Uint8> packed = pack_binary(fx.frames, std::size_t(fx.rows) * fx.columns);

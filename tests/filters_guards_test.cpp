@@ -67,8 +67,9 @@ TEST(VolumeRestore, WeightsDecideWhichVerticesMove) {
       EXPECT_EQ(Vec3(sphere.vertices.row(v)), Vec3(before.row(v)));
     }
   }
-  EXPECT_THROW(filters::restore_volume(sphere, MeshTopology::build_vertex_rings(sphere), target, std::vector<double>(3, 1.0)),
-               Error);
+  EXPECT_THROW(
+      filters::restore_volume(sphere, MeshTopology::build_vertex_rings(sphere), target, std::vector<double>(3, 1.0)),
+      Error);
 }
 
 TEST(VolumeRestore, OpenMeshesAreLeftAlone) {

@@ -16,8 +16,8 @@ TEST(Hc, UniformLowersNormalErrorOfANoisySphereAndKeepsItsVolume) {
   const double before = test::sphere_normal_error_deg(m), volume = signed_volume(m);
   hc_smoothing(m, topo, {});
   const double after = test::sphere_normal_error_deg(m);
-  std::printf("hc on noisy sphere: normal error %.2f -> %.2f deg, volume ratio %.4f\n", before,
-              after, signed_volume(m) / volume);
+  std::printf("hc on noisy sphere: normal error %.2f -> %.2f deg, volume ratio %.4f\n", before, after,
+              signed_volume(m) / volume);
   EXPECT_LT(after, 0.5 * before);
   EXPECT_NEAR(signed_volume(m) / volume, 1.0, 0.02);
 }
@@ -43,10 +43,10 @@ TEST(Hc, OnAStaircaseUniformImprovesAndCotangentDiverges) {
   const auto [hc40, hc40_volume] = run(LaplacianWeighting::Uniform, 40);
   const auto [cot5, cot5_volume] = run(LaplacianWeighting::Cotangent, 5);
   const auto [cot40, cot40_volume] = run(LaplacianWeighting::Cotangent, 40);
-  std::printf("staircase (%zu faces), normal error (volume ratio): input %.2f; hc %.2f (%.4f) at 5 "
-              "its, %.2f (%.4f) at 40; hc-cot %.2f (%.4f) at 5, %.2f (%.4f) at 40\n",
-              input.num_faces(), before, hc5, hc5_volume, hc40, hc40_volume, cot5, cot5_volume,
-              cot40, cot40_volume);
+  std::printf(
+      "staircase (%zu faces), normal error (volume ratio): input %.2f; hc %.2f (%.4f) at 5 "
+      "its, %.2f (%.4f) at 40; hc-cot %.2f (%.4f) at 5, %.2f (%.4f) at 40\n",
+      input.num_faces(), before, hc5, hc5_volume, hc40, hc40_volume, cot5, cot5_volume, cot40, cot40_volume);
   // Uniform HC converges: more iterations keep improving and the volume stays.
   EXPECT_LT(hc40, hc5);
   EXPECT_LT(hc40, 0.15 * before);

@@ -13,14 +13,12 @@
 namespace medmesh::filters {
 namespace {
 
-double angle_deg(const Vec3& a, const Vec3& b) {
-  return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) * 180.0 / M_PI;
-}
+double angle_deg(const Vec3& a, const Vec3& b) { return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) * 180.0 / M_PI; }
 
 // Mean and max angle of each face normal to its exact (axis) normal; `edge_only` restricts to
 // faces touching a cube edge, i.e. with a vertex-neighbour on another side.
-std::pair<double, double> cube_normal_error(const Positions& normals, const Positions& exact,
-                                            const MeshTopology& topo, bool edge_only) {
+std::pair<double, double> cube_normal_error(const Positions& normals, const Positions& exact, const MeshTopology& topo,
+                                            bool edge_only) {
   double sum = 0.0, worst = 0.0;
   int count = 0;
   for (Eigen::Index f = 0; f < normals.rows(); ++f) {
@@ -44,13 +42,14 @@ TEST(UnilateralNormalFilter, SmoothsCubeSidesAndKeepsTheNinetyDegreeEdges) {
   const auto [mean_before, max_before] = cube_normal_error(noisy, exact, topo, false);
   const auto [mean_after, max_after] = cube_normal_error(filtered, exact, topo, false);
   const auto [edge_mean, edge_max] = cube_normal_error(filtered, exact, topo, true);
-  std::printf("unilateral on cube: mean %.2f -> %.2f deg (max %.2f -> %.2f); edge faces mean %.2f "
-              "max %.2f\n", mean_before, mean_after, max_before, max_after, edge_mean, edge_max);
+  std::printf(
+      "unilateral on cube: mean %.2f -> %.2f deg (max %.2f -> %.2f); edge faces mean %.2f "
+      "max %.2f\n",
+      mean_before, mean_after, max_before, max_after, edge_mean, edge_max);
   EXPECT_LT(mean_after, 0.25 * mean_before);
   // Across a 90° edge n_i·n_j ≈ 0 < T: the other side never bleeds in.
   EXPECT_LT(edge_max, 5.0);
-  for (Eigen::Index f = 0; f < filtered.rows(); ++f)
-    EXPECT_NEAR(filtered.row(f).norm(), 1.0, 1e-12);
+  for (Eigen::Index f = 0; f < filtered.rows(); ++f) EXPECT_NEAR(filtered.row(f).norm(), 1.0, 1e-12);
 }
 
 TEST(UnilateralNormalFilter, ZeroNormalsStayZeroAndNeverPoisonNeighbours) {
@@ -90,9 +89,10 @@ TEST(VertexUpdate, PerturbedSphereMovesTowardsTheSphereWithoutFlips) {
   const auto report = vertex_update(m, topo, targets, {});
   const double after = test::sphere_radial_error(m, 1.0);
   const double normal_after = test::sphere_normal_error_deg(m);
-  std::printf("vertex update: radial error %.4f -> %.4f, normal error %.2f -> %.2f deg, "
-              "flips prevented %zu\n", before, after, normal_before, normal_after,
-              report.flips_prevented);
+  std::printf(
+      "vertex update: radial error %.4f -> %.4f, normal error %.2f -> %.2f deg, "
+      "flips prevented %zu\n",
+      before, after, normal_before, normal_after, report.flips_prevented);
   EXPECT_LT(after, 0.5 * before);
   EXPECT_LT(normal_after, 0.5 * normal_before);
   const Positions n = face_normals(m);
@@ -157,8 +157,7 @@ TEST(Denoising, BilateralKeepsCubeEdgesSharp) {
   const double before = cube_normal_error(face_normals(m), exact, topo, false).first;
   bilateral_denoising(m, topo, {});
   const auto [mean_after, max_after] = cube_normal_error(face_normals(m), exact, topo, true);
-  std::printf("bilateral on cube: mean %.2f -> edge faces mean %.2f max %.2f deg\n", before,
-              mean_after, max_after);
+  std::printf("bilateral on cube: mean %.2f -> edge faces mean %.2f max %.2f deg\n", before, mean_after, max_after);
   EXPECT_LT(mean_after, 0.25 * before);
   EXPECT_LT(max_after, 5.0);
 }

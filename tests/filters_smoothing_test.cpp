@@ -35,8 +35,8 @@ TEST(Laplacian, UniformLowersNormalErrorAndShrinksTheSphere) {
   auto s = noisy_sphere();
   laplacian_smoothing(s.mesh, s.topo, {});
   const double error = test::sphere_normal_error_deg(s.mesh);
-  std::printf("laplacian: normal error %.2f -> %.2f deg, volume ratio %.4f\n", s.error_before,
-              error, signed_volume(s.mesh) / s.volume_before);
+  std::printf("laplacian: normal error %.2f -> %.2f deg, volume ratio %.4f\n", s.error_before, error,
+              signed_volume(s.mesh) / s.volume_before);
   EXPECT_LT(error, 0.5 * s.error_before);
   EXPECT_LT(signed_volume(s.mesh), 0.99 * s.volume_before);  // the known shrinkage
 }
@@ -88,8 +88,7 @@ TEST(Taubin, LowersNormalErrorAndKeepsVolumeWithinOnePercent) {
   taubin_smoothing(s.mesh, s.topo, {});
   const double error = test::sphere_normal_error_deg(s.mesh);
   const double ratio = signed_volume(s.mesh) / s.volume_before;
-  std::printf("taubin: normal error %.2f -> %.2f deg, volume ratio %.4f\n", s.error_before, error,
-              ratio);
+  std::printf("taubin: normal error %.2f -> %.2f deg, volume ratio %.4f\n", s.error_before, error, ratio);
   EXPECT_LT(error, 0.5 * s.error_before);
   EXPECT_NEAR(ratio, 1.0, 0.01);
 }
@@ -103,8 +102,7 @@ TEST(WindowedSinc, LowersNormalErrorAndKeepsVolumeWithinOnePercent) {
     const double error = test::sphere_normal_error_deg(s.mesh);
     const double ratio = signed_volume(s.mesh) / s.volume_before;
     std::printf("windowed-sinc (%s): normal error %.2f -> %.2f deg, volume ratio %.5f\n",
-                window == SincWindow::Nuttall ? "nuttall" : "hamming", s.error_before, error,
-                ratio);
+                window == SincWindow::Nuttall ? "nuttall" : "hamming", s.error_before, error, ratio);
     EXPECT_LT(error, 0.5 * s.error_before);
     EXPECT_NEAR(ratio, 1.0, 0.01);
   }
@@ -162,9 +160,9 @@ TEST(CotangentWeights, SliverAndDegenerateTrianglesGiveFiniteClampedWeights) {
   // (collinear corners) and a triangle with two coincident corners.
   Mesh m;
   m.vertices.resize(7, 3);
-  m.vertices << 0, 0, 0,  1, 0, 0,  0, 1, 0,  -1, 0.01, 0,  -1, -1e-3, 0,  2, 0, 0,  2, 0, 0;
+  m.vertices << 0, 0, 0, 1, 0, 0, 0, 1, 0, -1, 0.01, 0, -1, -1e-3, 0, 2, 0, 0, 2, 0, 0;
   m.faces.resize(5, 3);
-  m.faces << 0, 1, 2,  0, 2, 3,  0, 3, 4,  0, 1, 5,  1, 6, 5;
+  m.faces << 0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 1, 5, 1, 6, 5;
   const auto topo = MeshTopology::build(m);
   std::vector<double> w;
   laplacian_weights(m.vertices, m.faces, topo, LaplacianWeighting::Cotangent, {}, w);
@@ -192,14 +190,13 @@ TEST(CotangentWeights, ObtuseCornerGivesZeroAndCollapsedRingFallsBackToUniform) 
   // Triangle (0, 1, 2): corner 2 is ~157° (cot < 0, clamped to 0), corner 1 ~5.7° (cot 5).
   Mesh m;
   m.vertices.resize(6, 3);
-  m.vertices << 0, 0, 0,  2, 0, 0,  1, 0.2, 0,  5, 5, 5,  6, 6, 6,  6, 6, 6;
+  m.vertices << 0, 0, 0, 2, 0, 0, 1, 0.2, 0, 5, 5, 5, 6, 6, 6, 6, 6, 6;
   // Triangle (3, 4, 5) has coincident corners 4 and 5: every cotangent of vertex 3's ring is 0.
   m.faces.resize(2, 3);
-  m.faces << 0, 1, 2,  3, 4, 5;
+  m.faces << 0, 1, 2, 3, 4, 5;
   const auto topo = MeshTopology::build(m);
   std::vector<double> w;
-  const std::size_t fallbacks =
-      laplacian_weights(m.vertices, m.faces, topo, LaplacianWeighting::Cotangent, {}, w);
+  const std::size_t fallbacks = laplacian_weights(m.vertices, m.faces, topo, LaplacianWeighting::Cotangent, {}, w);
   EXPECT_EQ(fallbacks, 1u);
   const auto& vv = topo.vertex_vertices;
   ASSERT_EQ(vv.row(0).size(), 2u);

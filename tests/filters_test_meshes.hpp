@@ -24,8 +24,7 @@ inline double sphere_normal_error_deg(const Mesh& mesh, const Vec3& centre = Vec
 }
 
 // Mean |‖x_v − centre‖ − radius| over the vertices.
-inline double sphere_radial_error(const Mesh& mesh, double radius,
-                                  const Vec3& centre = Vec3::Zero()) {
+inline double sphere_radial_error(const Mesh& mesh, double radius, const Vec3& centre = Vec3::Zero()) {
   double sum = 0.0;
   for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v)
     sum += std::abs((Vec3(mesh.vertices.row(v)) - centre).norm() - radius);
@@ -78,8 +77,7 @@ inline Mesh voxel_sphere(double radius, const Vec3& spacing = Vec3::Ones()) {
   mesh.vertices.resize(static_cast<Eigen::Index>(points.size()), 3);
   for (std::size_t v = 0; v < points.size(); ++v) mesh.vertices.row(v) = points[v];
   mesh.faces.resize(static_cast<Eigen::Index>(tris.size()), 3);
-  for (std::size_t f = 0; f < tris.size(); ++f)
-    mesh.faces.row(f) << tris[f][0], tris[f][1], tris[f][2];
+  for (std::size_t f = 0; f < tris.size(); ++f) mesh.faces.row(f) << tris[f][0], tris[f][1], tris[f][2];
   return mesh;
 }
 
@@ -120,8 +118,7 @@ inline Mesh subdivided_cube(int n) {
   mesh.vertices.resize(static_cast<Eigen::Index>(points.size()), 3);
   for (std::size_t v = 0; v < points.size(); ++v) mesh.vertices.row(v) = points[v];
   mesh.faces.resize(static_cast<Eigen::Index>(tris.size()), 3);
-  for (std::size_t f = 0; f < tris.size(); ++f)
-    mesh.faces.row(f) << tris[f][0], tris[f][1], tris[f][2];
+  for (std::size_t f = 0; f < tris.size(); ++f) mesh.faces.row(f) << tris[f][0], tris[f][1], tris[f][2];
   return mesh;
 }
 

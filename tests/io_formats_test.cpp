@@ -26,8 +26,8 @@ Mesh sphere300() { return test::icosphere(150.0, 2, Vec3(120.0, -80.0, 310.0)); 
 struct Case {
   MeshFormat format;
   bool binary;
-  double tolerance;     // mm
-  bool keeps_order;     // vertex order survives the round trip
+  double tolerance;  // mm
+  bool keeps_order;  // vertex order survives the round trip
 };
 
 class IoRoundTrip : public ::testing::TestWithParam<Case> {};
@@ -215,7 +215,8 @@ TEST(IoConcurrency, ParallelReadsAndWritesAgree) {
   for (int t = 0; t < 6; ++t)
     threads.emplace_back([&, t] {
       for (int i = 0; i < 5; ++i) {
-        const Mesh m = read_mesh(t % 2 ? ply : obj, std::nullopt, {}, DecodeOptions{.sandboxed = t >= 4 && fork_while_threads_allocate});
+        const Mesh m = read_mesh(t % 2 ? ply : obj, std::nullopt, {},
+                                 DecodeOptions{.sandboxed = t >= 4 && fork_while_threads_allocate});
         const auto again = write_mesh(m, t % 2 ? MeshFormat::Ply : MeshFormat::Obj);
         if (m.faces == mesh.faces && again == (t % 2 ? ply : obj)) ++good;
       }

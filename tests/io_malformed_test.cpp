@@ -68,7 +68,8 @@ std::vector<Malformed> corpus() {
   // PLY
   c.push_back({"ply_binary_truncated", truncate(ply_bin, 0.8), std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"ply_ascii_truncated", truncate(ply_txt, 0.6), std::nullopt, std::nullopt});
-  c.push_back({"ply_header_only", text("ply\nformat binary_little_endian 1.0\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back(
+      {"ply_header_only", text("ply\nformat binary_little_endian 1.0\n"), std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"ply_billion_faces",
                text("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
                     "property float y\nproperty float z\nelement face 1000000000\n"
@@ -80,13 +81,11 @@ std::vector<Malformed> corpus() {
                     "property list uchar int vertex_indices\nend_header\n\x01\x02\x03"),
                std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"ply_4e9_vertices",
-               text("ply\nformat ascii 1.0\nelement vertex 4000000000\nproperty double x\nend_header\n"),
-               std::nullopt, ErrorKind::TooLarge});
-  c.push_back({"ply_negative_count",
-               text("ply\nformat ascii 1.0\nelement vertex -5\nproperty float x\nend_header\n"),
+               text("ply\nformat ascii 1.0\nelement vertex 4000000000\nproperty double x\nend_header\n"), std::nullopt,
+               ErrorKind::TooLarge});
+  c.push_back({"ply_negative_count", text("ply\nformat ascii 1.0\nelement vertex -5\nproperty float x\nend_header\n"),
                std::nullopt, ErrorKind::InvalidInput});
-  c.push_back({"ply_bad_type",
-               text("ply\nformat ascii 1.0\nelement vertex 1\nproperty quaternion x\nend_header\n0\n"),
+  c.push_back({"ply_bad_type", text("ply\nformat ascii 1.0\nelement vertex 1\nproperty quaternion x\nend_header\n0\n"),
                std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"ply_no_faces",
                text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
@@ -100,12 +99,16 @@ std::vector<Malformed> corpus() {
 
   // Reliability finding 6: non-finite ASCII values sent OpenMesh's reader on with stale counts.
   for (const char* value : {"nan", "inf", "-inf", "1e999"})
-    c.push_back({std::string("ply_ascii_") + (value[0] == '-' ? "minus_inf" : value[0] == '1' ? "overflow" : value),
+    c.push_back({std::string("ply_ascii_") + (value[0] == '-'   ? "minus_inf"
+                                              : value[0] == '1' ? "overflow"
+                                                                : value),
                  text(std::string("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
                                   "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
-                                  "end_header\n") + value + " 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+                                  "end_header\n") +
+                      value + " 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
                  std::nullopt, ErrorKind::InvalidInput});
-  c.push_back({"obj_nan_vertex", text("v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back(
+      {"obj_nan_vertex", text("v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"obj_short_vertex", text("v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"ply_ascii_huge_list_count",
                text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
@@ -116,11 +119,13 @@ std::vector<Malformed> corpus() {
   put_u32(ply_bad_index, ply_bin.size() - 4, 1000);  // last index of the last face
   c.push_back({"ply_binary_index_out_of_range", ply_bad_index, std::nullopt, ErrorKind::InvalidInput});
   // Found by tests/fuzz: OpenMesh's PLY header parser loops forever on an unparsable version.
-  c.push_back({"ply_bad_version", text("ply\nformat binary_little_endian \xca" "1.om\nelement vertex 0\nend_header\n"),
+  c.push_back({"ply_bad_version",
+               text("ply\nformat binary_little_endian \xca"
+                    "1.om\nelement vertex 0\nend_header\n"),
                std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"ply_unknown_element",
-               text("ply\nformat ascii 1.0\nelement material 1\nproperty float x\nend_header\n0\n"),
-               std::nullopt, ErrorKind::UnsupportedFormat});
+               text("ply\nformat ascii 1.0\nelement material 1\nproperty float x\nend_header\n0\n"), std::nullopt,
+               ErrorKind::UnsupportedFormat});
 
   // STL
   c.push_back({"stl_binary_truncated", truncate(stl_bin, 0.9), MeshFormat::Stl, ErrorKind::InvalidInput});
@@ -132,18 +137,23 @@ std::vector<Malformed> corpus() {
   c.push_back({"stl_short", text("xyz"), MeshFormat::Stl, ErrorKind::InvalidInput});
   c.push_back({"stl_ascii_truncated", truncate(stl_txt, 0.5), std::nullopt, std::nullopt});
   c.push_back({"stl_ascii_no_facets", text("solid empty\nendsolid empty\n"), std::nullopt, ErrorKind::Unusable});
-  c.push_back({"stl_ascii_nan", text("solid n\nfacet normal 0 0 1\nouter loop\nvertex nan 0 0\n"
-                                     "vertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid n\n"),
+  c.push_back({"stl_ascii_nan",
+               text("solid n\nfacet normal 0 0 1\nouter loop\nvertex nan 0 0\n"
+                    "vertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid n\n"),
                std::nullopt, std::nullopt, true});
 
   // OBJ
-  c.push_back({"obj_index_out_of_range", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back(
+      {"obj_index_out_of_range", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"), std::nullopt, ErrorKind::InvalidInput});
   c.push_back({"obj_index_zero", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n"), std::nullopt, ErrorKind::InvalidInput});
-  c.push_back({"obj_negative_too_far", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n"), std::nullopt, ErrorKind::InvalidInput});
-  c.push_back({"obj_texcoord_missing", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/2 3/3\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back(
+      {"obj_negative_too_far", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"obj_texcoord_missing", text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/2 3/3\n"), std::nullopt,
+               ErrorKind::InvalidInput});
   c.push_back({"obj_no_faces", text("v 0 0 0\nv 1 0 0\n"), std::nullopt, ErrorKind::Unusable});
   c.push_back({"obj_two_vertex_face", text("v 0 0 0\nv 1 0 0\nf 1 2\n"), std::nullopt, ErrorKind::InvalidInput});
-  c.push_back({"obj_mtllib_dev_zero", text("mtllib /dev/zero\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), std::nullopt, std::nullopt, true});
+  c.push_back({"obj_mtllib_dev_zero", text("mtllib /dev/zero\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), std::nullopt,
+               std::nullopt, true});
   c.push_back({"obj_truncated", truncate(obj, 0.7), MeshFormat::Obj, std::nullopt});
 
   // OFF
@@ -152,12 +162,13 @@ std::vector<Malformed> corpus() {
   c.push_back({"off_huge_counts", text("OFF\n4000000000 1 0\n"), std::nullopt, ErrorKind::TooLarge});
   c.push_back({"off_binary", text("OFF BINARY\n3 1 0\n\x01\x02\x03\x04"), std::nullopt, ErrorKind::UnsupportedFormat});
   // Found by tests/fuzz: OpenMesh loops for as many indices as a face claims on a failed stream.
-  c.push_back({"off_face_count_loop", text("OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n40 10 3\n-2 1\n30\n"),
-               std::nullopt, ErrorKind::InvalidInput});
+  c.push_back({"off_face_count_loop", text("OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n40 10 3\n-2 1\n30\n"), std::nullopt,
+               ErrorKind::InvalidInput});
   c.push_back({"off_color_variant", text("COFF\n3 1 0\n0 0 0 1 1 1 1\n1 0 0 1 1 1 1\n0 1 0 1 1 1 1\n3 0 1 2\n"),
                std::nullopt, ErrorKind::UnsupportedFormat});
   c.push_back({"off_no_counts", text("OFF\n"), std::nullopt, ErrorKind::InvalidInput});
-  c.push_back({"off_bad_index", text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n"), std::nullopt, ErrorKind::InvalidInput});
+  c.push_back(
+      {"off_bad_index", text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n"), std::nullopt, ErrorKind::InvalidInput});
 
   // Draco
   c.push_back({"drc_magic_only", text("DRACO"), std::nullopt, ErrorKind::InvalidInput});

@@ -88,8 +88,11 @@ TEST(IoSandbox, TimeoutKillsTheChild) {
   limits.decode_timeout_seconds = 0.5;
   const auto start = Clock::now();
   try {
-    sandboxed_decode([]() -> Mesh { for (;;) std::this_thread::sleep_for(std::chrono::seconds(1)); },
-                     limits, "test");
+    sandboxed_decode(
+        []() -> Mesh {
+          for (;;) std::this_thread::sleep_for(std::chrono::seconds(1));
+        },
+        limits, "test");
     ADD_FAILURE();
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::TooLarge);
@@ -101,7 +104,12 @@ TEST(IoSandbox, TimeoutKillsTheChild) {
 TEST(IoSandbox, CrashesBecomeInvalidInput) {
   for (int sig : {SIGSEGV, SIGABRT}) {
     try {
-      sandboxed_decode([sig]() -> Mesh { std::raise(sig); return {}; }, {}, "test");
+      sandboxed_decode(
+          [sig]() -> Mesh {
+            std::raise(sig);
+            return {};
+          },
+          {}, "test");
       ADD_FAILURE();
     } catch (const Error& e) {
       EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
@@ -116,7 +124,12 @@ TEST(IoSandbox, OutOfMemoryBecomesTooLarge) {
   InputLimits limits;
   limits.max_decode_memory_bytes = 256ull << 20;
   try {
-    sandboxed_decode([]() -> Mesh { std::vector<char> huge(1ull << 32, 1); return {}; }, limits, "test");
+    sandboxed_decode(
+        []() -> Mesh {
+          std::vector<char> huge(1ull << 32, 1);
+          return {};
+        },
+        limits, "test");
     ADD_FAILURE();
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::TooLarge) << e.what();

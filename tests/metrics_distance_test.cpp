@@ -62,7 +62,8 @@ TEST(TriangleIndex, ParallelQueriesMatchSequentialOnes) {
   const TriangleIndex index(sphere);
   const Positions points = sample_surface(test::icosphere(1.3, 2), 2000, 7);
   std::vector<ClosestPoint> parallel(points.rows());
-  parallel_for(parallel.size(), [&](std::size_t i) { parallel[i] = index.closest_point(points.row(i).transpose()); }, 16);
+  parallel_for(
+      parallel.size(), [&](std::size_t i) { parallel[i] = index.closest_point(points.row(i).transpose()); }, 16);
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
     const auto sequential = index.closest_point(points.row(i).transpose());
     ASSERT_EQ(parallel[i].face, sequential.face);

@@ -25,8 +25,7 @@ TEST(Evaluate, SphereAgainstItself) {
   EXPECT_NEAR(r.smoothness, 0.1, 0.003);
 
   const auto j = to_json(r);
-  for (const char* key : {"mean", "hausdorff", "p95", "rms", "e_v"})
-    EXPECT_TRUE(j["distance"].contains(key)) << key;
+  for (const char* key : {"mean", "hausdorff", "p95", "rms", "e_v"}) EXPECT_TRUE(j["distance"].contains(key)) << key;
   for (const char* key : {"ratio", "result", "reference"}) EXPECT_TRUE(j["volume"].contains(key)) << key;
   EXPECT_NEAR(j["volume"]["ratio"].get<double>(), 1.0, 1e-12);
   EXPECT_TRUE(j["normals"].contains("mean_deg"));

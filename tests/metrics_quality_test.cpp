@@ -136,7 +136,7 @@ TEST(Smoothness, SphereMeanCurvatureIsOneOverRadius) {
 TEST(Smoothness, PlaneIsFlatAndBoundaryIsExcluded) {
   const Mesh g = test::grid_mesh(4);
   const Eigen::VectorXd h = mean_curvature(g);
-  EXPECT_TRUE(std::isnan(h(0)));       // corner, on the boundary
-  EXPECT_NEAR(h(6), 0.0, 1e-12);      // interior vertex (1,1)
+  EXPECT_TRUE(std::isnan(h(0)));  // corner, on the boundary
+  EXPECT_NEAR(h(6), 0.0, 1e-12);  // interior vertex (1,1)
   EXPECT_NEAR(smoothness_rms(g), 0.0, 1e-12);
 }

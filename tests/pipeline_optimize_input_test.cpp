@@ -7,8 +7,8 @@
 #include "medmesh/cascade/cascade_model.hpp"
 #include "medmesh/error.hpp"
 #include "medmesh/metrics/evaluate.hpp"
-#include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/pipeline/optimize_input.hpp"
+#include "medmesh/volume/marching_cubes.hpp"
 #include "test_support.hpp"
 
 namespace medmesh::test {
@@ -48,7 +48,8 @@ pipeline::OptimizeJob job() {
   return j;
 }
 
-double max_distance_to(const Mesh& mesh, const Vec3& centre, const std::vector<std::int32_t>& labels, std::int32_t only) {
+double max_distance_to(const Mesh& mesh, const Vec3& centre, const std::vector<std::int32_t>& labels,
+                       std::int32_t only) {
   double worst = 0;
   for (Eigen::Index v = 0; v < mesh.vertices.rows(); ++v)
     if (labels.empty() || labels[static_cast<std::size_t>(v)] == only)
@@ -82,7 +83,8 @@ TEST(PipelineOptimizeInput, AllLabelsSplitsTheSurfacesAndLabelsTheirVerticesForD
   // Each label's vertices lie on its own ball (within about a voxel).
   EXPECT_LT(max_distance_to(out.mesh, kCentre1, out.vertex_labels, 1), 1.2);
   EXPECT_LT(max_distance_to(out.mesh, kCentre2, out.vertex_labels, 2), 1.2);
-  EXPECT_NEAR(out.summary.volume_before, out.summary.surfaces[0].report.volume_before + out.summary.surfaces[1].report.volume_before, 1e-9);
+  EXPECT_NEAR(out.summary.volume_before,
+              out.summary.surfaces[0].report.volume_before + out.summary.surfaces[1].report.volume_before, 1e-9);
   EXPECT_EQ(pipeline::write_options(out, io::MeshFormat::Draco).vertex_labels, out.vertex_labels);
   EXPECT_TRUE(pipeline::write_options(out, io::MeshFormat::Ply).vertex_labels.empty());
   const std::string comment = pipeline::write_options(out, io::MeshFormat::Ply).comment;

@@ -40,7 +40,8 @@ MaskVolume two_ellipsoids(const Eigen::Matrix4d& affine) {
 Eigen::Matrix4d oblique_affine(double slice_mm, bool mirrored) {
   Eigen::Matrix4d a = Eigen::Matrix4d::Identity();
   const Eigen::Matrix3d rotation =
-      (Eigen::AngleAxisd(0.41, Vec3(0.3, -0.5, 0.8).normalized()) * Eigen::AngleAxisd(0.2, Vec3::UnitX())).toRotationMatrix();
+      (Eigen::AngleAxisd(0.41, Vec3(0.3, -0.5, 0.8).normalized()) * Eigen::AngleAxisd(0.2, Vec3::UnitX()))
+          .toRotationMatrix();
   a.topLeftCorner<3, 3>() = rotation * Vec3(0.62, 0.62, slice_mm).asDiagonal();
   if (mirrored) a.col(0) = -a.col(0);
   a.topRightCorner<3, 1>() = Vec3(-103.7, 48.25, 311.9);
@@ -83,7 +84,8 @@ void expect_recovers(const MaskVolume& original, const Mesh& upload) {
   }
   const Mesh again = volume::marching_cubes(mask);
   EXPECT_EQ(again.num_vertices(), upload.num_vertices());
-  EXPECT_EQ(edge_midpoints(again, original.voxel_to_world), edge_midpoints(volume::marching_cubes(original), original.voxel_to_world));
+  EXPECT_EQ(edge_midpoints(again, original.voxel_to_world),
+            edge_midpoints(volume::marching_cubes(original), original.voxel_to_world));
   EXPECT_GT(signed_volume(again), 0);
 }
 
@@ -124,7 +126,8 @@ TEST(McGridRecovery, MeshesThatAreNotMarchingCubesOfAMaskAreRefusedWithAReason) 
   cube.vertices.resize(8, 3);
   for (int c = 0; c < 8; ++c) cube.vertices.row(c) = Vec3(c & 1, (c >> 1) & 1, (c >> 2) & 1).transpose();
   cube.faces.resize(12, 3);
-  cube.faces << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5;
+  cube.faces << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7,
+      5;
   Mesh collapsed = volume::marching_cubes(original);  // every vertex in one point, then one far away
   collapsed.vertices.setZero();
   Mesh far = collapsed;

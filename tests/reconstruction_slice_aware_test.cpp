@@ -18,7 +18,8 @@ namespace {
 // Ellipsoid (semi-axes in mm) centred in a 0.5 x 0.5 x `slice_mm` grid, voxel centres inside -> 1.
 MaskVolume ellipsoid_mask(const Vec3& semi_axes, double slice_mm, const Vec3& centre) {
   MaskVolume v;
-  v.dims = {static_cast<std::int64_t>(std::ceil(2 * centre[0] / 0.5)), static_cast<std::int64_t>(std::ceil(2 * centre[1] / 0.5)),
+  v.dims = {static_cast<std::int64_t>(std::ceil(2 * centre[0] / 0.5)),
+            static_cast<std::int64_t>(std::ceil(2 * centre[1] / 0.5)),
             static_cast<std::int64_t>(std::ceil(2 * centre[2] / slice_mm))};
   v.voxel_to_world = Eigen::Vector4d(0.5, 0.5, slice_mm, 1).asDiagonal();
   v.voxel_to_world(2, 3) = 0.37;  // kept slices off the centre: no symmetric luck
@@ -89,7 +90,8 @@ TEST(SliceAware, ClosedAndConsistentWithTheKeptSlices) {
     for (std::int64_t j = 1; j + 1 < mask.dims[1]; ++j)
       for (std::int64_t i = 1; i + 1 < mask.dims[0]; ++i) {
         const std::int32_t l = mask.at(i, j, k);
-        if (mask.at(i - 1, j, k) != l || mask.at(i + 1, j, k) != l || mask.at(i, j - 1, k) != l || mask.at(i, j + 1, k) != l)
+        if (mask.at(i - 1, j, k) != l || mask.at(i + 1, j, k) != l || mask.at(i, j - 1, k) != l ||
+            mask.at(i, j + 1, k) != l)
           continue;
         const Vec3 p = (mask.voxel_to_world * Eigen::Vector4d(double(i), double(j), double(k), 1)).head<3>();
         if ((p - centre).cwiseQuotient(semi).norm() > 1.3) continue;  // far outside: trivially right, skip the cost

@@ -69,7 +69,8 @@ double mean_angle_deg(const Samples& a, const Samples& b) {
 
 Samples rows_of(const Samples& x, const std::vector<std::size_t>& index) {
   Samples out(static_cast<Eigen::Index>(index.size()), x.cols());
-  for (std::size_t i = 0; i < index.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = x.row(static_cast<Eigen::Index>(index[i]));
+  for (std::size_t i = 0; i < index.size(); ++i)
+    out.row(static_cast<Eigen::Index>(i)) = x.row(static_cast<Eigen::Index>(index[i]));
   return out;
 }
 
@@ -155,8 +156,8 @@ TEST(RbfNetwork, PackUnpackRoundTripsAndEvaluateGivesUnitRows) {
   RbfNetwork net = random_network(7, 4, rng);
   const Eigen::VectorXd theta = pack_parameters(net);
   EXPECT_EQ(theta.size(), 7 * (4 + 4));
-  EXPECT_EQ(theta[1], net.weights(0, 1));       // weights row-major first
-  EXPECT_EQ(theta[7 * 4 + 2], net.bias[2]);      // then bias
+  EXPECT_EQ(theta[1], net.weights(0, 1));             // weights row-major first
+  EXPECT_EQ(theta[7 * 4 + 2], net.bias[2]);           // then bias
   EXPECT_EQ(theta[7 * 4 + 7 + 4], net.output(1, 1));  // then output row-major
   RbfNetwork copy = net;
   copy.weights.setZero();
@@ -271,7 +272,8 @@ TEST(TrainRbfNetwork, EarlyStoppingRestoresBestValidationParameters) {
   const double recomputed =
       rbf_loss(net, standardise(net, rows_of(x, split.validation)), rows_of(t, split.validation), 0.0);
   EXPECT_DOUBLE_EQ(report.validation_loss, recomputed);
-  EXPECT_DOUBLE_EQ(report.train_loss, rbf_loss(net, standardise(net, rows_of(x, split.train)), rows_of(t, split.train), 0.0));
+  EXPECT_DOUBLE_EQ(report.train_loss,
+                   rbf_loss(net, standardise(net, rows_of(x, split.train)), rows_of(t, split.train), 0.0));
 
   // Deterministic for the seed.
   const RbfNetwork again = train_rbf_network(x, t, p);
@@ -325,9 +327,11 @@ TEST(NormalRegressor, TinyClusterUsesTheWholeDataNetwork) {
   RegressorTrainingReport report;
   const NormalRegressor r = train_normal_regressor(three, t, p, &report);
   ASSERT_EQ(report.cluster_sizes.size(), 4u);
-  const auto small = std::min_element(report.cluster_sizes.begin(), report.cluster_sizes.end()) - report.cluster_sizes.begin();
+  const auto small =
+      std::min_element(report.cluster_sizes.begin(), report.cluster_sizes.end()) - report.cluster_sizes.begin();
   EXPECT_EQ(report.cluster_sizes[static_cast<std::size_t>(small)], 5u);
-  EXPECT_EQ(report.clusters[static_cast<std::size_t>(small)].train_samples + report.clusters[static_cast<std::size_t>(small)].validation_samples,
+  EXPECT_EQ(report.clusters[static_cast<std::size_t>(small)].train_samples +
+                report.clusters[static_cast<std::size_t>(small)].validation_samples,
             static_cast<std::size_t>(three.rows()));
 }
 

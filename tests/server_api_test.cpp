@@ -40,7 +40,8 @@ class ServerApi : public ::testing::Test {
     return io::read_mesh_file(out);
   }
 
-  static void expect_problem(const httplib::Result& res, int status, const std::string& route, const std::string& method) {
+  static void expect_problem(const httplib::Result& res, int status, const std::string& route,
+                             const std::string& method) {
     test::expect_problem(*contract_, res, status, route, method);
   }
 
@@ -148,7 +149,8 @@ TEST_F(ServerApi, QueryOptions) {
   EXPECT_GE(halved.num_faces(), faces / 3);
   const Mesh full = decode_any(base->body);
   EXPECT_LT(max_vertex_distance(halved, full), 1.0);  // collapses stay near the surface
-  EXPECT_NEAR(std::stod(half->get_header_value("X-Medmesh-Volume-After")), signed_volume(full), 0.03 * signed_volume(full));
+  EXPECT_NEAR(std::stod(half->get_header_value("X-Medmesh-Volume-After")), signed_volume(full),
+              0.03 * signed_volume(full));
   const auto target = post("/v1/optimize?decimate=500", drc, "application/x-draco");
   ASSERT_EQ(target->status, 200) << target->body;
   EXPECT_LE(std::stoul(target->get_header_value("X-Medmesh-Faces")), faces);
@@ -191,8 +193,10 @@ TEST_F(ServerApi, ErrorStatusesAreProblems) {
   expect_problem(post("/v1/optimize?stages=9", ply, "application/x-ply"), 400, "/v1/optimize", "POST");
   expect_problem(post("/v1/optimize?model=nope", ply, "application/x-ply"), 400, "/v1/optimize", "POST");
   expect_problem(post("/v1/optimize?label=1", ply, "application/x-ply"), 400, "/v1/optimize", "POST");
-  expect_problem(post("/v1/optimize", ply.substr(0, ply.size() * 2 / 3), "application/x-ply"), 400, "/v1/optimize", "POST");
-  expect_problem(post("/v1/optimize", "DRACO" + std::string(200, '\x7f'), "application/x-draco"), 400, "/v1/optimize", "POST");
+  expect_problem(post("/v1/optimize", ply.substr(0, ply.size() * 2 / 3), "application/x-ply"), 400, "/v1/optimize",
+                 "POST");
+  expect_problem(post("/v1/optimize", "DRACO" + std::string(200, '\x7f'), "application/x-draco"), 400, "/v1/optimize",
+                 "POST");
   expect_problem(post("/v1/optimize", "", "application/x-ply"), 400, "/v1/optimize", "POST");
   // 404, 405.
   auto c = server_->client();
@@ -206,30 +210,35 @@ TEST_F(ServerApi, ErrorStatusesAreProblems) {
   expect_problem(c.Put("/v1/models", "x", "text/plain"), 405, "", "");
   // 411: a chunked upload (no Content-Length), refused from the headers: like the 413 below, the body
   // is not sent, since a client still streaming it when the server closes sees a write error instead.
-  const RawResponse chunked = raw_exchange(server_->port(), "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: "
-                                                            "application/x-ply\r\nTransfer-Encoding: chunked\r\n\r\n");
+  const RawResponse chunked = raw_exchange(server_->port(),
+                                           "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: "
+                                           "application/x-ply\r\nTransfer-Encoding: chunked\r\n\r\n");
   EXPECT_EQ(chunked.status, 411) << chunked.head;
   EXPECT_EQ(json::parse(chunked.body, nullptr, false).value("status", 0), 411) << chunked.body;
   // 413: over --max-body-mb 4, answered from the headers alone (the body is never sent).
-  const RawResponse big = raw_exchange(server_->port(), "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: "
-                                                        "application/x-ply\r\nContent-Length: 5000000\r\n\r\n");
+  const RawResponse big = raw_exchange(server_->port(),
+                                       "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: "
+                                       "application/x-ply\r\nContent-Length: 5000000\r\n\r\n");
   EXPECT_EQ(big.status, 413) << big.head;
   EXPECT_EQ(json::parse(big.body, nullptr, false).value("status", 0), 413) << big.body;
   // 415: unknown type, type/bytes mismatch, urlencoded (curl's default), compressed request bodies.
   expect_problem(post("/v1/optimize", ply, "text/plain"), 415, "/v1/optimize", "POST");
   expect_problem(post("/v1/optimize", ply, "model/stl"), 415, "/v1/optimize", "POST");
   expect_problem(post("/v1/optimize", ply, "application/x-www-form-urlencoded"), 415, "/v1/optimize", "POST");
-  expect_problem(post("/v1/optimize", ply, "application/x-ply", {{"Content-Encoding", "gzip"}}), 415, "/v1/optimize", "POST");
+  expect_problem(post("/v1/optimize", ply, "application/x-ply", {{"Content-Encoding", "gzip"}}), 415, "/v1/optimize",
+                 "POST");
   expect_problem(post("/v1/optimize", std::string(300, 'z'), "application/octet-stream"), 415, "/v1/optimize", "POST");
   // 422: valid but unusable.
   MaskVolume empty = sphere_mask(5.0);
   std::fill(empty.labels.begin(), empty.labels.end(), 0);
-  expect_problem(post("/v1/optimize", nifti_bytes(empty, "empty.nii"), "application/x-nifti"), 422, "/v1/optimize", "POST");
+  expect_problem(post("/v1/optimize", nifti_bytes(empty, "empty.nii"), "application/x-nifti"), 422, "/v1/optimize",
+                 "POST");
   expect_problem(post("/v1/optimize?label=7", nifti_bytes(sphere_mask(5.0), "one.nii"), "application/x-nifti"), 422,
                  "/v1/optimize", "POST");
-  const std::string no_faces = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                               "property float z\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n"
-                               "0 0 0\n1 0 0\n0 1 0\n";
+  const std::string no_faces =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n";
   expect_problem(post("/v1/optimize", no_faces, "application/x-ply"), 422, "/v1/optimize", "POST");
   // A NIfTI header claiming 2000³ voxels: refused from the header, before any voxel is allocated.
   std::string huge = nifti_bytes(sphere_mask(5.0), "huge.nii");
@@ -245,17 +254,19 @@ TEST_F(ServerApi, ErrorStatusesAreProblems) {
 
 // A huge Content-Length with Expect: 100-continue is refused before any body byte is sent.
 TEST_F(ServerApi, TooLargeIsDecidedBeforeTheBody) {
-  const RawResponse r = raw_exchange(server_->port(), "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: "
-                                                      "application/x-ply\r\nContent-Length: 100000000000\r\n"
-                                                      "Expect: 100-continue\r\n\r\n");
+  const RawResponse r = raw_exchange(server_->port(),
+                                     "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: "
+                                     "application/x-ply\r\nContent-Length: 100000000000\r\n"
+                                     "Expect: 100-continue\r\n\r\n");
   EXPECT_EQ(r.status, 413) << r.head;
   EXPECT_NE(r.head.find("application/problem+json"), std::string::npos) << r.head;
   const json body = json::parse(r.body, nullptr, false);
   EXPECT_EQ(body.value("limit_bytes", 0), 4 << 20) << r.body;
   // A negative chunk size (CVE-2026-45352) never reaches 0.11.4's chunk parser.
-  const RawResponse chunked = raw_exchange(server_->port(), "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: "
-                                                            "application/x-ply\r\nTransfer-Encoding: chunked\r\n\r\n"
-                                                            "-2\r\nxx\r\n0\r\n\r\n");
+  const RawResponse chunked = raw_exchange(server_->port(),
+                                           "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: "
+                                           "application/x-ply\r\nTransfer-Encoding: chunked\r\n\r\n"
+                                           "-2\r\nxx\r\n0\r\n\r\n");
   EXPECT_EQ(chunked.status, 411) << chunked.head;
   EXPECT_EQ(server_->client().Get("/healthz")->status, 200);
 }
@@ -333,9 +344,9 @@ TEST_F(ServerApi, PipelineIsSelectableAndReported) {
 // (two different values were accepted, first wins: request smuggling behind a proxy taking the last).
 TEST_F(ServerApi, ContentLengthMustBeOneDecimalNumber) {
   const std::string head = "POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: application/x-ply\r\n";
-  for (const std::string lengths : {"Content-Length: 3\r\nContent-Length: 5\r\n", "Content-Length: -1\r\n",
-                                    "Content-Length: abc\r\n", "Content-Length: 99999999999999999999999\r\n",
-                                    "Content-Length: +3\r\n"}) {
+  for (const std::string lengths :
+       {"Content-Length: 3\r\nContent-Length: 5\r\n", "Content-Length: -1\r\n", "Content-Length: abc\r\n",
+        "Content-Length: 99999999999999999999999\r\n", "Content-Length: +3\r\n"}) {
     const RawResponse r = raw_exchange(server_->port(), head + lengths + "Connection: close\r\n\r\nply");
     EXPECT_EQ(r.status, 400) << lengths << r.head;
     EXPECT_NE(r.body.find("Content-Length"), std::string::npos) << r.body;
@@ -348,13 +359,14 @@ TEST_F(ServerApi, ContentLengthMustBeOneDecimalNumber) {
 // Both are refused with a problem naming the field, and the service answers the next request.
 TEST_F(ServerApi, HostileNrrdHeadersAreRefusedAndTheServiceStaysUp) {
   const std::string fields = "type: unsigned char\rdimension: 3\rsizes: 4 4 4\r";
-  const auto ascii = post("/v1/optimize", "NRRD0004\n" + std::string("type: uchar\ndimension: 3\nsizes: 4 4 4\n") +
-                                              "encoding: ascii\n\n" + std::string(1000, '7') + "\n",
+  const auto ascii = post("/v1/optimize",
+                          "NRRD0004\n" + std::string("type: uchar\ndimension: 3\nsizes: 4 4 4\n") +
+                              "encoding: ascii\n\n" + std::string(1000, '7') + "\n",
                           "application/x-nrrd");
   expect_problem(ascii, 415, "/v1/optimize", "POST");
   EXPECT_NE(ascii->body.find("encoding"), std::string::npos) << ascii->body;
-  const auto file = post("/v1/optimize?labels=all", "NRRD0004\r" + fields + "data file: /etc/hostname\rencoding: raw\r\r",
-                         "application/x-nrrd");
+  const auto file = post("/v1/optimize?labels=all",
+                         "NRRD0004\r" + fields + "data file: /etc/hostname\rencoding: raw\r\r", "application/x-nrrd");
   expect_problem(file, 415, "/v1/optimize", "POST");
   EXPECT_NE(file->body.find("detached"), std::string::npos) << file->body;
   EXPECT_EQ(file->body.find("/etc/hostname"), std::string::npos) << "the problem must not echo the path";
@@ -383,7 +395,10 @@ TEST_F(ServerApi, OperationsEndpoints) {
   ASSERT_EQ(spec->status, 200);
   EXPECT_EQ(spec->body, read_text(std::filesystem::path(MEDMESH_SOURCE_DIR) / "proto/openapi.yaml"));
   // One optimisation, then its traces in the metrics.
-  ASSERT_EQ(post("/v1/optimize", as_string(io::write_mesh(staircase_sphere(5.0), io::MeshFormat::Ply)), "application/x-ply")->status, 200);
+  ASSERT_EQ(
+      post("/v1/optimize", as_string(io::write_mesh(staircase_sphere(5.0), io::MeshFormat::Ply)), "application/x-ply")
+          ->status,
+      200);
   const auto metrics = c.Get("/metrics");
   ASSERT_EQ(metrics->status, 200);
   contract_->check("GET", "/metrics", metrics);
@@ -414,8 +429,8 @@ TEST_F(ServerApi, RequestIdsCorsAndPeerAddress) {
   EXPECT_NE(cors->get_header_value("Access-Control-Expose-Headers").find("X-Medmesh-Faces"), std::string::npos);
   const auto foreign = c.Get("/v1/models", {{"Origin", "http://evil.example"}});
   EXPECT_FALSE(foreign->has_header("Access-Control-Allow-Origin"));
-  const auto preflight = c.Options("/v1/optimize", {{"Origin", "http://viewer.example"},
-                                                    {"Access-Control-Request-Method", "POST"}});
+  const auto preflight =
+      c.Options("/v1/optimize", {{"Origin", "http://viewer.example"}, {"Access-Control-Request-Method", "POST"}});
   EXPECT_EQ(preflight->status, 204);
   EXPECT_EQ(preflight->get_header_value("Access-Control-Allow-Methods"), "POST");
 }

@@ -130,7 +130,8 @@ TEST_F(ServerDicomSeg, MalformedSegmentationsAreProblems) {
   const auto missing = post("/v1/optimize", no_groups, "application/dicom");
   expect_problem(*contract_, missing, 400, "/v1/optimize", "POST");
   EXPECT_NE(json::parse(missing->body, nullptr, false).value("detail", "").find("Per-frame Functional Groups"),
-            std::string::npos) << missing->body;
+            std::string::npos)
+      << missing->body;
 
   const auto ct = post("/v1/optimize", write_ct_like(), "application/dicom");
   expect_problem(*contract_, ct, 415, "/v1/optimize", "POST");

@@ -124,7 +124,11 @@ TEST(ServerHostileClients, HeaderBlocksOverTheCapAre431BeforeTheyAreBuffered) {
     floods.push_back(std::async(std::launch::async, [&] {
       RawConnection c(server.port());
       c.send("GET /healthz HTTP/1.1\r\nHost: x\r\n");
-      const std::string chunk = [&] { std::string s; while (s.size() < 1 << 20) s += lines; return s; }();
+      const std::string chunk = [&] {
+        std::string s;
+        while (s.size() < 1 << 20) s += lines;
+        return s;
+      }();
       for (int mb = 0; mb < 64 && c.send(chunk); ++mb) {}
     }));
   for (auto& f : floods) f.get();
@@ -133,7 +137,8 @@ TEST(ServerHostileClients, HeaderBlocksOverTheCapAre431BeforeTheyAreBuffered) {
 }
 
 TEST(ServerHostileClients, ConnectionsPerClientAddressAreCapped) {
-  Medmeshd server({"--models", tiny_models_dir().string(), "--max-connections-per-client", "5", "--header-timeout-s", "30"});
+  Medmeshd server(
+      {"--models", tiny_models_dir().string(), "--max-connections-per-client", "5", "--header-timeout-s", "30"});
   std::vector<std::unique_ptr<RawConnection>> idle;
   for (int i = 0; i < 5; ++i) idle.push_back(std::make_unique<RawConnection>(server.port()));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -160,8 +165,9 @@ TEST(ServerHostileClients, ProbesAnswerWhileEveryHttpThreadHoldsASlowUpload) {
   std::vector<std::unique_ptr<RawConnection>> uploads;
   for (int i = 0; i < 4; ++i) {
     uploads.push_back(std::make_unique<RawConnection>(server.port()));
-    ASSERT_TRUE(uploads.back()->send("POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: application/x-ply\r\n"
-                                     "Content-Length: 100000\r\n\r\nply\n"));
+    ASSERT_TRUE(
+        uploads.back()->send("POST /v1/optimize HTTP/1.1\r\nHost: x\r\nContent-Type: application/x-ply\r\n"
+                             "Content-Length: 100000\r\n\r\nply\n"));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   for (const char* path : {"/healthz", "/readyz"}) {
@@ -180,9 +186,7 @@ TEST(ServerHostileClients, ProbesAnswerWhileEveryHttpThreadHoldsASlowUpload) {
 TEST(ServerHostileClients, TokenComesFromAFileAndNeverFromTheCommandLineToo) {
   const auto dir = temp_dir() / "token-file";
   std::filesystem::create_directories(dir);
-  {
-    std::ofstream(dir / "token") << "s3cret-from-file\r\n";
-  }
+  { std::ofstream(dir / "token") << "s3cret-from-file\r\n"; }
   Medmeshd server({"--models", tiny_models_dir().string(), "--token-file", (dir / "token").string()});
   EXPECT_EQ(server.client().Get("/v1/models")->status, 401);
   const auto ok = server.client().Get("/v1/models", {{"Authorization", "Bearer s3cret-from-file"}});
@@ -190,7 +194,8 @@ TEST(ServerHostileClients, TokenComesFromAFileAndNeverFromTheCommandLineToo) {
   EXPECT_EQ(ok->status, 200);
   EXPECT_EQ(server.log().find("s3cret"), std::string::npos) << "the token was logged";
 
-  Medmeshd both({"--models", tiny_models_dir().string(), "--token", "x", "--token-file", (dir / "token").string()}, false);
+  Medmeshd both({"--models", tiny_models_dir().string(), "--token", "x", "--token-file", (dir / "token").string()},
+                false);
   EXPECT_NE(both.wait_exit(30), 0);
   Medmeshd missing({"--models", tiny_models_dir().string(), "--token-file", (dir / "absent").string()}, false);
   EXPECT_NE(missing.wait_exit(30), 0);

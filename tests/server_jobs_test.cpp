@@ -16,8 +16,8 @@ class ServerJobs : public ::testing::Test {
   static void SetUpTestSuite() {
     const auto dir = temp_dir() / "jobs-models";
     write_tiny_model(dir);
-    server_ = new Medmeshd({"--models", dir.string(), "--workers", "1", "--threads-per-job", "1", "--queue", "4",
-                            "--job-ttl-s", "2"});
+    server_ = new Medmeshd(
+        {"--models", dir.string(), "--workers", "1", "--threads-per-job", "1", "--queue", "4", "--job-ttl-s", "2"});
     contract_ = new Contract();
   }
   static void TearDownTestSuite() {
@@ -43,8 +43,10 @@ TEST_F(ServerJobs, LifecycleWithProgress) {
 
   const auto early = server_->client().Get(("/v1/jobs/" + id + "/result").c_str());
   ASSERT_TRUE(early);
-  if (early->status == 409) contract_->check("GET", "/v1/jobs/{id}/result", early);
-  else EXPECT_EQ(early->status, 200);
+  if (early->status == 409)
+    contract_->check("GET", "/v1/jobs/{id}/result", early);
+  else
+    EXPECT_EQ(early->status, 200);
 
   // Watch it run: a stage name and a fraction strictly inside (0, 1) at some point.
   std::set<std::string> stages;
@@ -103,7 +105,8 @@ TEST_F(ServerJobs, CancelRunningAndQueued) {
   EXPECT_EQ(result->status, 410);  // was 499, not a standard status
   contract_->check("GET", "/v1/jobs/{id}/result", result);
   // The worker is free again.
-  const std::string next = json::parse(submit(as_string(io::write_mesh(staircase_sphere(6.0), io::MeshFormat::Ply)))->body)["id"];
+  const std::string next =
+      json::parse(submit(as_string(io::write_mesh(staircase_sphere(6.0), io::MeshFormat::Ply)))->body)["id"];
   EXPECT_EQ(poll(*server_, next, finished)["state"], "succeeded");
 }
 
@@ -130,7 +133,8 @@ TEST_F(ServerJobs, JobsExpireAndIdsAreUnguessable) {
   std::set<std::string> ids;
   const std::string small = as_string(io::write_mesh(staircase_sphere(5.0), io::MeshFormat::Ply));
   // The cascade: fast under the sanitizers too, so no job outlives its 2 s TTL before it is polled.
-  for (int i = 0; i < 3; ++i) ids.insert(json::parse(submit(small, "?pipeline=cascade")->body)["id"].get<std::string>());
+  for (int i = 0; i < 3; ++i)
+    ids.insert(json::parse(submit(small, "?pipeline=cascade")->body)["id"].get<std::string>());
   EXPECT_EQ(ids.size(), 3u);
   for (const auto& id : ids) ASSERT_EQ(poll(*server_, id, finished)["state"], "succeeded");
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // --job-ttl-s 2

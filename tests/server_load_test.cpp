@@ -40,7 +40,8 @@ TEST(ServerLoad, EightClientsOnTwoWorkersEachGetTheirOwnResult) {
   for (int i = 0; i < 8; ++i)
     clients.push_back(std::async(std::launch::async, [&, i] {
       const Mesh input = staircase_sphere(5.0 + 1.5 * i);  // a different size per client
-      const auto res = post(server, as_string(io::write_mesh(input, io::MeshFormat::Ply)), "client-" + std::to_string(i));
+      const auto res =
+          post(server, as_string(io::write_mesh(input, io::MeshFormat::Ply)), "client-" + std::to_string(i));
       ASSERT_TRUE(res) << i;
       ASSERT_EQ(res->status, 200) << i << ": " << res->body;
       contract.check("POST", "/v1/optimize", res);
@@ -97,7 +98,8 @@ TEST(ServerLoad, FullQueueAnswers503AndHealthStaysResponsive) {
 }
 
 TEST(ServerLoad, DeadlineAnswers504AndCancelsTheWork) {
-  Medmeshd server({"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--deadline-s", "0.3"});
+  Medmeshd server(
+      {"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--deadline-s", "0.3"});
   Contract contract;
   const auto t0 = std::chrono::steady_clock::now();
   const auto late = post(server, big_input());
@@ -109,15 +111,16 @@ TEST(ServerLoad, DeadlineAnswers504AndCancelsTheWork) {
   ASSERT_TRUE(wait_for_load(server, 0, 0, 5));
   // A 320-face mesh through the paper's cascade, which answers within the 0.3 s deadline even under
   // the sanitizers on a loaded machine (no grid recovery, no reconstruction).
-  const auto small = server.client().Post("/v1/optimize?pipeline=cascade",
-                                          as_string(io::write_mesh(icosphere(4.0, 2), io::MeshFormat::Ply)),
-                                          "application/x-ply");
+  const auto small =
+      server.client().Post("/v1/optimize?pipeline=cascade",
+                           as_string(io::write_mesh(icosphere(4.0, 2), io::MeshFormat::Ply)), "application/x-ply");
   ASSERT_TRUE(small);
   EXPECT_EQ(small->status, 200) << small->body;
 }
 
 TEST(ServerLoad, SigtermDrainsInFlightWork) {
-  Medmeshd server({"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--grace-s", "30"});
+  Medmeshd server(
+      {"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--grace-s", "30"});
   auto in_flight = std::async(std::launch::async, [&] { return post(server, big_input()); });
   ASSERT_TRUE(wait_for_load(server, 1, 0));
   server.signal(SIGTERM);
@@ -145,7 +148,8 @@ TEST(ServerLoad, EveryLogLineIsJsonACrashIncluded) {
   // Inputs that make decoding libraries talk (bad NIfTI and NRRD headers) go through the sandbox.
   const auto nifti = server.client().Post("/v1/optimize", std::string(348, 'x'), "application/x-nifti");
   EXPECT_EQ(nifti->status, 400) << nifti->body;
-  const auto nrrd = server.client().Post("/v1/optimize", "NRRD0004\ntype: float\ndimension: 9\n\n", "application/x-nrrd");
+  const auto nrrd =
+      server.client().Post("/v1/optimize", "NRRD0004\ntype: float\ndimension: 9\n\n", "application/x-nrrd");
   EXPECT_GE(nrrd->status, 400) << nrrd->body;
   EXPECT_EQ(post(server, big_input())->status, 200);
   server.signal(SIGSEGV);

@@ -3,15 +3,15 @@
 // a tiny valid model, test inputs with known geometry, and a check of responses against
 // proto/openapi.yaml (status listed for the operation, media type listed, JSON body valid for its
 // schema). httplib.h comes last: its <resolv.h> breaks Eigen headers included after it.
-#include <signal.h>
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <yaml.h>
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 
 #include <chrono>
 #include <cstdio>
@@ -207,8 +207,8 @@ class Medmeshd {
     std::filesystem::create_directories(dir);
     port_file_ = dir / "port";
     log_ = dir / "log.jsonl";
-    std::vector<std::string> argv{MEDMESH_SERVER_PATH, "--host", "127.0.0.1", "--port", "0", "--port-file",
-                                  port_file_.string()};
+    std::vector<std::string> argv{MEDMESH_SERVER_PATH, "--host",           "127.0.0.1", "--port", "0",
+                                  "--port-file",       port_file_.string()};
     argv.insert(argv.end(), args.begin(), args.end());
     std::vector<char*> cargs;
     for (auto& a : argv) cargs.push_back(a.data());
@@ -331,8 +331,14 @@ inline json load_yaml(const std::filesystem::path& path) {
     }
     switch (e.type) {
       case YAML_SCALAR_EVENT: put(yaml_scalar(e)); break;
-      case YAML_SEQUENCE_START_EVENT: stack.push_back(json::array()); keys.emplace_back(); break;
-      case YAML_MAPPING_START_EVENT: stack.push_back(json::object()); keys.emplace_back(); break;
+      case YAML_SEQUENCE_START_EVENT:
+        stack.push_back(json::array());
+        keys.emplace_back();
+        break;
+      case YAML_MAPPING_START_EVENT:
+        stack.push_back(json::object());
+        keys.emplace_back();
+        break;
       case YAML_SEQUENCE_END_EVENT:
       case YAML_MAPPING_END_EVENT: {
         json v = std::move(stack.back());
@@ -409,12 +415,14 @@ class Contract {
     if (t == "array") return value.is_array();
     if (t == "string") return value.is_string();
     if (t == "boolean") return value.is_boolean();
-    if (t == "integer") return value.is_number_integer() || (value.is_number() && value.get<double>() == std::floor(value.get<double>()));
+    if (t == "integer")
+      return value.is_number_integer() || (value.is_number() && value.get<double>() == std::floor(value.get<double>()));
     if (t == "number") return value.is_number();
     return false;
   }
 
-  void validate(const json& schema_in, const json& value, const std::string& where, std::vector<std::string>& errors) const {
+  void validate(const json& schema_in, const json& value, const std::string& where,
+                std::vector<std::string>& errors) const {
     const json& schema = resolve(schema_in);
     if (schema.contains("oneOf")) {
       int matches = 0;
@@ -434,7 +442,8 @@ class Contract {
     }
     if (schema.contains("const") && schema["const"] != value)
       errors.push_back(where + ": " + value.dump() + " != const " + schema["const"].dump());
-    if (schema.contains("enum") && std::find(schema["enum"].begin(), schema["enum"].end(), value) == schema["enum"].end())
+    if (schema.contains("enum") &&
+        std::find(schema["enum"].begin(), schema["enum"].end(), value) == schema["enum"].end())
       errors.push_back(where + ": " + value.dump() + " not in enum " + schema["enum"].dump());
     if (value.is_number()) {
       if (schema.contains("minimum") && value.get<double>() < schema["minimum"].get<double>())
@@ -444,7 +453,8 @@ class Contract {
     }
     if (value.is_string() && schema.contains("pattern") &&
         !std::regex_search(value.get<std::string>(), std::regex(schema["pattern"].get<std::string>())))
-      errors.push_back(where + ": '" + value.get<std::string>() + "' does not match " + schema["pattern"].get<std::string>());
+      errors.push_back(where + ": '" + value.get<std::string>() + "' does not match " +
+                       schema["pattern"].get<std::string>());
     if (value.is_object()) {
       if (schema.contains("required"))
         for (const auto& r : schema["required"])
@@ -454,7 +464,8 @@ class Contract {
           if (value.contains(k)) validate(s, value[k], where + "." + k, errors);
     }
     if (value.is_array() && schema.contains("items"))
-      for (std::size_t i = 0; i < value.size(); ++i) validate(schema["items"], value[i], where + "[" + std::to_string(i) + "]", errors);
+      for (std::size_t i = 0; i < value.size(); ++i)
+        validate(schema["items"], value[i], where + "[" + std::to_string(i) + "]", errors);
   }
 
   json spec_;
@@ -488,7 +499,8 @@ inline json get_json(Medmeshd& server, const std::string& path, int* status = nu
 }
 
 // Polls a job until `done` says so or timeout; returns the last state seen.
-inline json poll(Medmeshd& server, const std::string& id, const std::function<bool(const json&)>& done, double timeout_s = 60) {
+inline json poll(Medmeshd& server, const std::string& id, const std::function<bool(const json&)>& done,
+                 double timeout_s = 60) {
   const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   json j;
   while (std::chrono::steady_clock::now() < until) {

@@ -66,7 +66,9 @@ TEST(ServerConfig, BadValuesAndOversubscriptionAreClearErrors) {
   EXPECT_EQ(error_kind_of([] { parse({"--port", "70000"}); }), ErrorKind::InvalidArgument);
   EXPECT_EQ(error_kind_of([] { parse({"--log-level", "loud"}); }), ErrorKind::InvalidArgument);
   EXPECT_EQ(error_kind_of([] { parse({"--no-such-flag"}); }), ErrorKind::InvalidArgument);
-  EXPECT_EQ(error_kind_of([] { parse({"--web-api-origin", "http://a.example; script-src *"}); }),
+  EXPECT_EQ(error_kind_of([] {
+              parse({"--web-api-origin", "http://a.example; script-src *"});
+            }),
             ErrorKind::InvalidArgument);
   try {
     parse({"--cores", "2", "--workers", "2", "--threads-per-job", "2"});
@@ -74,7 +76,9 @@ TEST(ServerConfig, BadValuesAndOversubscriptionAreClearErrors) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("exceed the 2 cores"), std::string::npos) << e.what();
   }
-  EXPECT_EQ(error_kind_of([] { parse({"--cores", "2", "--queue", "10", "--http-threads", "5"}); }),
+  EXPECT_EQ(error_kind_of([] {
+              parse({"--cores", "2", "--queue", "10", "--http-threads", "5"});
+            }),
             ErrorKind::InvalidArgument);  // waiting requests would starve /healthz
 }
 
@@ -100,8 +104,9 @@ Upload upload(std::string bytes, std::string content_type = "") {
   return Upload{std::make_shared<const std::string>(std::move(bytes)), std::move(content_type), "", false};
 }
 
-const std::string kPly = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-                         "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+const std::string kPly =
+    "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+    "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
 
 std::string nifti_header_bytes() {
   std::string h(352, '\0');
@@ -154,8 +159,8 @@ class QueryParsing : public ::testing::Test {
 };
 
 TEST_F(QueryParsing, ValidParametersReachTheJob) {
-  const OptimizeRequest r = parse_query({{"stages", "1"}, {"format", "ply"}, {"slice_direction", "0,0,2"},
-                                         {"pipeline", "cascade"}, {"decimate", "0.5"}});
+  const OptimizeRequest r = parse_query(
+      {{"stages", "1"}, {"format", "ply"}, {"slice_direction", "0,0,2"}, {"pipeline", "cascade"}, {"decimate", "0.5"}});
   EXPECT_EQ(r.job.params.stages, 1);
   EXPECT_EQ(r.output, io::MeshFormat::Ply);
   ASSERT_TRUE(r.job.params.slice_direction);
@@ -206,8 +211,9 @@ TEST(Jobs, RunRecordsTheResultAndItsProgress) {
 
 TEST(Jobs, CancelDeadlineAndErrorsEndInTheRightStateWithAProblem) {
   int finished_calls = 0;
-  auto cancelled = std::make_shared<Job>("c", "r", Clock::now() + 10s, [](const Progress&) { return JobResult{}; },
-                                         [&](JobState, double) { ++finished_calls; });
+  auto cancelled = std::make_shared<Job>(
+      "c", "r", Clock::now() + 10s, [](const Progress&) { return JobResult{}; },
+      [&](JobState, double) { ++finished_calls; });
   cancelled->cancel();
   EXPECT_FALSE(cancelled->start());
   EXPECT_EQ(cancelled->snapshot().state, JobState::Cancelled);

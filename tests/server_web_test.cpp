@@ -1,7 +1,7 @@
-// medmeshd's viewer routes over loopback: the page carries the CSP of docs/architecture.md ("Third-party libraries") with the
-// hash of its import map, files come with their allow-listed types and ETags, nothing outside the
-// web root is reachable (dot segments, encoded slashes, symbolic links, other extensions), a
-// missing install says how to fix it, and the CORS and cache headers of the API are right.
+// medmeshd's viewer routes over loopback: the page carries the CSP of docs/architecture.md ("Third-party libraries")
+// with the hash of its import map, files come with their allow-listed types and ETags, nothing outside the web root is
+// reachable (dot segments, encoded slashes, symbolic links, other extensions), a missing install says how to fix it,
+// and the CORS and cache headers of the API are right.
 #include <openssl/evp.h>
 
 #include "server_support.hpp"
@@ -30,8 +30,9 @@ std::string sha256_base64(const std::string& text) {
 // A web root like web/ after `npm ci`, plus files that must never be served.
 fs::path make_web_root(const fs::path& dir, bool with_three) {
   fs::remove_all(dir);
-  write_file(dir / "root/index.html", std::string("<!doctype html><html><head><script type=\"importmap\">") + kImportMap +
-                                          "</script><script type=\"module\" src=\"/web/app.js\"></script></head></html>");
+  write_file(dir / "root/index.html",
+             std::string("<!doctype html><html><head><script type=\"importmap\">") + kImportMap +
+                 "</script><script type=\"module\" src=\"/web/app.js\"></script></head></html>");
   write_file(dir / "root/app.js", "console.log('app');\n");
   write_file(dir / "root/style.css", "body{}\n");
   write_file(dir / "root/notes.txt", "not an allowed extension\n");
@@ -42,7 +43,8 @@ fs::path make_web_root(const fs::path& dir, bool with_three) {
     write_file(dir / "root/node_modules/three/build/three.module.js", "export const REVISION = '187';\n");
     write_file(dir / "root/node_modules/three/package.json", "{\"name\": \"three\"}\n");
     write_file(dir / "root/node_modules/three/src/secret.js", "SECRET not under build/ or examples/jsm/\n");
-    write_file(dir / "root/node_modules/three/examples/jsm/libs/draco/draco_decoder.wasm", std::string("\0asm\1\0\0\0", 8));
+    write_file(dir / "root/node_modules/three/examples/jsm/libs/draco/draco_decoder.wasm",
+               std::string("\0asm\1\0\0\0", 8));
   }
   return dir / "root";
 }
@@ -84,9 +86,10 @@ TEST_F(ServerWeb, PageCarriesThePolicyWithTheImportMapHash) {
   EXPECT_NE(res->body.find("importmap"), std::string::npos);
   const std::string csp = res->get_header_value("Content-Security-Policy");
   const std::vector<std::string> parts{
-      "default-src 'self'", "script-src 'self' 'wasm-unsafe-eval' 'sha256-" + sha256_base64(kImportMap) + "'",
-        "worker-src blob:", "connect-src 'self' http://127.0.0.1:9999", "img-src 'self' blob: data:",
-        "object-src 'none'", "frame-ancestors 'none'"};
+      "default-src 'self'",         "script-src 'self' 'wasm-unsafe-eval' 'sha256-" + sha256_base64(kImportMap) + "'",
+      "worker-src blob:",           "connect-src 'self' http://127.0.0.1:9999",
+      "img-src 'self' blob: data:", "object-src 'none'",
+      "frame-ancestors 'none'"};
   for (const std::string& part : parts)
     EXPECT_NE(csp.find(part), std::string::npos) << "missing \"" << part << "\" in " << csp;
   EXPECT_EQ(csp.find("unsafe-inline"), std::string::npos) << csp;
@@ -133,10 +136,10 @@ TEST_F(ServerWeb, NothingOutsideTheWebRootIsServed) {
       "/vendor/three/build/../../../../../../etc/passwd",
       "/vendor/three/examples/jsm/%2e%2e/%2e%2e/%2e%2e/%2e%2e/outside.js",
       "/vendor/three/build/..%2F..%2F..%2F..%2Foutside.js",
-      "/web/link.js",        // a symbolic link out of the root
-      "/web/notes.txt",      // extension not on the allow-list
-      "/web/.hidden.js",     // dotfile
-      "/web/node_modules",   // a folder
+      "/web/link.js",       // a symbolic link out of the root
+      "/web/notes.txt",     // extension not on the allow-list
+      "/web/.hidden.js",    // dotfile
+      "/web/node_modules",  // a folder
       "/vendor/three/package.json",
       "/vendor/three/src/secret.js",
       "/vendor/three/build/missing.js",
@@ -144,8 +147,8 @@ TEST_F(ServerWeb, NothingOutsideTheWebRootIsServed) {
   };
   for (const char* target : targets) {
     SCOPED_TRACE(target);
-    const RawResponse r =
-        raw_exchange(server_->port(), std::string("GET ") + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+    const RawResponse r = raw_exchange(
+        server_->port(), std::string("GET ") + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
     EXPECT_EQ(r.status, 404) << r.head;
     EXPECT_EQ(r.body.find("SECRET"), std::string::npos);
     EXPECT_EQ(r.body.find("root:"), std::string::npos);

@@ -31,9 +31,8 @@ const FilterInfo& info(const std::string& name) {
 TEST(FilterRegistry, ListsEveryFilterWithItsPaperDefaults) {
   std::vector<std::string> names;
   for (const auto& f : available_filters()) names.push_back(f.name);
-  EXPECT_EQ(names, (std::vector<std::string>{"laplacian", "laplacian-cot", "taubin", "hc", "hc-cot",
-                                             "unilateral", "bilateral", "windowed-sinc",
-                                             "staircase-laplacian"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"laplacian", "laplacian-cot", "taubin", "hc", "hc-cot", "unilateral",
+                                             "bilateral", "windowed-sinc", "staircase-laplacian"}));
   EXPECT_EQ(info("staircase-laplacian").defaults.at("iterations"), 5);
   EXPECT_EQ(info("taubin").defaults.at("lambda"), 0.5);
   EXPECT_EQ(info("taubin").defaults.at("mu"), -0.53);
@@ -91,21 +90,28 @@ TEST(FilterRegistry, UnknownNamesAndAbsurdValuesAreInvalidArguments) {
   Mesh m = test::icosphere(1.0, 1);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const std::vector<std::pair<std::string, FilterOverrides>> bad = {
-      {"laplacian", {{"iterations", -1}}},       {"laplacian", {{"iterations", 100001}}},
-      {"laplacian", {{"iterations", 2.5}}},      {"laplacian", {{"lambda", 0}}},
-      {"laplacian", {{"lambda", nan}}},          {"laplacian", {{"c_max", 10}}},
-      {"taubin", {{"mu", 0.5}}},                 {"taubin", {{"pass_band", 0.1}}},
-      {"windowed-sinc", {{"pass_band", 0}}},     {"windowed-sinc", {{"pass_band", 2}}},
-      {"windowed-sinc", {{"pass_band", -0.1}}},  {"unilateral", {{"threshold", 1}}},
-      {"unilateral", {{"threshold", -1}}},       {"bilateral", {{"sigma_s", 0}}},
-      {"hc", {{"beta", 1.5}}},                   {"hc-cot", {{"fix_boundary", 2}}},
+      {"laplacian", {{"iterations", -1}}},
+      {"laplacian", {{"iterations", 100001}}},
+      {"laplacian", {{"iterations", 2.5}}},
+      {"laplacian", {{"lambda", 0}}},
+      {"laplacian", {{"lambda", nan}}},
+      {"laplacian", {{"c_max", 10}}},
+      {"taubin", {{"mu", 0.5}}},
+      {"taubin", {{"pass_band", 0.1}}},
+      {"windowed-sinc", {{"pass_band", 0}}},
+      {"windowed-sinc", {{"pass_band", 2}}},
+      {"windowed-sinc", {{"pass_band", -0.1}}},
+      {"unilateral", {{"threshold", 1}}},
+      {"unilateral", {{"threshold", -1}}},
+      {"bilateral", {{"sigma_s", 0}}},
+      {"hc", {{"beta", 1.5}}},
+      {"hc-cot", {{"fix_boundary", 2}}},
   };
   for (const auto& [name, overrides] : bad)
     EXPECT_EQ(kind_of([&] { apply_filter(m, name, overrides); }), ErrorKind::InvalidArgument)
         << name << " " << overrides.begin()->first << " = " << overrides.begin()->second;
   EXPECT_EQ(kind_of([&] { apply_filter(m, "no-such-filter"); }), ErrorKind::InvalidArgument);
-  EXPECT_EQ(kind_of([&] { apply_filter(m, "staircase-laplacian", {{"local_floor", 2}}); }),
-            ErrorKind::InvalidArgument);
+  EXPECT_EQ(kind_of([&] { apply_filter(m, "staircase-laplacian", {{"local_floor", 2}}); }), ErrorKind::InvalidArgument);
   // Edge values inside the ranges are accepted.
   apply_filter(m, "unilateral", {{"threshold", -0.99}, {"iterations", 1}});
   apply_filter(m, "windowed-sinc", {{"pass_band", 1.99}, {"iterations", 2}});
@@ -131,8 +137,7 @@ TEST(FilterRegistry, ProgressCallbackCancels) {
     Mesh m = test::icosphere(1.0, 2);
     int calls = 0;
     const Progress cancel_after_two([&](std::string_view, double) { return ++calls <= 2; });
-    EXPECT_EQ(kind_of([&] { apply_filter(m, f.name, {}, cancel_after_two); }), ErrorKind::Cancelled)
-        << f.name;
+    EXPECT_EQ(kind_of([&] { apply_filter(m, f.name, {}, cancel_after_two); }), ErrorKind::Cancelled) << f.name;
     EXPECT_EQ(calls, 3) << f.name;
   }
 }

@@ -142,15 +142,17 @@ TEST(StairsDetection, RealRidgesStayFeatures) {
           r += det.label(v) == staircase::VertexLabel::RealFeature;
           s += det.staircase[v];
         }
-        std::printf("bone seed %llu k=%d%s: %zu ridge vertices: %zu voted features, %zu creases; %zu real, %zu staircase\n",
-                    static_cast<unsigned long long>(seed), k, turned ? " turned" : "", n, f, c, r, s);
+        std::printf(
+            "bone seed %llu k=%d%s: %zu ridge vertices: %zu voted features, %zu creases; %zu real, %zu staircase\n",
+            static_cast<unsigned long long>(seed), k, turned ? " turned" : "", n, f, c, r, s);
         EXPECT_GT(n, 20u);
         total += n, features += f, creases += c, real += r, stairs += s;
       }
     }
-  std::printf("ridge vertices: %zu, voted features %.1f %%, creases %.1f %%, real features %.1f %%, staircase %.1f %%\n",
-              total, 100.0 * double(features) / double(total), 100.0 * double(creases) / double(total),
-              100.0 * double(real) / double(total), 100.0 * double(stairs) / double(total));
+  std::printf(
+      "ridge vertices: %zu, voted features %.1f %%, creases %.1f %%, real features %.1f %%, staircase %.1f %%\n", total,
+      100.0 * double(features) / double(total), 100.0 * double(creases) / double(total),
+      100.0 * double(real) / double(total), 100.0 * double(stairs) / double(total));
   EXPECT_GE(double(real), 0.9 * double(total));
   EXPECT_LE(double(stairs), 0.1 * double(total));
 }

@@ -9,13 +9,13 @@
 #include <filesystem>
 
 #include "medmesh/filters/laplacian_smoothing.hpp"
-#include "medmesh/volume/volume_io.hpp"
 #include "medmesh/filters/taubin_smoothing.hpp"
 #include "medmesh/metrics/normal_error.hpp"
 #include "medmesh/metrics/volume_ratio.hpp"
 #include "medmesh/staircase/detect_staircases.hpp"
 #include "medmesh/staircase/staircase_laplacian.hpp"
 #include "medmesh/synth/random.hpp"
+#include "medmesh/volume/volume_io.hpp"
 #include "staircase_support.hpp"
 #include "test_support.hpp"
 
@@ -37,7 +37,8 @@ struct Row {
 };
 
 Row score(const Mesh& m, const synth::SynthPair& pair, const metrics::TriangleIndex& index, double e0) {
-  return {metrics::normal_error(m, pair.reference, index).mean_deg / e0, metrics::volume_ratio(m, pair.reference).ratio};
+  return {metrics::normal_error(m, pair.reference, index).mean_deg / e0,
+          metrics::volume_ratio(m, pair.reference).ratio};
 }
 
 // paper: the configuration the paper describes, eq. 7 alone in world-frame cotangents (slice_stretch 1, restore_volume
@@ -60,8 +61,8 @@ void compare(synth::PhantomKind kind, int k, double hr_spacing, bool assert_pape
       const auto report = staircase_laplacian(stairs, topo, params, det.staircase);
       Mesh restored = pair.coarse;
       const auto restored_report = staircase_laplacian(restored, topo, {}, det.staircase);
-      filters::LaplacianParams plain{.iterations = iterations, .lambda = 1.0,
-                                     .weighting = filters::LaplacianWeighting::Cotangent, .cot = {}};
+      filters::LaplacianParams plain{
+          .iterations = iterations, .lambda = 1.0, .weighting = filters::LaplacianWeighting::Cotangent, .cot = {}};
       filters::laplacian_smoothing(cot, topo, plain);
       plain.weighting = filters::LaplacianWeighting::Uniform;
       filters::laplacian_smoothing(uniform, topo, plain);
@@ -83,15 +84,16 @@ void compare(synth::PhantomKind kind, int k, double hr_spacing, bool assert_pape
       const double restored_move_ratio = mean_move(restored, pair.coarse, far) * scale;
 
       const Row r = score(restored, pair, index, e0);
-      const Row s = score(stairs, pair, index, e0), c = score(cot, pair, index, e0), u = score(uniform, pair, index, e0),
-                t = score(taubin, pair, index, e0);
-      std::printf("%-7s k=%d %.1f mm, input %.2f deg %.4f: error ratio / volume ratio  staircase %.2f / %.4f  "
-                  "+volume %.2f / %.4f (%.3f mm)  cotangent %.2f / %.4f  uniform %.2f / %.4f  taubin %.2f / %.4f;  "
-                  "%zu far vertices move %.2fx (+volume %.2fx) uniform; %zu reverted\n",
-                  synth::to_string(kind), k, hr_spacing, e0, metrics::volume_ratio(pair.coarse, pair.reference).ratio,
-                  s.error_ratio, s.volume, r.error_ratio, r.volume, restored_report.volume_offset_mm, c.error_ratio,
-                  c.volume, u.error_ratio, u.volume, t.error_ratio, t.volume, n_far, move_ratio,
-                  restored_move_ratio, report.reverted_vertices);
+      const Row s = score(stairs, pair, index, e0), c = score(cot, pair, index, e0),
+                u = score(uniform, pair, index, e0), t = score(taubin, pair, index, e0);
+      std::printf(
+          "%-7s k=%d %.1f mm, input %.2f deg %.4f: error ratio / volume ratio  staircase %.2f / %.4f  "
+          "+volume %.2f / %.4f (%.3f mm)  cotangent %.2f / %.4f  uniform %.2f / %.4f  taubin %.2f / %.4f;  "
+          "%zu far vertices move %.2fx (+volume %.2fx) uniform; %zu reverted\n",
+          synth::to_string(kind), k, hr_spacing, e0, metrics::volume_ratio(pair.coarse, pair.reference).ratio,
+          s.error_ratio, s.volume, r.error_ratio, r.volume, restored_report.volume_offset_mm, c.error_ratio, c.volume,
+          u.error_ratio, u.volume, t.error_ratio, t.volume, n_far, move_ratio, restored_move_ratio,
+          report.reverted_vertices);
       auto check = [&](const Row& row, double far_ratio, const char* variant) {
         EXPECT_LE(row.error_ratio, 0.6) << variant;
         EXPECT_GE(row.volume, 0.98) << variant;
@@ -119,8 +121,8 @@ TEST(StairsLaplacian, SliceStretchFromTheMarchingCubesLattice) {
     const Mesh turned = test::rotated(pair.coarse, rng.rotation());
     EXPECT_NEAR(estimate_slice_stretch(turned, topo, *turned.slice_direction), 1.0 / k, 1e-6);
     Mesh smoothed = pair.coarse;
-    filters::laplacian_smoothing(smoothed, topo, {.iterations = 1, .lambda = 0.5,
-                                                  .weighting = filters::LaplacianWeighting::Uniform, .cot = {}});
+    filters::laplacian_smoothing(
+        smoothed, topo, {.iterations = 1, .lambda = 0.5, .weighting = filters::LaplacianWeighting::Uniform, .cot = {}});
     EXPECT_EQ(estimate_slice_stretch(smoothed, topo, *pair.coarse.slice_direction), 1.0);
   }
   const Mesh sphere = test::icosphere(10.0, 3);

@@ -42,8 +42,10 @@ Mesh grid_box(const Vec3& size, int n) {
             return index_of(p);
           };
           const int a = corner(0, 0), b = corner(1, 0), c = corner(1, 1), d = corner(0, 1);
-          if (side == 1) tris.push_back({a, b, c}), tris.push_back({a, c, d});
-          else tris.push_back({a, c, b}), tris.push_back({a, d, c});
+          if (side == 1)
+            tris.push_back({a, b, c}), tris.push_back({a, c, d});
+          else
+            tris.push_back({a, c, b}), tris.push_back({a, d, c});
         }
     }
   mesh.vertices.resize(static_cast<Eigen::Index>(points.size()), 3);
@@ -68,7 +70,9 @@ TEST(StaircaseUnits, TensorVotingFindsCubeEdgesAndCorners) {
     const Vec3 p = box.vertices.row(static_cast<Eigen::Index>(v));
     int extreme = 0;
     for (int k = 0; k < 3; ++k) extreme += std::abs(p[k]) < 1e-9 || std::abs(p[k] - size[k]) < 1e-9;
-    const VertexClass expected = extreme == 3 ? VertexClass::Corner : extreme == 2 ? VertexClass::Edge : VertexClass::Face;
+    const VertexClass expected = extreme == 3   ? VertexClass::Corner
+                                 : extreme == 2 ? VertexClass::Edge
+                                                : VertexClass::Face;
     EXPECT_EQ(voting.classes[v], expected) << p.transpose();
     EXPECT_NEAR(voting.eigenvalues.row(static_cast<Eigen::Index>(v)).norm(), 1.0, 1e-12);
   }
@@ -121,7 +125,8 @@ TEST(StaircaseUnits, SliceCreasesNeedAnEdgeAlongTheSliceAxis) {
   std::vector<std::uint8_t> near_fold(folded.num_vertices());
   for (std::size_t v = 0; v < near_fold.size(); ++v)
     near_fold[v] = std::abs(flat.vertices(static_cast<Eigen::Index>(v), 0) - 10.0) < 1.5 &&
-                   flat.vertices(static_cast<Eigen::Index>(v), 1) > 3 && flat.vertices(static_cast<Eigen::Index>(v), 1) < 17;
+                   flat.vertices(static_cast<Eigen::Index>(v), 1) > 3 &&
+                   flat.vertices(static_cast<Eigen::Index>(v), 1) < 17;
   const auto along = detect_slice_creases(folded, topo, normals, Vec3::UnitY());
   std::size_t found = 0, elsewhere = 0;
   for (std::size_t v = 0; v < along.size(); ++v) {
@@ -186,7 +191,9 @@ TEST(StaircaseUnits, LaplacianMovesOnlyNearStaircasesAndKeepsBoundaryFixed) {
   EXPECT_GT(report.d_max, 10.0);
   double near_move = 0.0;
   for (std::size_t v = 0; v < stairs.size(); ++v) {
-    const double move = (smoothed.vertices.row(static_cast<Eigen::Index>(v)) - sphere.vertices.row(static_cast<Eigen::Index>(v))).norm();
+    const double move =
+        (smoothed.vertices.row(static_cast<Eigen::Index>(v)) - sphere.vertices.row(static_cast<Eigen::Index>(v)))
+            .norm();
     if (topo.boundary_vertex[v]) {
       EXPECT_EQ(move, 0.0);
     }

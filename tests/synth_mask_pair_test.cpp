@@ -50,8 +50,8 @@ TEST(SynthMaskPair, BlurredMaskReferenceErrorFloorOnSphere) {
     largest = std::max(largest, d);
   }
   const double mean = sum / double(pair.reference.num_vertices());
-  EXPECT_LT(mean, 0.06);     // measured 0.039 mm at sigma 0.75 voxel
-  EXPECT_LT(largest, 0.3);   // measured 0.21 mm
+  EXPECT_LT(mean, 0.06);    // measured 0.039 mm at sigma 0.75 voxel
+  EXPECT_LT(largest, 0.3);  // measured 0.21 mm
   EXPECT_TRUE(topology::inspect_mesh(pair.reference).closed);
   EXPECT_TRUE(topology::inspect_mesh(pair.coarse).closed);
   EXPECT_EQ(pair.meta["source"], "mask");

@@ -127,7 +127,8 @@ TEST(SynthPair, CoarseMeshClosedWithReferenceVolume) {
     const auto phantom = rotate_phantom(make_phantom(kind, 5), Rng(5).rotation());
     // k = 3 at 1 mm: 3 mm slices, several per structure (the torus tube is 8-16 mm thick).
     const SynthPair pair = make_phantom_pair(*phantom, test_params(3));
-    const topology::CleaningReport coarse = topology::inspect_mesh(pair.coarse), reference = topology::inspect_mesh(pair.reference);
+    const topology::CleaningReport coarse = topology::inspect_mesh(pair.coarse),
+                                   reference = topology::inspect_mesh(pair.reference);
     EXPECT_TRUE(coarse.closed) << to_string(kind);
     EXPECT_TRUE(reference.closed) << to_string(kind);
     const double v_ref = signed_volume(pair.reference), v_coarse = signed_volume(pair.coarse);

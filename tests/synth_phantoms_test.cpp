@@ -118,8 +118,8 @@ TEST(SynthPhantoms, KnownVolumesAndKinds) {
   const auto torus = make_phantom(PhantomKind::Torus, 2);
   const auto p = torus->parameters();
   const double pi = 3.14159265358979323846;
-  EXPECT_DOUBLE_EQ(*torus->analytic_volume(), 2 * pi * pi * p["major_radius_mm"].get<double>() *
-                                                  std::pow(p["minor_radius_mm"].get<double>(), 2));
+  EXPECT_DOUBLE_EQ(*torus->analytic_volume(),
+                   2 * pi * pi * p["major_radius_mm"].get<double>() * std::pow(p["minor_radius_mm"].get<double>(), 2));
   EXPECT_FALSE(make_phantom(PhantomKind::Blob, 2)->analytic_volume().has_value());
   for (PhantomKind kind : kAllKinds) EXPECT_EQ(parse_phantom_kind(to_string(kind)), kind);
   try {

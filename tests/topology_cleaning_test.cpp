@@ -65,7 +65,7 @@ TEST(TopologyCleaning, DegenerateDuplicateAndUnreferencedAreDropped) {
   m.vertices.conservativeResize(nv + 1, 3);
   m.vertices.row(nv) << 100, 100, 100;  // unreferenced
   m.faces.conservativeResize(nf + 3, 3);
-  m.faces.row(nf) << 0, 0, 1;                                     // repeated index
+  m.faces.row(nf) << 0, 0, 1;                                          // repeated index
   m.faces.row(nf + 1) << m.faces(0, 0), m.faces(0, 2), m.faces(0, 1);  // same vertex set as face 0
   m.faces.row(nf + 2) << m.faces(1, 0), m.faces(1, 1), m.faces(1, 2);  // exact duplicate
   const topology::CleaningReport r = topology::clean_mesh(m);

@@ -3,11 +3,11 @@
 #include <gtest/gtest.h>
 
 #include "medmesh/cascade/optimize.hpp"
-#include "medmesh/training/train_cascade.hpp"
 #include "medmesh/metrics/evaluate.hpp"
 #include "medmesh/metrics/flipped_faces.hpp"
 #include "medmesh/synth/phantoms.hpp"
 #include "medmesh/synth/synth_pair.hpp"
+#include "medmesh/training/train_cascade.hpp"
 
 namespace medmesh::training {
 namespace {

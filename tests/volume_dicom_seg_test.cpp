@@ -30,9 +30,7 @@ std::function<std::uint8_t(int, int, int)> ball(const SegFixture& fx, const Vec3
   };
 }
 
-Vec3 grid_centre(const SegFixture& fx, int slices) {
-  return fx.world(fx.columns / 2, fx.rows / 2, slices / 2);
-}
+Vec3 grid_centre(const SegFixture& fx, int slices) { return fx.world(fx.columns / 2, fx.rows / 2, slices / 2); }
 
 ErrorKind kind_of(const std::string& bytes, const InputLimits& limits = {}, std::string* message = nullptr) {
   try {
@@ -51,7 +49,8 @@ TEST(DicomSeg, ObliqueAnisotropicMaskIsVoxelExactInLps) {
   const Vec3 centre = grid_centre(fx, slices);
   // Slices 0 and 10 hold nothing: their frames are omitted, as are those of a gap (slices 4-5).
   const auto inside = ball(fx, centre, 11.0);
-  fx.add_segment(1, 0, slices - 1, [&](int i, int j, int k) -> std::uint8_t { return k == 4 || k == 5 ? 0 : inside(i, j, k); });
+  fx.add_segment(1, 0, slices - 1,
+                 [&](int i, int j, int k) -> std::uint8_t { return k == 4 || k == 5 ? 0 : inside(i, j, k); });
   ASSERT_EQ(fx.frames.front().slice, 1);
   ASSERT_EQ(fx.frames.back().slice, 9);
   ASSERT_LT(fx.frames.size(), 9u);
@@ -139,8 +138,8 @@ TEST(DicomSeg, OverlappingSegmentsStaySeparateSurfaces) {
   SegFixture fx;
   const int slices = 13;
   const Vec3 centre = grid_centre(fx, slices);
-  fx.add_segment(1, 0, slices - 1, ball(fx, centre, 13.0));  // "head"
-  fx.add_segment(2, 0, slices - 1, ball(fx, centre, 7.0));   // "brain", inside the head
+  fx.add_segment(1, 0, slices - 1, ball(fx, centre, 13.0));                   // "head"
+  fx.add_segment(2, 0, slices - 1, ball(fx, centre, 7.0));                    // "brain", inside the head
   fx.add_segment(3, 0, slices - 1, ball(fx, centre + 22.0 * fx.row(), 5.0));  // beside: no overlap
   const volume::LabelLayers layers = volume::read_volume_layers(bytes_of(test::write_seg(fx)), std::nullopt);
   ASSERT_EQ(layers.layers.size(), 2u);
@@ -163,7 +162,7 @@ TEST(DicomSeg, OverlappingSegmentsStaySeparateSurfaces) {
     parts.push_back(volume::marching_cubes(layers.layer_of(l), p));
   }
   const double head = 4.0 / 3.0 * std::numbers::pi * 13 * 13 * 13, brain = 4.0 / 3.0 * std::numbers::pi * 7 * 7 * 7;
-  EXPECT_NEAR(signed_volume(parts[0]), head, 0.08 * head);    // the whole head, brain not cut out
+  EXPECT_NEAR(signed_volume(parts[0]), head, 0.08 * head);  // the whole head, brain not cut out
   EXPECT_NEAR(signed_volume(parts[1]), brain, 0.12 * brain);
   std::vector<std::int32_t> vertex_labels;
   const Mesh merged = volume::merge_label_surfaces(parts, labels, vertex_labels);

@@ -61,14 +61,20 @@ MaskVolume test_volume(std::int32_t max_label) {
   v.voxel_to_world = oblique_affine();
   v.frame = medmesh::WorldFrame::RAS;
   v.labels.resize(v.num_voxels());
-  for (std::size_t n = 0; n < v.labels.size(); ++n) v.labels[n] = static_cast<std::int32_t>((n * 7919) % (max_label + 1));
+  for (std::size_t n = 0; n < v.labels.size(); ++n)
+    v.labels[n] = static_cast<std::int32_t>((n * 7919) % (max_label + 1));
   return v;
 }
 
 TEST(NiftiIo, RoundTripsEveryLabelTypeAsNiiAndNiiGz) {
-  const struct { VoxelType type; std::int32_t max; } cases[] = {
-      {VoxelType::UInt8, 255}, {VoxelType::Int16, 32000}, {VoxelType::UInt16, 65535},
-      {VoxelType::Int32, 2000000}, {VoxelType::Float32, 1000}};
+  const struct {
+    VoxelType type;
+    std::int32_t max;
+  } cases[] = {{VoxelType::UInt8, 255},
+               {VoxelType::Int16, 32000},
+               {VoxelType::UInt16, 65535},
+               {VoxelType::Int32, 2000000},
+               {VoxelType::Float32, 1000}};
   for (const auto& c : cases)
     for (const char* ext : {".nii", ".nii.gz"}) {
       SCOPED_TRACE(std::string(medmesh::to_string(c.type)) + ext);
@@ -159,33 +165,42 @@ TEST(NiftiIo, RefusesLyingTruncatedOversizedAndGarbageInput) {
   std::vector<std::uint8_t> huge = good;
   const std::int16_t d = 10000;
   for (int a = 1; a <= 3; ++a) std::memcpy(huge.data() + 40 + 2 * a, &d, 2);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(huge, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::TooLarge);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gzip(huge), medmesh::volume::VolumeFormat::NiftiGz); }), ErrorKind::TooLarge);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(huge, medmesh::volume::VolumeFormat::Nifti); }),
+            ErrorKind::TooLarge);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gzip(huge), medmesh::volume::VolumeFormat::NiftiGz); }),
+            ErrorKind::TooLarge);
 
   // A 4-D image with two volumes.
   std::vector<std::uint8_t> four = good;
   const std::int16_t four_d[2] = {4, 2};
   std::memcpy(four.data() + 40, &four_d[0], 2);
   std::memcpy(four.data() + 48, &four_d[1], 2);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(four, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(four, medmesh::volume::VolumeFormat::Nifti); }),
+            ErrorKind::UnsupportedFormat);
 
   const std::vector<std::uint8_t> truncated(good.begin(), good.end() - 10);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(truncated, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(truncated, medmesh::volume::VolumeFormat::Nifti); }),
+            ErrorKind::InvalidInput);
   std::vector<std::uint8_t> gz_cut = gzip(good);
   gz_cut.resize(gz_cut.size() / 2);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gz_cut, medmesh::volume::VolumeFormat::NiftiGz); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gz_cut, medmesh::volume::VolumeFormat::NiftiGz); }),
+            ErrorKind::InvalidInput);
   const std::vector<std::uint8_t> header_only(good.begin(), good.begin() + 200);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(header_only, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(header_only, medmesh::volume::VolumeFormat::Nifti); }),
+            ErrorKind::InvalidInput);
 
   std::mt19937 rng(7);
   std::vector<std::uint8_t> garbage(4096);
   for (auto& b : garbage) b = static_cast<std::uint8_t>(rng());
-  EXPECT_NE(kind_of([&] { medmesh::volume::read_volume(garbage, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::Internal);
+  EXPECT_NE(kind_of([&] { medmesh::volume::read_volume(garbage, medmesh::volume::VolumeFormat::Nifti); }),
+            ErrorKind::Internal);
   EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(garbage, std::nullopt); }), ErrorKind::UnsupportedFormat);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume({}, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume({}, medmesh::volume::VolumeFormat::Nifti); }),
+            ErrorKind::InvalidInput);
   medmesh::InputLimits tiny;
   tiny.max_input_bytes = 100;
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(good, medmesh::volume::VolumeFormat::Nifti, tiny); }), ErrorKind::TooLarge);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(good, medmesh::volume::VolumeFormat::Nifti, tiny); }),
+            ErrorKind::TooLarge);
 }
 
 TEST(NiftiIo, GzipBombIsRefusedBeforeInflating) {
@@ -210,7 +225,8 @@ TEST(NiftiIo, GzipBombIsRefusedBeforeInflating) {
   EXPECT_EQ(medmesh::volume::read_volume(gzip(padded), std::nullopt, limits).labels, small.labels);
   padded.resize(padded.size() + (64u << 20), 0);  // 64 MiB of trailing zeros after the data
   // Refused at the first inflated byte past the image (finding: junk after any input was accepted).
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gzip(padded), std::nullopt, limits); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gzip(padded), std::nullopt, limits); }),
+            ErrorKind::InvalidInput);
 }
 
 std::vector<std::uint8_t> nrrd_bytes(const std::string& header, std::span<const std::uint8_t> data) {
@@ -238,9 +254,10 @@ TEST(NrrdIo, RawAndGzipWithSpaceDirectionsInLps) {
     EXPECT_EQ(v.slice_axis(), 2);
   }
   // RAS files come out in LPS: x and y negated.
-  const std::string ras = "NRRD0004\ntype: short\ndimension: 3\nspace: right-anterior-superior\nsizes: 2 2 1\n"
-                          "space directions: (1,0,0) (0,1,0) (0,0,1)\nendian: little\nencoding: raw\n"
-                          "space origin: (1,2,3)\n\n";
+  const std::string ras =
+      "NRRD0004\ntype: short\ndimension: 3\nspace: right-anterior-superior\nsizes: 2 2 1\n"
+      "space directions: (1,0,0) (0,1,0) (0,0,1)\nendian: little\nencoding: raw\n"
+      "space origin: (1,2,3)\n\n";
   const std::int16_t sdata[4] = {0, 5, 0, 5};
   const MaskVolume r = medmesh::volume::read_volume(
       nrrd_bytes(ras, {reinterpret_cast<const std::uint8_t*>(sdata), sizeof sdata}), std::nullopt);
@@ -258,9 +275,10 @@ TEST(NrrdIo, RasSphereMeshesAtItsLpsPlace) {
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i)
         if (Eigen::Vector3d(i - 10.0, j - 10.0, 2.0 * k - 10.0).norm() < 6.0) data[i + nx * (j + ny * k)] = 1;
-  const std::string header = "NRRD0004\ntype: uint8\ndimension: 3\nspace: right-anterior-superior\nsizes: 20 20 10\n"
-                             "space directions: (1,0,0) (0,1,0) (0,0,2)\nkinds: domain domain domain\n"
-                             "encoding: gzip\nspace origin: (0,10,20)\n\n";
+  const std::string header =
+      "NRRD0004\ntype: uint8\ndimension: 3\nspace: right-anterior-superior\nsizes: 20 20 10\n"
+      "space directions: (1,0,0) (0,1,0) (0,0,2)\nkinds: domain domain domain\n"
+      "encoding: gzip\nspace origin: (0,10,20)\n\n";
   const MaskVolume v = medmesh::volume::read_volume(nrrd_bytes(header, gzip(data)), std::nullopt);
   const medmesh::Mesh m = medmesh::volume::marching_cubes(v);
   EXPECT_EQ(m.frame, medmesh::WorldFrame::LPS);
@@ -289,15 +307,16 @@ TEST(NrrdIo, RefusesLyingTruncatedDetachedAndUnknownSpaces) {
     const std::vector<std::uint8_t> data(data_bytes, 1);
     return medmesh::volume::read_volume(nrrd_bytes(header, data), medmesh::volume::VolumeFormat::Nrrd);
   };
-  const std::string base = "NRRD0004\ntype: unsigned char\ndimension: 3\nspace: left-posterior-superior\n"
-                           "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\n";
+  const std::string base =
+      "NRRD0004\ntype: unsigned char\ndimension: 3\nspace: left-posterior-superior\n"
+      "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\n";
   EXPECT_NO_THROW(read(base + "sizes: 4 4 4\n\n", 64));
   EXPECT_EQ(kind_of([&] { read(base + "sizes: 4 4 4\n\n", 63); }), ErrorKind::InvalidInput);
   EXPECT_EQ(kind_of([&] { read(base + "sizes: 10000 10000 10000\n\n", 64); }), ErrorKind::TooLarge);
-  EXPECT_EQ(kind_of([&] { read(base + "sizes: 4 4 4\ndata file: /etc/passwd\n\n", 0); }),
-            ErrorKind::UnsupportedFormat);
-  const std::string scanner = "NRRD0004\ntype: unsigned char\ndimension: 3\nspace: scanner-xyz\n"
-                              "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\nsizes: 2 2 2\n\n";
+  EXPECT_EQ(kind_of([&] { read(base + "sizes: 4 4 4\ndata file: /etc/passwd\n\n", 0); }), ErrorKind::UnsupportedFormat);
+  const std::string scanner =
+      "NRRD0004\ntype: unsigned char\ndimension: 3\nspace: scanner-xyz\n"
+      "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\nsizes: 2 2 2\n\n";
   EXPECT_EQ(kind_of([&] { read(scanner, 8); }), ErrorKind::UnsupportedFormat);
   EXPECT_EQ(kind_of([&] { read("NRRD0004\nthis is not a header\n\n", 8); }), ErrorKind::InvalidInput);
   EXPECT_EQ(kind_of([&] { read("NRRD0004\ntype: unsigned char\n", 0); }), ErrorKind::InvalidInput);
@@ -313,8 +332,9 @@ namespace {
 
 // Regression tests of the reliability campaign's findings on volume input (each failed before:
 // a remote abort, a local file read, silent corruption, patient data left on disk, lax magic).
-const std::string kNrrdFields = "type: unsigned char\ndimension: 3\nspace: left-posterior-superior\nsizes: 4 4 4\n"
-                                "space directions: (1,0,0) (0,1,0) (0,0,1)\n";
+const std::string kNrrdFields =
+    "type: unsigned char\ndimension: 3\nspace: left-posterior-superior\nsizes: 4 4 4\n"
+    "space directions: (1,0,0) (0,1,0) (0,0,1)\n";
 
 std::string with_line_ends(std::string text, const std::string& eol) {
   std::string out;
@@ -372,7 +392,7 @@ TEST(VolumeHardening, CorruptGzipAndTrailingBytesAreRefused) {
   raw_junk.push_back(0);
   EXPECT_EQ(kind_of([&] {
               medmesh::volume::read_volume(nrrd_bytes("NRRD0004\n" + kNrrdFields + "encoding: raw\n\n", raw_junk),
-                                       std::nullopt);
+                                           std::nullopt);
             }),
             ErrorKind::InvalidInput);
 
@@ -396,10 +416,11 @@ TEST(VolumeHardening, NiftiMagicMustBeASingleFileImage) {
   for (const char* magic : {"XXXX", "ni1", "n+1"}) {
     std::vector<std::uint8_t> bytes = good;
     std::memcpy(bytes.data() + 344, magic, 4);
-    const ErrorKind want = std::string(magic) == "n+1" ? ErrorKind::Internal  // no error: it reads
+    const ErrorKind want = std::string(magic) == "n+1"   ? ErrorKind::Internal  // no error: it reads
                            : std::string(magic) == "ni1" ? ErrorKind::UnsupportedFormat
                                                          : ErrorKind::InvalidInput;
-    EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(bytes, medmesh::volume::VolumeFormat::Nifti); }), want) << magic;
+    EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(bytes, medmesh::volume::VolumeFormat::Nifti); }), want)
+        << magic;
   }
 }
 
@@ -418,15 +439,18 @@ TEST(VolumeHardening, NiftiIsDecodedWithoutTemporaryFiles) {
     options.sandboxed = sandboxed;
     EXPECT_EQ(medmesh::volume::read_volume(bytes, std::nullopt, {}, options).labels, v.labels) << sandboxed;
   }
-  if (old) setenv("TMPDIR", saved.c_str(), 1);
-  else unsetenv("TMPDIR");
+  if (old)
+    setenv("TMPDIR", saved.c_str(), 1);
+  else
+    unsetenv("TMPDIR");
 }
 
 // A NIfTI-1 file in big-endian byte order (as written on SPARC/PowerPC): every numeric header
 // field of the 348-byte header and the int16 voxels swapped.
 std::vector<std::uint8_t> big_endian_nifti1(std::vector<std::uint8_t> le) {
   const auto swap = [&](std::size_t offset, std::size_t size, std::size_t count) {
-    for (std::size_t n = 0; n < count; ++n) std::reverse(le.begin() + offset + n * size, le.begin() + offset + (n + 1) * size);
+    for (std::size_t n = 0; n < count; ++n)
+      std::reverse(le.begin() + offset + n * size, le.begin() + offset + (n + 1) * size);
   };
   swap(0, 4, 1);     // sizeof_hdr
   swap(32, 4, 1);    // extents
@@ -476,7 +500,8 @@ TEST(VolumeHardening, SandboxedAndInProcessDecodesAgree) {
   // A decoder error crosses the sandbox with its kind.
   std::vector<std::uint8_t> bad = bytes;
   std::memcpy(bad.data() + 344, "XXXX", 4);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(bad, medmesh::volume::VolumeFormat::Nifti); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(bad, medmesh::volume::VolumeFormat::Nifti); }),
+            ErrorKind::InvalidInput);
 }
 
 }  // namespace

@@ -23,8 +23,8 @@ using medmesh::Mesh;
 using medmesh::Vec3;
 
 struct TopologyReport {
-  bool closed_oriented = true;   // every directed edge once, its reverse once
-  bool manifold_vertices = true; // faces around every vertex form one cycle
+  bool closed_oriented = true;    // every directed edge once, its reverse once
+  bool manifold_vertices = true;  // faces around every vertex form one cycle
   bool duplicate_vertices = false;
   bool degenerate_faces = false;
   std::int64_t euler = 0;
@@ -33,7 +33,9 @@ struct TopologyReport {
 // Sorted flat arrays rather than maps: the sanitizer build runs these checks on ~100k faces.
 TopologyReport check_topology(const Mesh& m) {
   TopologyReport r;
-  const auto key = [](std::int64_t a, std::int64_t b) { return static_cast<std::uint64_t>(a) << 32 | static_cast<std::uint64_t>(b); };
+  const auto key = [](std::int64_t a, std::int64_t b) {
+    return static_cast<std::uint64_t>(a) << 32 | static_cast<std::uint64_t>(b);
+  };
   std::vector<std::uint64_t> directed;
   // Around a vertex v, face (v, a, b) links a -> b; a disc means the links form one single cycle.
   std::vector<std::array<int, 3>> links;
@@ -45,7 +47,8 @@ TopologyReport check_topology(const Mesh& m) {
   std::sort(directed.begin(), directed.end());
   if (std::adjacent_find(directed.begin(), directed.end()) != directed.end()) r.closed_oriented = false;
   for (const std::uint64_t d : directed)
-    if (!std::binary_search(directed.begin(), directed.end(), key(std::int64_t(d & 0xffffffffu), std::int64_t(d >> 32))))
+    if (!std::binary_search(directed.begin(), directed.end(),
+                            key(std::int64_t(d & 0xffffffffu), std::int64_t(d >> 32))))
       r.closed_oriented = false;
   std::sort(links.begin(), links.end());
   std::vector<bool> used(m.num_vertices(), false);
@@ -58,7 +61,10 @@ TopologyReport check_topology(const Mesh& m) {
     do {
       const auto it = std::lower_bound(links.begin() + std::ptrdiff_t(b), links.begin() + std::ptrdiff_t(e),
                                        std::array<int, 3>{links[b][0], a, INT_MIN});
-      if (it == links.begin() + std::ptrdiff_t(e) || (*it)[1] != a) { steps = 0; break; }
+      if (it == links.begin() + std::ptrdiff_t(e) || (*it)[1] != a) {
+        steps = 0;
+        break;
+      }
       a = (*it)[2];
       ++steps;
     } while (a != links[b][1] && steps <= e - b);
@@ -67,7 +73,8 @@ TopologyReport check_topology(const Mesh& m) {
   }
   if (std::find(used.begin(), used.end(), false) != used.end()) r.manifold_vertices = false;
   std::vector<std::array<double, 3>> positions(m.num_vertices());
-  for (Eigen::Index v = 0; v < m.vertices.rows(); ++v) positions[v] = {m.vertices(v, 0), m.vertices(v, 1), m.vertices(v, 2)};
+  for (Eigen::Index v = 0; v < m.vertices.rows(); ++v)
+    positions[v] = {m.vertices(v, 0), m.vertices(v, 1), m.vertices(v, 2)};
   std::sort(positions.begin(), positions.end());
   r.duplicate_vertices = std::adjacent_find(positions.begin(), positions.end()) != positions.end();
   const Eigen::VectorXd areas = medmesh::face_areas(m);
@@ -121,7 +128,8 @@ MaskVolume ellipsoid_mask(std::array<std::int64_t, 3> dims, const Eigen::Matrix4
     for (std::int64_t j = 0; j < dims[1]; ++j)
       for (std::int64_t i = 0; i < dims[0]; ++i) {
         const Eigen::Vector4d w = affine * Eigen::Vector4d(double(i), double(j), double(k), 1);
-        if (((w.head<3>() - centre).array() / axes.array()).matrix().squaredNorm() < 1.0) v.labels[v.index(i, j, k)] = label;
+        if (((w.head<3>() - centre).array() / axes.array()).matrix().squaredNorm() < 1.0)
+          v.labels[v.index(i, j, k)] = label;
       }
   return v;
 }
@@ -227,16 +235,20 @@ TEST(MarchingCubes, EllipsoidOnFlippedAndObliqueGridsStaysOutward) {
   const Vec3 centre(-5.0, 7.0, 1.0), axes(14.0, 9.0, 11.0);
   const double analytic = 4.0 / 3.0 * std::numbers::pi * axes.prod();
   const Eigen::Matrix3d rot = (Eigen::AngleAxisd(0.5, Vec3(1, 2, 3).normalized())).toRotationMatrix();
-  struct Case { const char* name; Eigen::Matrix3d linear; };
+  struct Case {
+    const char* name;
+    Eigen::Matrix3d linear;
+  };
   const Case cases[] = {
-      {"flipped", Eigen::Vector3d(-0.5, 0.45, 0.6).asDiagonal()},   // determinant < 0
+      {"flipped", Eigen::Vector3d(-0.5, 0.45, 0.6).asDiagonal()},  // determinant < 0
       {"oblique", rot * Eigen::Vector3d(0.5, 0.5, 0.7).asDiagonal()},
       {"oblique flipped", rot * Eigen::Vector3d(0.5, -0.5, 0.7).asDiagonal()},
   };
   for (const Case& c : cases) {
     // Origin chosen so that the ellipsoid centre sits in the middle of a 72^3 grid.
     const Vec3 origin = centre - c.linear * Vec3::Constant(35.5);
-    const Mesh m = medmesh::volume::marching_cubes(ellipsoid_mask({72, 72, 72}, affine_from(c.linear, origin), centre, axes));
+    const Mesh m =
+        medmesh::volume::marching_cubes(ellipsoid_mask({72, 72, 72}, affine_from(c.linear, origin), centre, axes));
     SCOPED_TRACE(c.name);
     expect_closed_sphere_topology(m);
     EXPECT_NEAR(medmesh::signed_volume(m) / analytic, 1.0, 0.01);
@@ -286,12 +298,17 @@ TEST(MarchingCubes, EmptyMaskAndAbsentLabelAreUnusable) {
   v.dims = {4, 4, 4};
   v.labels.assign(64, 0);
   const auto kind_of = [](auto&& f) {
-    try { f(); } catch (const medmesh::Error& e) { return e.kind(); }
+    try {
+      f();
+    } catch (const medmesh::Error& e) {
+      return e.kind();
+    }
     return medmesh::ErrorKind::Internal;
   };
   EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes(v); }), medmesh::ErrorKind::Unusable);
   v.labels[5] = 3;
-  EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes(v, params_for(4, std::nullopt)); }), medmesh::ErrorKind::Unusable);
+  EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes(v, params_for(4, std::nullopt)); }),
+            medmesh::ErrorKind::Unusable);
   EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes_field(std::vector<float>(64, -1.f), v, 0.0); }),
             medmesh::ErrorKind::Unusable);
   v.labels.pop_back();

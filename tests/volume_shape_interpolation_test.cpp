@@ -48,7 +48,8 @@ TEST(DistanceTransform, SignedDistanceIsPositiveInsideAndClamped) {
   EXPECT_FLOAT_EQ(s[0], -2.5f);
 }
 
-MaskVolume coarse_sphere(const Vec3& centre, double r, const Eigen::Vector3d& spacing, std::array<std::int64_t, 3> dims) {
+MaskVolume coarse_sphere(const Vec3& centre, double r, const Eigen::Vector3d& spacing,
+                         std::array<std::int64_t, 3> dims) {
   MaskVolume v;
   v.dims = dims;
   v.voxel_to_world.topLeftCorner<3, 3>() = spacing.asDiagonal();
@@ -79,7 +80,9 @@ TEST(ShapeInterpolation, CoarselySlicedSphereIsCloserThanPlainMarchingCubes) {
   const double e_plain = mean_sphere_distance(plain, centre, r);
   const double e_interp = mean_sphere_distance(interp, centre, r);
   EXPECT_LT(e_interp, 0.75 * e_plain) << "plain " << e_plain << " interpolated " << e_interp;
-  std::printf("mean distance to the sphere: plain MC %.3f mm, shape-interpolated %.3f mm; volume ratio %.4f vs %.4f\n", e_plain, e_interp, medmesh::signed_volume(interp) / (4.0 / 3.0 * std::numbers::pi * r * r * r), medmesh::signed_volume(plain) / (4.0 / 3.0 * std::numbers::pi * r * r * r));
+  std::printf("mean distance to the sphere: plain MC %.3f mm, shape-interpolated %.3f mm; volume ratio %.4f vs %.4f\n",
+              e_plain, e_interp, medmesh::signed_volume(interp) / (4.0 / 3.0 * std::numbers::pi * r * r * r),
+              medmesh::signed_volume(plain) / (4.0 / 3.0 * std::numbers::pi * r * r * r));
   const double analytic = 4.0 / 3.0 * std::numbers::pi * r * r * r;
   EXPECT_NEAR(medmesh::signed_volume(interp) / analytic, 1.0, 0.05);
   EXPECT_EQ(interp.frame, medmesh::WorldFrame::LPS);
@@ -106,7 +109,8 @@ TEST(ShapeInterpolation, FineGridAndErrors) {
   EXPECT_EQ((f.geometry.dims[2] - 1) % 8, 0);
   EXPECT_NEAR(f.geometry.spacing()[2], 0.25, 1e-12);
   for (int plane = 0; plane < f.geometry.dims[2]; plane += 8) {
-    const Eigen::Vector4d coarse = v.voxel_to_world.inverse() * f.geometry.voxel_to_world * Eigen::Vector4d(7, 9, plane, 1);
+    const Eigen::Vector4d coarse =
+        v.voxel_to_world.inverse() * f.geometry.voxel_to_world * Eigen::Vector4d(7, 9, plane, 1);
     for (int d = 0; d < 3; ++d) EXPECT_NEAR(coarse[d], std::round(coarse[d]), 1e-9) << plane;
   }
   EXPECT_LT(f.geometry.dims[0], v.dims[0]);  // the sphere's box plus the clamp margin, not the image
@@ -122,7 +126,8 @@ TEST(ShapeInterpolation, FineGridAndErrors) {
         for (std::int64_t i = 0; i < v.dims[0]; ++i) out.labels[out.index(i + pad, j + pad, k)] = v.at(i, j, k);
     return out;
   };
-  const Mesh narrow = medmesh::volume::shape_interpolated_surface(v, p), wide = medmesh::volume::shape_interpolated_surface(padded(40), p);
+  const Mesh narrow = medmesh::volume::shape_interpolated_surface(v, p),
+             wide = medmesh::volume::shape_interpolated_surface(padded(40), p);
   EXPECT_EQ(narrow.num_faces(), wide.num_faces());
   EXPECT_NEAR(signed_volume(narrow), signed_volume(wide), 1e-9 * signed_volume(narrow));
 
@@ -133,7 +138,11 @@ TEST(ShapeInterpolation, FineGridAndErrors) {
   EXPECT_EQ(stored.vertices, narrow.vertices);
 
   const auto kind = [](auto&& fn) {
-    try { fn(); } catch (const medmesh::Error& e) { return e.kind(); }
+    try {
+      fn();
+    } catch (const medmesh::Error& e) {
+      return e.kind();
+    }
     return medmesh::ErrorKind::Internal;
   };
   medmesh::volume::ShapeInterpolationParams absent;

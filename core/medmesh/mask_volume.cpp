@@ -1,5 +1,5 @@
-// MaskVolume geometry helpers: voxel spacing, the slice axis rule of the README's "Coordinates and frames" (largest spacing,
-// ties to the highest axis) and label inventory.
+// MaskVolume geometry helpers: voxel spacing, the slice axis rule of the README's "Coordinates and frames" (largest
+// spacing, ties to the highest axis) and label inventory.
 #include "medmesh/mask_volume.hpp"
 
 #include <algorithm>
@@ -44,8 +44,10 @@ std::vector<std::int32_t> MaskVolume::present_labels() const {
   std::vector<std::int32_t> large;
   for (const std::int32_t v : labels) {
     if (v == 0) continue;
-    if (v > 0 && v < 256) small[static_cast<std::size_t>(v)] = 1;
-    else large.push_back(v);
+    if (v > 0 && v < 256)
+      small[static_cast<std::size_t>(v)] = 1;
+    else
+      large.push_back(v);
   }
   std::sort(large.begin(), large.end());
   large.erase(std::unique(large.begin(), large.end()), large.end());

@@ -17,15 +17,13 @@ enum class VoxelType { UInt8, Int16, UInt16, Int32, Float32, Float64, Int8 };
 const char* to_string(VoxelType type) noexcept;
 
 struct MaskVolume {
-  std::array<std::int64_t, 3> dims{0, 0, 0};       // i (fastest), j, k
+  std::array<std::int64_t, 3> dims{0, 0, 0};                     // i (fastest), j, k
   Eigen::Matrix4d voxel_to_world = Eigen::Matrix4d::Identity();  // voxel centres -> mm
   WorldFrame frame = WorldFrame::Unknown;
-  VoxelType source_type = VoxelType::UInt8;          // type in the file the labels came from
-  std::vector<std::int32_t> labels;                  // dims[0]*dims[1]*dims[2], i fastest
+  VoxelType source_type = VoxelType::UInt8;  // type in the file the labels came from
+  std::vector<std::int32_t> labels;          // dims[0]*dims[1]*dims[2], i fastest
 
-  std::size_t num_voxels() const {
-    return static_cast<std::size_t>(dims[0] * dims[1] * dims[2]);
-  }
+  std::size_t num_voxels() const { return static_cast<std::size_t>(dims[0] * dims[1] * dims[2]); }
   std::size_t index(std::int64_t i, std::int64_t j, std::int64_t k) const {
     return static_cast<std::size_t>(i + dims[0] * (j + dims[1] * k));
   }

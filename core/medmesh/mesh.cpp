@@ -25,8 +25,7 @@ std::optional<WorldFrame> parse_world_frame(const std::string& text) {
 }
 
 void convert_frame(Mesh& mesh, WorldFrame target) {
-  if (target == WorldFrame::Unknown || mesh.frame == WorldFrame::Unknown || mesh.frame == target)
-    return;
+  if (target == WorldFrame::Unknown || mesh.frame == WorldFrame::Unknown || mesh.frame == target) return;
   // RAS <-> LPS is a rotation by 180° about z: determinant +1, so winding stays outward.
   mesh.vertices.col(0) *= -1.0;
   mesh.vertices.col(1) *= -1.0;
@@ -165,9 +164,8 @@ Eigen::VectorXd face_areas(const Mesh& mesh) {
 
 Positions face_centroids(const Mesh& mesh) {
   Positions c(mesh.num_faces(), 3);
-  parallel_for(mesh.num_faces(), [&](std::size_t f) {
-    c.row(f) = (corner(mesh, f, 0) + corner(mesh, f, 1) + corner(mesh, f, 2)) / 3.0;
-  });
+  parallel_for(mesh.num_faces(),
+               [&](std::size_t f) { c.row(f) = (corner(mesh, f, 0) + corner(mesh, f, 1) + corner(mesh, f, 2)) / 3.0; });
   return c;
 }
 

@@ -49,10 +49,10 @@ struct Csr {
 
 // Adjacency of one topology, built once per request (topology never changes in the pipeline).
 struct MeshTopology {
-  Csr vertex_faces;     // faces incident to each vertex
-  Csr vertex_vertices;  // 1-ring neighbours of each vertex (sorted)
-  Csr face_faces;       // N_V(f): faces sharing at least one vertex with f, f itself excluded
-  Csr face_edge_faces;  // N_E(f): faces sharing an edge with f
+  Csr vertex_faces;                           // faces incident to each vertex
+  Csr vertex_vertices;                        // 1-ring neighbours of each vertex (sorted)
+  Csr face_faces;                             // N_V(f): faces sharing at least one vertex with f, f itself excluded
+  Csr face_edge_faces;                        // N_E(f): faces sharing an edge with f
   std::vector<std::uint8_t> boundary_vertex;  // 1 where the vertex lies on an open edge
 
   static MeshTopology build(const Mesh& mesh);
@@ -63,12 +63,12 @@ struct MeshTopology {
 };
 
 // Per-face geometry (conventions: docs/algorithms.md, "Mesh conventions").
-Positions face_normals(const Mesh& mesh);    // unit; zero rows for degenerate faces
+Positions face_normals(const Mesh& mesh);  // unit; zero rows for degenerate faces
 Eigen::VectorXd face_areas(const Mesh& mesh);
 Positions face_centroids(const Mesh& mesh);
 Positions vertex_normals(const Mesh& mesh);  // area-weighted, unit
 double mean_edge_length(const Mesh& mesh);
-double signed_volume(const Mesh& mesh);      // (1/6) Σ x_a·(x_b × x_c); > 0 when outward
+double signed_volume(const Mesh& mesh);  // (1/6) Σ x_a·(x_b × x_c); > 0 when outward
 double surface_area(const Mesh& mesh);
 
 }  // namespace medmesh

@@ -11,10 +11,9 @@ namespace medmesh {
 // Calls body(i) for i in [0, n). Grain keeps tiny meshes on one thread.
 template <class Body>
 void parallel_for(std::size_t n, Body&& body, std::size_t grain = 2048) {
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t i = r.begin(); i != r.end(); ++i) body(i);
-                    });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) body(i);
+  });
 }
 
 }  // namespace medmesh

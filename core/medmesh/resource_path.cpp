@@ -2,9 +2,9 @@
 
 namespace medmesh {
 
-std::optional<std::filesystem::path> find_resource(
-    const std::vector<std::filesystem::path>& beside_executable, const std::vector<std::filesystem::path>& fallbacks,
-    const std::function<bool(const std::filesystem::path&)>& accept) {
+std::optional<std::filesystem::path> find_resource(const std::vector<std::filesystem::path>& beside_executable,
+                                                   const std::vector<std::filesystem::path>& fallbacks,
+                                                   const std::function<bool(const std::filesystem::path&)>& accept) {
   std::error_code ec;
   std::vector<std::filesystem::path> candidates;
   if (const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec); !ec)

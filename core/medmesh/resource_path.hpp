@@ -11,8 +11,8 @@ namespace medmesh {
 
 // The first candidate that `accept`s, canonical: each of `beside_executable` taken relative to the
 // running executable's folder (/proc/self/exe), then each of `fallbacks` as given.
-std::optional<std::filesystem::path> find_resource(
-    const std::vector<std::filesystem::path>& beside_executable, const std::vector<std::filesystem::path>& fallbacks,
-    const std::function<bool(const std::filesystem::path&)>& accept);
+std::optional<std::filesystem::path> find_resource(const std::vector<std::filesystem::path>& beside_executable,
+                                                   const std::vector<std::filesystem::path>& fallbacks,
+                                                   const std::function<bool(const std::filesystem::path&)>& accept);
 
 }  // namespace medmesh

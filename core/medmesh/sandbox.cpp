@@ -108,8 +108,8 @@ std::string child_death_message(int status, std::string_view what, const InputLi
       return std::string(what) + " decode exceeded its CPU time limit of " +
              std::to_string(limits.decode_timeout_seconds) + " s";
     return std::string(what) + " decoder died with signal " + std::to_string(sig) + " (" + strsignal(sig) +
-           "): malformed input or over the memory cap of " +
-           std::to_string(limits.max_decode_memory_bytes >> 20) + " MiB";
+           "): malformed input or over the memory cap of " + std::to_string(limits.max_decode_memory_bytes >> 20) +
+           " MiB";
   }
   return std::string(what) + " decoder exited with status " + std::to_string(WEXITSTATUS(status)) +
          " without a result (it crashed or was stopped)";
@@ -181,13 +181,12 @@ void SandboxReader::malformed(const char* why) const {
 
 namespace detail {
 
-std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode,
-                                       const std::function<std::uint64_t()>& size,
-                                       const std::function<void(SandboxSink&)>& write,
-                                       std::uint64_t max_result_bytes, const InputLimits& limits,
-                                       std::string_view what, std::mutex* hold_during_fork) {
+std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode, const std::function<std::uint64_t()>& size,
+                                       const std::function<void(SandboxSink&)>& write, std::uint64_t max_result_bytes,
+                                       const InputLimits& limits, std::string_view what, std::mutex* hold_during_fork) {
   int fds[2];
-  if (::pipe2(fds, O_CLOEXEC) != 0) throw Error(ErrorKind::Internal, std::string("pipe failed: ") + std::strerror(errno));
+  if (::pipe2(fds, O_CLOEXEC) != 0)
+    throw Error(ErrorKind::Internal, std::string("pipe failed: ") + std::strerror(errno));
   pid_t pid;
   {
     std::unique_lock<std::mutex> hold;
@@ -225,7 +224,8 @@ std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode,
         failure = std::string(what) + " sandbox announced a result larger than the limits allow";
       } else {
         payload.resize(static_cast<std::size_t>(bytes));
-        const auto n = read_until(fds[0], payload.data(), payload.size(), deadline, what, limits, failure, failure_kind);
+        const auto n =
+            read_until(fds[0], payload.data(), payload.size(), deadline, what, limits, failure, failure_kind);
         if (n && *n != payload.size()) protocol = "incomplete result";
       }
     } else if (failure.empty()) {
@@ -235,10 +235,12 @@ std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode,
     std::uint8_t meta[5];
     std::uint32_t len = 0;
     if (read_until(fds[0], meta, 5, deadline, what, limits, failure, failure_kind).value_or(0) == 5 &&
-        (std::memcpy(&len, meta + 1, 4), len <= kMaxMessage) && meta[0] <= static_cast<std::uint8_t>(ErrorKind::Internal)) {
+        (std::memcpy(&len, meta + 1, 4), len <= kMaxMessage) &&
+        meta[0] <= static_cast<std::uint8_t>(ErrorKind::Internal)) {
       std::string message(len, '\0');
       if (read_until(fds[0], reinterpret_cast<std::uint8_t*>(message.data()), len, deadline, what, limits, failure,
-                     failure_kind).value_or(0) == len)
+                     failure_kind)
+              .value_or(0) == len)
         child_error.emplace(static_cast<ErrorKind>(meta[0]), message);
     }
     if (!child_error && failure.empty()) protocol = "malformed error";
@@ -250,8 +252,7 @@ std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode,
   ::close(fds[0]);
   if (!failure.empty()) ::kill(pid, SIGKILL);
   int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
   if (!failure.empty()) throw Error(failure_kind, failure);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     const bool killed = WIFSIGNALED(status) && (WTERMSIG(status) == SIGKILL || WTERMSIG(status) == SIGXCPU);

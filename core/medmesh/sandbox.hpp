@@ -35,7 +35,9 @@ class SandboxSink {
   explicit SandboxSink(int fd) : fd_(fd) {}
   void write(const void* data, std::size_t size);
   template <class T>
-  void value(const T& v) { write(&v, sizeof v); }
+  void value(const T& v) {
+    write(&v, sizeof v);
+  }
 
  private:
   int fd_;
@@ -74,11 +76,9 @@ struct SandboxCodec {
 
 namespace detail {
 // Runs decode() in the child; on success sends size(), then write(). Returns the payload bytes.
-std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode,
-                                       const std::function<std::uint64_t()>& size,
-                                       const std::function<void(SandboxSink&)>& write,
-                                       std::uint64_t max_result_bytes, const InputLimits& limits,
-                                       std::string_view what, std::mutex* hold_during_fork);
+std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode, const std::function<std::uint64_t()>& size,
+                                       const std::function<void(SandboxSink&)>& write, std::uint64_t max_result_bytes,
+                                       const InputLimits& limits, std::string_view what, std::mutex* hold_during_fork);
 }  // namespace detail
 
 // Calls `decode` in a child process with address space = the child's current size +

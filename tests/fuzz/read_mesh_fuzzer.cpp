@@ -16,18 +16,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   constexpr MeshFormat formats[] = {MeshFormat::Ply, MeshFormat::Obj, MeshFormat::Stl, MeshFormat::Off,
                                     MeshFormat::Draco};
   const std::uint8_t selector = data[0] % 6;
-  const std::optional<MeshFormat> format =
-      selector < 5 ? std::optional<MeshFormat>(formats[selector]) : std::nullopt;
+  const std::optional<MeshFormat> format = selector < 5 ? std::optional<MeshFormat>(formats[selector]) : std::nullopt;
   medmesh::InputLimits limits;
   limits.max_input_bytes = 1 << 20;
   limits.max_vertices = 1'000'000;
   limits.max_faces = 2'000'000;
   try {
-    const medmesh::Mesh mesh = medmesh::io::read_mesh({data + 1, size - 1}, format, limits,
-                                                      medmesh::io::DecodeOptions{.sandboxed = false});
+    const medmesh::Mesh mesh =
+        medmesh::io::read_mesh({data + 1, size - 1}, format, limits, medmesh::io::DecodeOptions{.sandboxed = false});
     // A decoded mesh must be safe to write back.
     (void)medmesh::io::write_mesh(mesh, MeshFormat::Ply);
-  } catch (const medmesh::Error&) {
-  }
+  } catch (const medmesh::Error&) {}
   return 0;
 }

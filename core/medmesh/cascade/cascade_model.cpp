@@ -1,6 +1,6 @@
 #include "medmesh/cascade/cascade_model.hpp"
-#include "medmesh/resource_path.hpp"
 #include "medmesh/byte_encoding.hpp"
+#include "medmesh/resource_path.hpp"
 
 #include <openssl/evp.h>
 
@@ -8,11 +8,10 @@
 
 #include <array>
 #include <cmath>
-#include <cstring>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <sstream>
-
 
 #include "medmesh/error.hpp"
 
@@ -22,9 +21,7 @@ namespace {
 using nlohmann::json;
 constexpr const char* kFormatName = "medmesh-cascade";
 
-[[noreturn]] void invalid(const std::string& what) {
-  throw Error(ErrorKind::InvalidInput, "model file: " + what);
-}
+[[noreturn]] void invalid(const std::string& what) { throw Error(ErrorKind::InvalidInput, "model file: " + what); }
 
 // Matrices travel as base64 of little-endian float32 (exact and compact; schema: "matrix").
 json encode_matrix(const Eigen::MatrixXd& m) {
@@ -175,8 +172,7 @@ regression::NormalRegressor regressor_from_json(const json& j, int dims, const s
   regression::NormalRegressor r;
   r.centroids = decode_matrix(j.at("centroids"), where + ".centroids");
   const json& networks = j.at("networks");
-  if (!networks.is_array() || networks.size() != static_cast<std::size_t>(r.centroids.rows()) ||
-      networks.empty())
+  if (!networks.is_array() || networks.size() != static_cast<std::size_t>(r.centroids.rows()) || networks.empty())
     invalid(where + ": one network per centroid is needed");
   if (r.centroids.cols() != dims) invalid(where + ": centroid width differs from the descriptor's dimension");
   for (std::size_t k = 0; k < networks.size(); ++k) {
@@ -202,9 +198,12 @@ std::string sha256_hex(const std::string& text) { return "sha256:" + to_hex(sha2
 json model_body(const CascadeModel& model) {
   json stages = json::array();
   for (const auto& s : model.stages) stages.push_back(regressor_to_json(s));
-  return {{"format", kFormatName},           {"format_version", kModelFormatVersion},
-          {"name", model.name},              {"description", model.description},
-          {"settings", settings_to_json(model.settings)}, {"stages", stages},
+  return {{"format", kFormatName},
+          {"format_version", kModelFormatVersion},
+          {"name", model.name},
+          {"description", model.description},
+          {"settings", settings_to_json(model.settings)},
+          {"stages", stages},
           {"provenance", model.provenance}};
 }
 
@@ -278,15 +277,14 @@ CascadeModel load_model_file(const std::filesystem::path& path) {
 
 std::filesystem::path default_model_path() {
   if (const char* env = std::getenv("MEDMESH_MODEL"); env && *env) return env;
-  const auto found = find_resource(
-      {"../share/medmesh/models/default.mmodel.json",  // cmake --install
-       "../models/default.mmodel.json",                // build/cli → source tree
-       "../../models/default.mmodel.json"},            // build/<dir>/…
-      {std::filesystem::path(MEDMESH_SOURCE_MODELS_DIR) / "default.mmodel.json"},
-      [](const std::filesystem::path& p) {
-        std::error_code ec;
-        return std::filesystem::exists(p, ec);
-      });
+  const auto found = find_resource({"../share/medmesh/models/default.mmodel.json",  // cmake --install
+                                    "../models/default.mmodel.json",                // build/cli → source tree
+                                    "../../models/default.mmodel.json"},            // build/<dir>/…
+                                   {std::filesystem::path(MEDMESH_SOURCE_MODELS_DIR) / "default.mmodel.json"},
+                                   [](const std::filesystem::path& p) {
+                                     std::error_code ec;
+                                     return std::filesystem::exists(p, ec);
+                                   });
   if (found) return *found;
   throw Error(ErrorKind::InvalidArgument,
               "no default model found: set MEDMESH_MODEL or pass --model (looked next to the executable and in " +

@@ -1,6 +1,7 @@
 #pragma once
-// The runtime pipeline of the paper (Wei et al. 2018, Learning-based mesh optimization for medical data, §4.3): staircase detection once, then per cascade stage the
-// staircase-sensitive Laplacian → uFND → nearest cluster → network → rotate back → vertex update (eq. 14).
+// The runtime pipeline of the paper (Wei et al. 2018, Learning-based mesh optimization for medical data, §4.3):
+// staircase detection once, then per cascade stage the staircase-sensitive Laplacian → uFND → nearest cluster → network
+// → rotate back → vertex update (eq. 14).
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -9,9 +10,9 @@
 #include <vector>
 
 #include "medmesh/cascade/cascade_model.hpp"
+#include "medmesh/mask_volume.hpp"
 #include "medmesh/mesh.hpp"
 #include "medmesh/progress.hpp"
-#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::cascade {
 
@@ -47,22 +48,22 @@ struct OptimizeParams {
 
 struct StageReport {
   double seconds = 0.0;
-  double volume_after = 0.0;           // mm³ (0 for open meshes)
+  double volume_after = 0.0;  // mm³ (0 for open meshes)
   std::size_t flips_prevented = 0;
-  std::size_t vertices_reverted = 0;   // corners of faces that ended flipped, moved back
+  std::size_t vertices_reverted = 0;  // corners of faces that ended flipped, moved back
 };
 
 struct OptimizeReport {
   std::size_t vertices = 0;
   std::size_t faces = 0;
-  double volume_before = 0.0;          // mm³ of the input surface (the MC surface for masks)
+  double volume_before = 0.0;  // mm³ of the input surface (the MC surface for masks)
   double volume_after = 0.0;
   Vec3 slice_direction = Vec3::UnitZ();
   bool slice_direction_estimated = false;
   std::size_t staircase_vertices = 0;
   double detection_seconds = 0.0;
-  double surface_seconds = 0.0;        // mask inputs: surface extraction
-  double volume_offset_mm = 0.0;       // δ of the final volume restore
+  double surface_seconds = 0.0;                   // mask inputs: surface extraction
+  double volume_offset_mm = 0.0;                  // δ of the final volume restore
   MaskPipeline pipeline = MaskPipeline::Cascade;  // mesh inputs always run the cascade
   std::vector<StageReport> stages;
   double seconds = 0.0;
@@ -78,10 +79,9 @@ struct MaskSurfaceParams {
 };
 
 // Mask input, by params.mask_pipeline: the slice-aware reconstruction, or the model's starting
-// surface (settings.mask_start) then optimize_mesh; both restore the mask's voxel volume. The slice direction is the volume's largest-spacing axis unless
-// params override it.
+// surface (settings.mask_start) then optimize_mesh; both restore the mask's voxel volume. The slice direction is the
+// volume's largest-spacing axis unless params override it.
 Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, const CascadeModel& model,
-                   const OptimizeParams& params = {}, OptimizeReport* report = nullptr,
-                   const Progress& progress = {});
+                   const OptimizeParams& params = {}, OptimizeReport* report = nullptr, const Progress& progress = {});
 
 }  // namespace medmesh::cascade

@@ -18,8 +18,8 @@ enum class DescriptorFrame {
 
 struct UfndParams {
   std::vector<double> thresholds{0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9};  // [proposal]
-  int iterations = 3;         // per threshold, each started from the stage's input normals [proposal]
-  bool include_raw = true;    // the stage's input normal as the first component
+  int iterations = 3;       // per threshold, each started from the stage's input normals [proposal]
+  bool include_raw = true;  // the stage's input normal as the first component
   DescriptorFrame frame = DescriptorFrame::SliceAware;
   double frame_radius_edges = 2.0;  // option A neighbourhood radius in mean edge lengths
 

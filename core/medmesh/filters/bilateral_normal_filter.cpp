@@ -22,16 +22,16 @@ double mean_adjacent_centroid_distance(const Positions& centroids, const MeshTop
           }
         return a;
       },
-      [](Acc a, const Acc& b) { return Acc{a.first + b.first, a.second + b.second}; });
+      [](Acc a, const Acc& b) {
+        return Acc{a.first + b.first, a.second + b.second};
+      });
   return acc.second > 0 ? acc.first / static_cast<double>(acc.second) : 0.0;
 }
 
-Positions bilateral_normal_filter(const Positions& normals, const Positions& centroids,
-                                  const Eigen::VectorXd& areas, const MeshTopology& topo,
-                                  const BilateralNormalParams& params, const Progress& progress,
-                                  std::string_view stage) {
-  const double sigma_c =
-      params.sigma_c_multiplier * mean_adjacent_centroid_distance(centroids, topo);
+Positions bilateral_normal_filter(const Positions& normals, const Positions& centroids, const Eigen::VectorXd& areas,
+                                  const MeshTopology& topo, const BilateralNormalParams& params,
+                                  const Progress& progress, std::string_view stage) {
+  const double sigma_c = params.sigma_c_multiplier * mean_adjacent_centroid_distance(centroids, topo);
   // A mesh without edge-adjacent faces has no spatial scale; its normals have no neighbours anyway.
   const double inv_2sc2 = sigma_c > 0.0 ? 1.0 / (2.0 * sigma_c * sigma_c) : 0.0;
   const double inv_2ss2 = 1.0 / (2.0 * params.sigma_s * params.sigma_s);
@@ -56,16 +56,13 @@ Positions bilateral_normal_filter(const Positions& normals, const Positions& cen
   return current;
 }
 
-VertexUpdateReport bilateral_denoising(Mesh& mesh, const MeshTopology& topo,
-                                       const BilateralDenoisingParams& params,
+VertexUpdateReport bilateral_denoising(Mesh& mesh, const MeshTopology& topo, const BilateralDenoisingParams& params,
                                        const Progress& progress, std::string_view stage) {
   const double total = params.normal.iterations + params.vertex.iterations;
   const double split = total > 0 ? params.normal.iterations / total : 0.0;
-  const Positions filtered =
-      bilateral_normal_filter(face_normals(mesh), face_centroids(mesh), face_areas(mesh), topo,
-                              params.normal, sub_progress(progress, 0.0, split), stage);
-  return vertex_update(mesh, topo, filtered, params.vertex, sub_progress(progress, split, 1.0),
-                       stage);
+  const Positions filtered = bilateral_normal_filter(face_normals(mesh), face_centroids(mesh), face_areas(mesh), topo,
+                                                     params.normal, sub_progress(progress, 0.0, split), stage);
+  return vertex_update(mesh, topo, filtered, params.vertex, sub_progress(progress, split, 1.0), stage);
 }
 
 }  // namespace medmesh::filters

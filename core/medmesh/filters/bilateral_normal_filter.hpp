@@ -20,20 +20,16 @@ struct BilateralNormalParams {
 double mean_adjacent_centroid_distance(const Positions& centroids, const MeshTopology& topo);
 
 // Centre face excluded (Zheng's reference code); centroids and areas stay those of the input.
-Positions bilateral_normal_filter(const Positions& normals, const Positions& centroids,
-                                  const Eigen::VectorXd& areas, const MeshTopology& topo,
-                                  const BilateralNormalParams& params,
-                                  const Progress& progress = {},
-                                  std::string_view stage = "bilateral normal filter");
+Positions bilateral_normal_filter(const Positions& normals, const Positions& centroids, const Eigen::VectorXd& areas,
+                                  const MeshTopology& topo, const BilateralNormalParams& params,
+                                  const Progress& progress = {}, std::string_view stage = "bilateral normal filter");
 
 struct BilateralDenoisingParams {
   BilateralNormalParams normal;
   VertexUpdateParams vertex{.iterations = 10};  // n2
 };
 
-VertexUpdateReport bilateral_denoising(Mesh& mesh, const MeshTopology& topo,
-                                       const BilateralDenoisingParams& params,
-                                       const Progress& progress = {},
-                                       std::string_view stage = "bilateral");
+VertexUpdateReport bilateral_denoising(Mesh& mesh, const MeshTopology& topo, const BilateralDenoisingParams& params,
+                                       const Progress& progress = {}, std::string_view stage = "bilateral");
 
 }  // namespace medmesh::filters

@@ -14,9 +14,8 @@
 
 namespace medmesh::filters {
 
-void hc_smoothing(Mesh& mesh, const MeshTopology& topo, const HcParams& params,
-                  std::span<const double> step_weights, const Progress& progress,
-                  std::string_view stage) {
+void hc_smoothing(Mesh& mesh, const MeshTopology& topo, const HcParams& params, std::span<const double> step_weights,
+                  const Progress& progress, std::string_view stage) {
   const Positions original = mesh.vertices;
   const std::size_t n = mesh.num_vertices();
   std::vector<double> weights;
@@ -27,9 +26,7 @@ void hc_smoothing(Mesh& mesh, const MeshTopology& topo, const HcParams& params,
     const Positions& q = mesh.vertices;
     neighbour_average(q, topo, weights, p);
     // A fixed vertex averages to itself, so its b is 0 and it pushes its neighbours by nothing.
-    const auto is_fixed = [&](std::size_t v) {
-      return params.fix_boundary && topo.boundary_vertex[v];
-    };
+    const auto is_fixed = [&](std::size_t v) { return params.fix_boundary && topo.boundary_vertex[v]; };
     parallel_for(n, [&](std::size_t v) {
       if (is_fixed(v)) p.row(v) = q.row(v);
     });
@@ -37,8 +34,7 @@ void hc_smoothing(Mesh& mesh, const MeshTopology& topo, const HcParams& params,
     neighbour_average(b, topo, weights, b_mean);
     parallel_for(n, [&](std::size_t v) {
       if (is_fixed(v)) return;
-      const Eigen::RowVector3d moved =
-          p.row(v) - (params.beta * b.row(v) + (1.0 - params.beta) * b_mean.row(v));
+      const Eigen::RowVector3d moved = p.row(v) - (params.beta * b.row(v) + (1.0 - params.beta) * b_mean.row(v));
       const double s = step_weights.empty() ? 1.0 : step_weights[v];
       p.row(v) = q.row(v) + s * (moved - q.row(v));
     });

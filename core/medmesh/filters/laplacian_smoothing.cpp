@@ -6,9 +6,8 @@
 
 namespace medmesh::filters {
 
-void laplacian_step(const Positions& x, const MeshTopology& topo, std::span<const double> weights,
-                    double lambda, std::span<const double> step_weights,
-                    std::span<const std::uint8_t> fixed, Positions& next) {
+void laplacian_step(const Positions& x, const MeshTopology& topo, std::span<const double> weights, double lambda,
+                    std::span<const double> step_weights, std::span<const std::uint8_t> fixed, Positions& next) {
   const Csr& vv = topo.vertex_vertices;
   next.resize(x.rows(), 3);
   parallel_for(vv.rows(), [&](std::size_t v) {
@@ -26,11 +25,9 @@ void laplacian_step(const Positions& x, const MeshTopology& topo, std::span<cons
 }
 
 void laplacian_smoothing(Mesh& mesh, const MeshTopology& topo, const LaplacianParams& params,
-                         std::span<const double> step_weights, const Progress& progress,
-                         std::string_view stage) {
+                         std::span<const double> step_weights, const Progress& progress, std::string_view stage) {
   const std::span<const std::uint8_t> fixed =
-      params.fix_boundary ? std::span<const std::uint8_t>(topo.boundary_vertex)
-                          : std::span<const std::uint8_t>();
+      params.fix_boundary ? std::span<const std::uint8_t>(topo.boundary_vertex) : std::span<const std::uint8_t>();
   std::vector<double> weights;
   Positions next;
   for (int it = 0; it < params.iterations; ++it) {

@@ -21,9 +21,8 @@ struct LaplacianParams {
 
 // One Jacobi pass: next_v = x_v + lambda s_v (Σ_u w_uv x_u − x_v), next_v = x_v where fixed[v].
 // Empty step_weights means s_v = 1, empty fixed means nothing is fixed. `next` must not alias `x`.
-void laplacian_step(const Positions& x, const MeshTopology& topo, std::span<const double> weights,
-                    double lambda, std::span<const double> step_weights,
-                    std::span<const std::uint8_t> fixed, Positions& next);
+void laplacian_step(const Positions& x, const MeshTopology& topo, std::span<const double> weights, double lambda,
+                    std::span<const double> step_weights, std::span<const std::uint8_t> fixed, Positions& next);
 
 // Cotangent weights are recomputed every iteration (the positions change). step_weights, when
 // given, holds one factor per vertex (the staircase-sensitive Laplacian passes λ_v).

@@ -28,9 +28,8 @@ std::size_t entry_of(const Csr& vv, std::int32_t v, std::int32_t u) {
 
 }  // namespace
 
-std::size_t laplacian_weights(const Positions& vertices, const Triangles& faces,
-                              const MeshTopology& topo, LaplacianWeighting weighting,
-                              const CotangentParams& cot, std::vector<double>& weights) {
+std::size_t laplacian_weights(const Positions& vertices, const Triangles& faces, const MeshTopology& topo,
+                              LaplacianWeighting weighting, const CotangentParams& cot, std::vector<double>& weights) {
   const Csr& vv = topo.vertex_vertices;
   weights.assign(vv.indices.size(), 0.0);
   std::vector<std::uint8_t> fell_back(vv.rows(), 0);
@@ -66,8 +65,7 @@ std::size_t laplacian_weights(const Positions& vertices, const Triangles& faces,
   return static_cast<std::size_t>(std::count(fell_back.begin(), fell_back.end(), 1));
 }
 
-void neighbour_average(const Positions& x, const MeshTopology& topo,
-                       std::span<const double> weights, Positions& out) {
+void neighbour_average(const Positions& x, const MeshTopology& topo, std::span<const double> weights, Positions& out) {
   const Csr& vv = topo.vertex_vertices;
   out.resize(x.rows(), 3);
   parallel_for(vv.rows(), [&](std::size_t v) {

@@ -23,12 +23,10 @@ struct CotangentParams {
 // Row-normalised weights w_uv (Σ_u w_uv = 1 for every vertex with neighbours), one per entry of
 // topo.vertex_vertices.indices. Degenerate triangles (repeated or coincident corners) add nothing.
 // Returns the number of vertices that fell back to uniform weights.
-std::size_t laplacian_weights(const Positions& vertices, const Triangles& faces,
-                              const MeshTopology& topo, LaplacianWeighting weighting,
-                              const CotangentParams& cot, std::vector<double>& weights);
+std::size_t laplacian_weights(const Positions& vertices, const Triangles& faces, const MeshTopology& topo,
+                              LaplacianWeighting weighting, const CotangentParams& cot, std::vector<double>& weights);
 
 // out_v = Σ_u w_uv x_u; a vertex without neighbours keeps x_v. `out` must not alias `x`.
-void neighbour_average(const Positions& x, const MeshTopology& topo,
-                       std::span<const double> weights, Positions& out);
+void neighbour_average(const Positions& x, const MeshTopology& topo, std::span<const double> weights, Positions& out);
 
 }  // namespace medmesh::filters

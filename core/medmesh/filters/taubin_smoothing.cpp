@@ -7,11 +7,9 @@
 namespace medmesh::filters {
 
 void taubin_smoothing(Mesh& mesh, const MeshTopology& topo, const TaubinParams& params,
-                      std::span<const double> step_weights, const Progress& progress,
-                      std::string_view stage) {
+                      std::span<const double> step_weights, const Progress& progress, std::string_view stage) {
   const std::span<const std::uint8_t> fixed =
-      params.fix_boundary ? std::span<const std::uint8_t>(topo.boundary_vertex)
-                          : std::span<const std::uint8_t>();
+      params.fix_boundary ? std::span<const std::uint8_t>(topo.boundary_vertex) : std::span<const std::uint8_t>();
   const bool cotangent = params.weighting == LaplacianWeighting::Cotangent;
   std::vector<double> weights;
   Positions next;

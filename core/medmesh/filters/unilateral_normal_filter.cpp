@@ -28,15 +28,13 @@ Positions unilateral_normal_filter(const Positions& normals, const MeshTopology&
   return current;
 }
 
-VertexUpdateReport unilateral_denoising(Mesh& mesh, const MeshTopology& topo,
-                                        const UnilateralDenoisingParams& params,
+VertexUpdateReport unilateral_denoising(Mesh& mesh, const MeshTopology& topo, const UnilateralDenoisingParams& params,
                                         const Progress& progress, std::string_view stage) {
   const double total = params.normal.iterations + params.vertex.iterations;
   const double split = total > 0 ? params.normal.iterations / total : 0.0;
-  const Positions filtered = unilateral_normal_filter(
-      face_normals(mesh), topo, params.normal, sub_progress(progress, 0.0, split), stage);
-  return vertex_update(mesh, topo, filtered, params.vertex, sub_progress(progress, split, 1.0),
-                       stage);
+  const Positions filtered =
+      unilateral_normal_filter(face_normals(mesh), topo, params.normal, sub_progress(progress, 0.0, split), stage);
+  return vertex_update(mesh, topo, filtered, params.vertex, sub_progress(progress, split, 1.0), stage);
 }
 
 }  // namespace medmesh::filters

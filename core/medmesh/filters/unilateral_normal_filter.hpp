@@ -17,8 +17,7 @@ struct UnilateralNormalParams {
 // Jacobi iterations over N_V(f) including f itself (its weight (1 − T)² keeps the sum nonzero);
 // every iteration renormalises. A face whose sum vanishes (a zero input normal) keeps its row.
 Positions unilateral_normal_filter(const Positions& normals, const MeshTopology& topo,
-                                   const UnilateralNormalParams& params,
-                                   const Progress& progress = {},
+                                   const UnilateralNormalParams& params, const Progress& progress = {},
                                    std::string_view stage = "unilateral normal filter");
 
 struct UnilateralDenoisingParams {
@@ -28,9 +27,7 @@ struct UnilateralDenoisingParams {
 };
 
 // The two-stage Sun 2007 denoiser: filter the face normals, then fit the vertices to them.
-VertexUpdateReport unilateral_denoising(Mesh& mesh, const MeshTopology& topo,
-                                        const UnilateralDenoisingParams& params,
-                                        const Progress& progress = {},
-                                        std::string_view stage = "unilateral");
+VertexUpdateReport unilateral_denoising(Mesh& mesh, const MeshTopology& topo, const UnilateralDenoisingParams& params,
+                                        const Progress& progress = {}, std::string_view stage = "unilateral");
 
 }  // namespace medmesh::filters

@@ -21,15 +21,13 @@ double oriented_dot(const Positions& x, const Triangles& faces, std::size_t f, c
 
 }  // namespace
 
-VertexUpdateReport vertex_update(Mesh& mesh, const MeshTopology& topo,
-                                 const Positions& target_normals, const VertexUpdateParams& params,
-                                 const Progress& progress, std::string_view stage,
+VertexUpdateReport vertex_update(Mesh& mesh, const MeshTopology& topo, const Positions& target_normals,
+                                 const VertexUpdateParams& params, const Progress& progress, std::string_view stage,
                                  const Positions* orientation_guard) {
   const std::size_t nv = mesh.num_vertices(), nf = mesh.num_faces();
   if (static_cast<std::size_t>(target_normals.rows()) != nf)
-    throw Error(ErrorKind::InvalidArgument,
-                "vertex update: " + std::to_string(target_normals.rows()) +
-                    " target normals for " + std::to_string(nf) + " faces");
+    throw Error(ErrorKind::InvalidArgument, "vertex update: " + std::to_string(target_normals.rows()) +
+                                                " target normals for " + std::to_string(nf) + " faces");
   if (orientation_guard && static_cast<std::size_t>(orientation_guard->rows()) != nf)
     throw Error(ErrorKind::InvalidArgument, "vertex update: one guard normal per face is needed");
   const Triangles& faces = mesh.faces;
@@ -73,8 +71,7 @@ VertexUpdateReport vertex_update(Mesh& mesh, const MeshTopology& topo,
       const double factor = round < params.max_step_halvings ? 0.5 : 0.0;
       parallel_for(nv, [&](std::size_t v) {
         const auto ring = topo.vertex_faces.row(v);
-        if (std::any_of(ring.begin(), ring.end(), [&](std::int32_t f) { return flagged[f] != 0; }))
-          scale[v] *= factor;
+        if (std::any_of(ring.begin(), ring.end(), [&](std::int32_t f) { return flagged[f] != 0; })) scale[v] *= factor;
       });
     }
     x.swap(trial);

@@ -27,9 +27,8 @@ struct VertexUpdateReport {
 // centroids are recomputed every iteration). Zero rows (no target) exert no pull.
 // orientation_guard (optional, one unit row per face): steps that would turn a face against its
 // guard normal are prevented the same way, e.g. the cascade's input normals across all its stages.
-VertexUpdateReport vertex_update(Mesh& mesh, const MeshTopology& topo,
-                                 const Positions& target_normals, const VertexUpdateParams& params,
-                                 const Progress& progress = {},
+VertexUpdateReport vertex_update(Mesh& mesh, const MeshTopology& topo, const Positions& target_normals,
+                                 const VertexUpdateParams& params, const Progress& progress = {},
                                  std::string_view stage = "vertex update",
                                  const Positions* orientation_guard = nullptr);
 

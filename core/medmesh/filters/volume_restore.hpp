@@ -11,7 +11,6 @@ namespace medmesh::filters {
 // `weights`: one per vertex (e.g. the staircase Laplacian's λ_v, so only the vertices it moved move
 // back), or empty for a uniform offset. Open meshes (any boundary vertex in `topo`) and non-positive
 // targets are left alone. Returns δ, the offset in mm of a vertex with weight 1.
-double restore_volume(Mesh& mesh, const MeshTopology& topo, double target_volume,
-                      std::span<const double> weights = {});
+double restore_volume(Mesh& mesh, const MeshTopology& topo, double target_volume, std::span<const double> weights = {});
 
 }  // namespace medmesh::filters

@@ -18,8 +18,7 @@ double window_weight(SincWindow window, int i, int n) {
   switch (window) {
     case SincWindow::Hamming: return 0.54 + 0.46 * std::cos(u);
     case SincWindow::Nuttall:
-      return 0.355768 + 0.487396 * std::cos(u) + 0.144232 * std::cos(2 * u) +
-             0.012604 * std::cos(3 * u);
+      return 0.355768 + 0.487396 * std::cos(u) + 0.144232 * std::cos(2 * u) + 0.012604 * std::cos(3 * u);
   }
   return 1.0;
 }
@@ -62,8 +61,8 @@ std::vector<double> windowed_sinc_coefficients(const WindowedSincParams& params)
   return c;
 }
 
-void windowed_sinc(Mesh& mesh, const MeshTopology& topo, const WindowedSincParams& params,
-                   const Progress& progress, std::string_view stage) {
+void windowed_sinc(Mesh& mesh, const MeshTopology& topo, const WindowedSincParams& params, const Progress& progress,
+                   std::string_view stage) {
   if (params.iterations <= 0 || mesh.vertices.rows() == 0) return;
   const std::vector<double> c = windowed_sinc_coefficients(params);
   const Csr& vv = topo.vertex_vertices;

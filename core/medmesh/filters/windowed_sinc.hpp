@@ -12,10 +12,10 @@ namespace medmesh::filters {
 enum class SincWindow { Nuttall, Hamming };
 
 struct WindowedSincParams {
-  int iterations = 20;   // degree of the Chebyshev expansion = Laplacian applications
-  double pass_band = 0.1;  // k_PB in (0, 2); 3D Slicer passes 10^(−4·factor), 0.01 by default
+  int iterations = 20;                      // degree of the Chebyshev expansion = Laplacian applications
+  double pass_band = 0.1;                   // k_PB in (0, 2); 3D Slicer passes 10^(−4·factor), 0.01 by default
   SincWindow window = SincWindow::Nuttall;  // Hamming changed the overall size by up to 1 %
-  bool normalize_coordinates = true;  // as Slicer: centre on the bounding box, divide by diagonal
+  bool normalize_coordinates = true;        // as Slicer: centre on the bounding box, divide by diagonal
   // Off (as Slicer): boundary vertices stay fixed. On (VTK's default): a boundary vertex with two
   // boundary edges turning by less than edge_angle_degrees moves along its boundary neighbours.
   bool boundary_smoothing = false;

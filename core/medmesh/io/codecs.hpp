@@ -12,17 +12,16 @@
 namespace medmesh::io::detail {
 
 // Decodes without a sandbox: checks headers, parses, verifies counts. Throws Error.
-Mesh decode_in_process(std::span<const std::uint8_t> bytes, MeshFormat format,
-                       const InputLimits& limits, bool lock_openmesh = true);
+Mesh decode_in_process(std::span<const std::uint8_t> bytes, MeshFormat format, const InputLimits& limits,
+                       bool lock_openmesh = true);
 
 // Serializes every OpenMesh IO call: its readers and writers are singletons with per-call state.
 std::mutex& openmesh_io_mutex();
 
-Mesh decode_openmesh(std::span<const std::uint8_t> bytes, MeshFormat format,
-                     const InputLimits& limits, bool lock_openmesh);
+Mesh decode_openmesh(std::span<const std::uint8_t> bytes, MeshFormat format, const InputLimits& limits,
+                     bool lock_openmesh);
 Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits);
-std::vector<std::uint8_t> encode_openmesh(const Mesh& mesh, MeshFormat format,
-                                          const MeshWriteOptions& options);
+std::vector<std::uint8_t> encode_openmesh(const Mesh& mesh, MeshFormat format, const MeshWriteOptions& options);
 std::vector<std::uint8_t> encode_draco(const Mesh& mesh, const MeshWriteOptions& options);
 
 // Header pre-parsers (input_checks.cpp). Each throws InvalidInput for lying or truncated

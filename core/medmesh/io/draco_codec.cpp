@@ -18,8 +18,7 @@ Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits
   std::unique_ptr<draco::Mesh> dm;
   try {
     auto type = draco::Decoder::GetEncodedGeometryType(&buffer);
-    if (!type.ok())
-      throw Error(ErrorKind::InvalidInput, "not a Draco stream: " + type.status().error_msg_string());
+    if (!type.ok()) throw Error(ErrorKind::InvalidInput, "not a Draco stream: " + type.status().error_msg_string());
     if (type.value() != draco::TRIANGULAR_MESH)
       throw Error(ErrorKind::Unusable, "Draco stream holds a point cloud, not a triangle mesh");
     draco::Decoder decoder;
@@ -50,9 +49,8 @@ Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits
   // Counts first, so a decoded-but-huge mesh is refused before we allocate arrays for it.
   mesh.vertices.resize(0, 3);
   if (dm->num_points() > limits.max_vertices || dm->num_faces() > limits.max_faces)
-    throw Error(ErrorKind::TooLarge, "Draco mesh has " + std::to_string(dm->num_points()) +
-                                         " vertices and " + std::to_string(dm->num_faces()) +
-                                         " faces, over the limits");
+    throw Error(ErrorKind::TooLarge, "Draco mesh has " + std::to_string(dm->num_points()) + " vertices and " +
+                                         std::to_string(dm->num_faces()) + " faces, over the limits");
   mesh.vertices.resize(dm->num_points(), 3);
   for (draco::PointIndex i(0); i < dm->num_points(); ++i) {
     double xyz[3];
@@ -62,31 +60,27 @@ Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits
   }
   mesh.faces.resize(dm->num_faces(), 3);
   for (draco::FaceIndex f(0); f < dm->num_faces(); ++f)
-    for (int k = 0; k < 3; ++k)
-      mesh.faces(f.value(), k) = static_cast<std::int32_t>(dm->face(f)[k].value());
+    for (int k = 0; k < 3; ++k) mesh.faces(f.value(), k) = static_cast<std::int32_t>(dm->face(f)[k].value());
   check_decoded(mesh, limits, "Draco");
   return mesh;
 }
 
 std::vector<std::uint8_t> encode_draco(const Mesh& mesh, const MeshWriteOptions& options) {
   if (options.draco_position_bits < 1 || options.draco_position_bits > 30)
-    throw Error(ErrorKind::InvalidArgument, "Draco position bits must be in [1, 30], got " +
-                                                std::to_string(options.draco_position_bits));
+    throw Error(ErrorKind::InvalidArgument,
+                "Draco position bits must be in [1, 30], got " + std::to_string(options.draco_position_bits));
   for (int speed : {options.draco_encoding_speed, options.draco_decoding_speed})
     if (speed < 0 || speed > 10)
-      throw Error(ErrorKind::InvalidArgument,
-                  "Draco speed must be in [0, 10], got " + std::to_string(speed));
+      throw Error(ErrorKind::InvalidArgument, "Draco speed must be in [0, 10], got " + std::to_string(speed));
   draco::Mesh dm;
   const auto nv = static_cast<std::uint32_t>(mesh.num_vertices());
   dm.set_num_points(nv);
   draco::GeometryAttribute ga;
-  ga.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false,
-          sizeof(float) * 3, 0);
+  ga.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32, false, sizeof(float) * 3, 0);
   const int att = dm.AddAttribute(ga, /*identity_mapping=*/true, nv);
   draco::PointAttribute* pos = dm.attribute(att);
   for (std::uint32_t i = 0; i < nv; ++i) {
-    const float xyz[3] = {static_cast<float>(mesh.vertices(i, 0)),
-                          static_cast<float>(mesh.vertices(i, 1)),
+    const float xyz[3] = {static_cast<float>(mesh.vertices(i, 0)), static_cast<float>(mesh.vertices(i, 1)),
                           static_cast<float>(mesh.vertices(i, 2))};
     pos->SetAttributeValue(draco::AttributeValueIndex(i), xyz);
   }

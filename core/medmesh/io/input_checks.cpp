@@ -17,9 +17,7 @@ namespace {
 
 using Bytes = std::span<const std::uint8_t>;
 
-std::string_view as_text(Bytes bytes) {
-  return {reinterpret_cast<const char*>(bytes.data()), bytes.size()};
-}
+std::string_view as_text(Bytes bytes) { return {reinterpret_cast<const char*>(bytes.data()), bytes.size()}; }
 
 // Splits off the next line (without '\n' and a trailing '\r').
 std::string_view next_line(std::string_view& text) {
@@ -63,32 +61,26 @@ std::uint64_t saturating_add(std::uint64_t a, std::uint64_t b) {
   return __builtin_add_overflow(a, b, &r) ? UINT64_MAX : r;
 }
 
-void check_counts(std::uint64_t vertices, std::uint64_t faces, const InputLimits& limits,
-                  const char* format) {
+void check_counts(std::uint64_t vertices, std::uint64_t faces, const InputLimits& limits, const char* format) {
   if (vertices > limits.max_vertices)
-    throw Error(ErrorKind::TooLarge, std::string(format) + " header claims " +
-                                         std::to_string(vertices) + " vertices, over the limit of " +
-                                         std::to_string(limits.max_vertices));
+    throw Error(ErrorKind::TooLarge, std::string(format) + " header claims " + std::to_string(vertices) +
+                                         " vertices, over the limit of " + std::to_string(limits.max_vertices));
   if (faces > limits.max_faces)
-    throw Error(ErrorKind::TooLarge, std::string(format) + " header claims " +
-                                         std::to_string(faces) + " faces, over the limit of " +
-                                         std::to_string(limits.max_faces));
+    throw Error(ErrorKind::TooLarge, std::string(format) + " header claims " + std::to_string(faces) +
+                                         " faces, over the limit of " + std::to_string(limits.max_faces));
 }
 
 void check_payload(std::uint64_t needed, std::uint64_t available, const char* format) {
   if (needed > available)
-    throw Error(ErrorKind::InvalidInput,
-                std::string(format) + " header claims elements needing at least " +
-                    std::to_string(needed) + " bytes but only " + std::to_string(available) +
-                    " follow (truncated or lying header)");
+    throw Error(ErrorKind::InvalidInput, std::string(format) + " header claims elements needing at least " +
+                                             std::to_string(needed) + " bytes but only " + std::to_string(available) +
+                                             " follow (truncated or lying header)");
 }
 
 int ply_type_size(std::string_view t) {
   if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
   if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-  if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" ||
-      t == "float32")
-    return 4;
+  if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" || t == "float32") return 4;
   if (t == "double" || t == "float64") return 8;
   return 0;
 }
@@ -131,9 +123,7 @@ std::string_view next_token(std::string_view& text) {
   return token;
 }
 
-[[noreturn]] void bad_ply(const std::string& what) {
-  throw Error(ErrorKind::InvalidInput, "PLY: " + what);
-}
+[[noreturn]] void bad_ply(const std::string& what) { throw Error(ErrorKind::InvalidInput, "PLY: " + what); }
 
 struct PlyProperty {
   std::string_view type;        // scalar type, or the item type of a list
@@ -149,14 +139,14 @@ struct PlyElement {
 
 // Walks the whole body, so OpenMesh only ever sees well-formed data: its readers loop on a failed
 // stream for as many items as a list count claims, and allocate what a count claims.
-std::uint64_t walk_ply_body(Bytes bytes, std::size_t offset, const std::vector<PlyElement>& elements,
-                            bool ascii, bool big_endian, std::uint64_t vertices) {
+std::uint64_t walk_ply_body(Bytes bytes, std::size_t offset, const std::vector<PlyElement>& elements, bool ascii,
+                            bool big_endian, std::uint64_t vertices) {
   std::uint64_t triangles = 0;
   std::string_view text = as_text(bytes).substr(offset);
   std::size_t pos = offset;
   auto truncated = [](const PlyElement& e, std::uint64_t item) {
-    bad_ply("data ends inside " + std::string(e.name) + " " + std::to_string(item) + " of " +
-            std::to_string(e.count) + " (truncated or lying header)");
+    bad_ply("data ends inside " + std::string(e.name) + " " + std::to_string(item) + " of " + std::to_string(e.count) +
+            " (truncated or lying header)");
   };
   for (const PlyElement& e : elements)
     for (std::uint64_t item = 0; item < e.count; ++item)
@@ -187,8 +177,8 @@ std::uint64_t walk_ply_body(Bytes bytes, std::size_t offset, const std::vector<P
             for (std::int64_t k = 0; k < count; ++k) {
               const std::int64_t v = ply_read_integer(bytes.data() + pos + k * size, p.type, big_endian);
               if (v < 0 || static_cast<std::uint64_t>(v) >= vertices)
-                bad_ply("face " + std::to_string(item) + " refers to vertex " + std::to_string(v) +
-                        " of " + std::to_string(vertices));
+                bad_ply("face " + std::to_string(item) + " refers to vertex " + std::to_string(v) + " of " +
+                        std::to_string(vertices));
             }
           pos += static_cast<std::size_t>(count) * size;
           continue;
@@ -217,9 +207,9 @@ std::uint64_t walk_ply_body(Bytes bytes, std::size_t offset, const std::vector<P
 // (grouping, display attributes, free-form geometry): accepted and ignored.
 bool is_obj_statement(std::string_view keyword) {
   static constexpr std::string_view known[] = {
-      "g", "o", "s", "l", "p", "vp", "mg", "cstype", "deg", "bmat", "step", "curv", "curv2", "surf", "parm", "trim",
-      "hole", "scrv", "sp", "end", "con", "bevel", "c_interp", "d_interp", "lod", "shadow_obj", "trace_obj", "ctech",
-      "stech", "call", "csh", "maplib", "usemap"};
+      "g",        "o",        "s",    "l",          "p",         "vp",    "mg",    "cstype", "deg", "bmat",   "step",
+      "curv",     "curv2",    "surf", "parm",       "trim",      "hole",  "scrv",  "sp",     "end", "con",    "bevel",
+      "c_interp", "d_interp", "lod",  "shadow_obj", "trace_obj", "ctech", "stech", "call",   "csh", "maplib", "usemap"};
   return std::find(std::begin(known), std::end(known), keyword) != std::end(known);
 }
 
@@ -241,9 +231,12 @@ std::string check_ply(Bytes bytes, const InputLimits& limits) {
     }
     if (t[0] == "format") {
       if (t.size() != 3 || t[2] != "1.0") bad_ply("format line is not '<encoding> 1.0'");
-      if (t[1] == "ascii") ascii = true;
-      else if (t[1] == "binary_big_endian") big_endian = true;
-      else if (t[1] != "binary_little_endian") bad_ply("unknown format '" + std::string(t[1]) + "'");
+      if (t[1] == "ascii")
+        ascii = true;
+      else if (t[1] == "binary_big_endian")
+        big_endian = true;
+      else if (t[1] != "binary_little_endian")
+        bad_ply("unknown format '" + std::string(t[1]) + "'");
       have_format = true;
     } else if (t[0] == "element") {
       PlyElement e;
@@ -283,15 +276,17 @@ std::string check_ply(Bytes bytes, const InputLimits& limits) {
   if (std::none_of(elements[1].properties.begin(), elements[1].properties.end(),
                    [](const PlyProperty& p) { return p.face_indices; }))
     bad_ply("face element without a vertex_indices list");
-  const std::size_t header_size =
-      static_cast<std::size_t>(text.data() - reinterpret_cast<const char*>(bytes.data()));
+  const std::size_t header_size = static_cast<std::size_t>(text.data() - reinterpret_cast<const char*>(bytes.data()));
   const std::uint64_t triangles = walk_ply_body(bytes, header_size, elements, ascii, big_endian, vertices);
   check_counts(vertices, triangles, limits, "PLY");
 
   // OpenMesh's header parser spins on lines it cannot parse: it only ever sees a header
   // regenerated from what was validated here (comments and obj_info dropped).
   std::string out = std::string("ply\nformat ") +
-                    (ascii ? "ascii" : big_endian ? "binary_big_endian" : "binary_little_endian") + " 1.0\n";
+                    (ascii        ? "ascii"
+                     : big_endian ? "binary_big_endian"
+                                  : "binary_little_endian") +
+                    " 1.0\n";
   for (const PlyElement& e : elements) {
     out.append("element ").append(e.name).append(" ").append(std::to_string(e.count)).append("\n");
     for (const PlyProperty& p : e.properties) {
@@ -319,8 +314,7 @@ bool check_stl(Bytes bytes, const InputLimits& limits) {
   const std::size_t first = text.find_first_not_of(" \t\r\n");
   if (first != std::string_view::npos && text.substr(first, 5) == "solid") {
     std::uint64_t facets = 0;
-    for (std::size_t pos = text.find("endfacet"); pos != std::string_view::npos;
-         pos = text.find("endfacet", pos + 8))
+    for (std::size_t pos = text.find("endfacet"); pos != std::string_view::npos; pos = text.find("endfacet", pos + 8))
       ++facets;
     check_counts(0, facets, limits, "ascii STL");
     if (facets == 0) throw Error(ErrorKind::Unusable, "ascii STL has no facets");
@@ -332,15 +326,13 @@ bool check_stl(Bytes bytes, const InputLimits& limits) {
     return false;
   }
   if (bytes.size() < 84)
-    throw Error(ErrorKind::InvalidInput,
-                "STL input of " + std::to_string(bytes.size()) +
-                    " bytes is neither ascii ('solid') nor a binary STL (84-byte minimum)");
+    throw Error(ErrorKind::InvalidInput, "STL input of " + std::to_string(bytes.size()) +
+                                             " bytes is neither ascii ('solid') nor a binary STL (84-byte minimum)");
   std::uint32_t n = 0;
   std::memcpy(&n, bytes.data() + 80, 4);
-  throw Error(ErrorKind::InvalidInput,
-              "binary STL header claims " + std::to_string(n) + " triangles (" +
-                  std::to_string(84 + 50 * std::uint64_t{n}) + " bytes) but the input has " +
-                  std::to_string(bytes.size()) + " bytes");
+  throw Error(ErrorKind::InvalidInput, "binary STL header claims " + std::to_string(n) + " triangles (" +
+                                           std::to_string(84 + 50 * std::uint64_t{n}) + " bytes) but the input has " +
+                                           std::to_string(bytes.size()) + " bytes");
 }
 
 std::string check_obj(Bytes bytes, const InputLimits& limits) {
@@ -358,11 +350,13 @@ std::string check_obj(Bytes bytes, const InputLimits& limits) {
     if (t[0] == "v") {
       double x = 0;
       if (t.size() < 4 || !parse_number(t[1], x) || !parse_number(t[2], x) || !parse_number(t[3], x))
-        throw Error(ErrorKind::InvalidInput, "OBJ line " + std::to_string(line_no) +
-                                                 ": a vertex needs three finite coordinates");
+        throw Error(ErrorKind::InvalidInput,
+                    "OBJ line " + std::to_string(line_no) + ": a vertex needs three finite coordinates");
       ++v;
-    } else if (t[0] == "vt") ++vt;
-    else if (t[0] == "vn") ++vn;
+    } else if (t[0] == "vt")
+      ++vt;
+    else if (t[0] == "vn")
+      ++vn;
     else if (t[0] == "mtllib" || t[0] == "usemtl") {
       out[static_cast<std::size_t>(line_start - base)] = '#';
     } else if (t[0] == "f") {
@@ -378,11 +372,9 @@ std::string check_obj(Bytes bytes, const InputLimits& limits) {
           corner.remove_prefix(std::min(slash + 1, corner.size()));
           if (index.empty() && slot > 0) continue;  // "1//3"
           std::int64_t i = 0;
-          if (!parse_number(index, i) || i == 0 ||
-              static_cast<std::uint64_t>(i < 0 ? -i : i) > counts[slot])
-            throw Error(ErrorKind::InvalidInput,
-                        "OBJ line " + std::to_string(line_no) + ": face index '" +
-                            std::string(t[k]) + "' refers to no defined element");
+          if (!parse_number(index, i) || i == 0 || static_cast<std::uint64_t>(i < 0 ? -i : i) > counts[slot])
+            throw Error(ErrorKind::InvalidInput, "OBJ line " + std::to_string(line_no) + ": face index '" +
+                                                     std::string(t[k]) + "' refers to no defined element");
         }
       }
       triangles += t.size() - 3;
@@ -417,10 +409,10 @@ void check_off(Bytes bytes, const InputLimits& limits) {
   std::vector<std::string_view> t = content_line();
   if (t.empty() || t[0].size() < 3 || t[0].substr(t[0].size() - 3) != "OFF")
     throw Error(ErrorKind::InvalidInput, "OFF header keyword missing");
-  if (t.size() > 1 && t[1] == "BINARY")
-    throw Error(ErrorKind::UnsupportedFormat, "binary OFF is not supported");
+  if (t.size() > 1 && t[1] == "BINARY") throw Error(ErrorKind::UnsupportedFormat, "binary OFF is not supported");
   if (t[0] != "OFF")
-    throw Error(ErrorKind::UnsupportedFormat, "OFF variant '" + std::string(t[0]) + "' is not supported (plain OFF only)");
+    throw Error(ErrorKind::UnsupportedFormat,
+                "OFF variant '" + std::string(t[0]) + "' is not supported (plain OFF only)");
   t.erase(t.begin());
   if (t.empty()) t = content_line();
   std::uint64_t nv = 0, nf = 0, ne = 0;

@@ -38,9 +38,7 @@ std::optional<MeshFormat> mesh_format_from_path(const std::filesystem::path& pat
 
 namespace {
 
-bool starts_with(std::string_view text, std::string_view prefix) {
-  return text.substr(0, prefix.size()) == prefix;
-}
+bool starts_with(std::string_view text, std::string_view prefix) { return text.substr(0, prefix.size()) == prefix; }
 
 // First line that is neither blank nor a '#' comment, without leading blanks.
 std::string_view first_content_line(std::string_view text) {
@@ -58,8 +56,7 @@ std::string_view first_content_line(std::string_view text) {
 }  // namespace
 
 std::optional<MeshFormat> sniff_mesh_format(std::span<const std::uint8_t> bytes) {
-  const std::string_view text(reinterpret_cast<const char*>(bytes.data()),
-                              std::min<std::size_t>(bytes.size(), 4096));
+  const std::string_view text(reinterpret_cast<const char*>(bytes.data()), std::min<std::size_t>(bytes.size(), 4096));
   if (starts_with(text, "DRACO")) return MeshFormat::Draco;
   if (starts_with(text, "ply\n") || starts_with(text, "ply\r\n")) return MeshFormat::Ply;
   if (bytes.size() >= 84) {

@@ -25,11 +25,11 @@ std::optional<MeshFormat> mesh_format_from_path(const std::filesystem::path& pat
 std::optional<MeshFormat> sniff_mesh_format(std::span<const std::uint8_t> bytes);
 
 struct MeshWriteOptions {
-  bool binary = true;                // PLY and STL
-  int draco_position_bits = 16;      // ≤ 0.004 mm round-trip error on a 300 mm object
-  int draco_encoding_speed = 5;      // 0 = smallest, 10 = fastest
+  bool binary = true;            // PLY and STL
+  int draco_position_bits = 16;  // ≤ 0.004 mm round-trip error on a 300 mm object
+  int draco_encoding_speed = 5;  // 0 = smallest, 10 = fastest
   int draco_decoding_speed = 5;
-  std::string comment;               // written where the format has comments (frame, provenance)
+  std::string comment;  // written where the format has comments (frame, provenance)
   // Draco only, optional: one value per vertex, stored as a generic int32 attribute whose
   // attribute metadata has name = "label" (several label surfaces in one mesh).
   std::vector<std::int32_t> vertex_labels;
@@ -39,18 +39,15 @@ using medmesh::DecodeOptions;  // medmesh/sandbox.hpp
 
 // Decodes bytes; `format` nullopt means sniff. Throws Error (InvalidInput, TooLarge,
 // UnsupportedFormat, Unusable for a mesh with no faces).
-Mesh read_mesh(std::span<const std::uint8_t> bytes, std::optional<MeshFormat> format,
-               const InputLimits& limits = {});
-Mesh read_mesh(std::span<const std::uint8_t> bytes, std::optional<MeshFormat> format,
-               const InputLimits& limits, const DecodeOptions& options);
+Mesh read_mesh(std::span<const std::uint8_t> bytes, std::optional<MeshFormat> format, const InputLimits& limits = {});
+Mesh read_mesh(std::span<const std::uint8_t> bytes, std::optional<MeshFormat> format, const InputLimits& limits,
+               const DecodeOptions& options);
 // Format from the extension, else sniffed.
 Mesh read_mesh_file(const std::filesystem::path& path, const InputLimits& limits = {},
                     const DecodeOptions& options = {});
 
-std::vector<std::uint8_t> write_mesh(const Mesh& mesh, MeshFormat format,
-                                     const MeshWriteOptions& options = {});
-void write_mesh_file(const Mesh& mesh, const std::filesystem::path& path,
-                     const MeshWriteOptions& options = {});
+std::vector<std::uint8_t> write_mesh(const Mesh& mesh, MeshFormat format, const MeshWriteOptions& options = {});
+void write_mesh_file(const Mesh& mesh, const std::filesystem::path& path, const MeshWriteOptions& options = {});
 
 // Whole file into memory, refusing files above max_bytes before reading.
 std::vector<std::uint8_t> read_file_bytes(const std::filesystem::path& path, std::uint64_t max_bytes);

@@ -89,8 +89,8 @@ std::mutex& openmesh_io_mutex() {
   return m;
 }
 
-Mesh decode_openmesh(std::span<const std::uint8_t> bytes, MeshFormat format,
-                     const InputLimits& limits, bool lock_openmesh) {
+Mesh decode_openmesh(std::span<const std::uint8_t> bytes, MeshFormat format, const InputLimits& limits,
+                     bool lock_openmesh) {
   OpenMesh::IO::Options options;
   std::string text;
   switch (format) {
@@ -122,8 +122,7 @@ Mesh decode_openmesh(std::span<const std::uint8_t> bytes, MeshFormat format,
   return mesh;
 }
 
-std::vector<std::uint8_t> encode_openmesh(const Mesh& mesh, MeshFormat format,
-                                          const MeshWriteOptions& options) {
+std::vector<std::uint8_t> encode_openmesh(const Mesh& mesh, MeshFormat format, const MeshWriteOptions& options) {
   const OmMesh om = to_openmesh(mesh);
   OpenMesh::IO::Options om_options;
   const bool binary = options.binary && (format == MeshFormat::Ply || format == MeshFormat::Stl);
@@ -158,8 +157,7 @@ std::vector<std::uint8_t> encode_openmesh(const Mesh& mesh, MeshFormat format,
     bytes.insert(bytes.begin() + static_cast<std::ptrdiff_t>(at), line.begin(), line.end());
   };
   if (format == MeshFormat::Ply) {
-    const std::string_view head(reinterpret_cast<const char*>(bytes.data()),
-                                std::min<std::size_t>(bytes.size(), 4096));
+    const std::string_view head(reinterpret_cast<const char*>(bytes.data()), std::min<std::size_t>(bytes.size(), 4096));
     const std::size_t format_line = head.find("\nformat ");
     const std::size_t end = format_line == std::string_view::npos ? format_line : head.find('\n', format_line + 1);
     if (end != std::string_view::npos) insert(end + 1, "comment " + comment + "\n");

@@ -16,7 +16,7 @@ using medmesh::sandbox_caps_memory;
 
 // Calls `decode` in a sandboxed child and returns its vertices and faces; results over
 // limits.max_vertices / max_faces are refused. See run_sandboxed for the limits and errors.
-Mesh sandboxed_decode(const std::function<Mesh()>& decode, const InputLimits& limits,
-                      std::string_view what, std::mutex* hold_during_fork = nullptr);
+Mesh sandboxed_decode(const std::function<Mesh()>& decode, const InputLimits& limits, std::string_view what,
+                      std::mutex* hold_during_fork = nullptr);
 
 }  // namespace medmesh::io

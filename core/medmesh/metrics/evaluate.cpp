@@ -9,8 +9,8 @@
 
 namespace medmesh::metrics {
 
-EvalReport evaluate(const Mesh& result, const Mesh& reference, const EvalParams& params,
-                    const Mesh* input, const Progress& progress) {
+EvalReport evaluate(const Mesh& result, const Mesh& reference, const EvalParams& params, const Mesh* input,
+                    const Progress& progress) {
   if (result.empty()) throw Error(ErrorKind::Unusable, "the result mesh has no faces");
   if (reference.empty()) throw Error(ErrorKind::Unusable, "the reference mesh has no faces");
   EvalReport r;
@@ -26,8 +26,7 @@ EvalReport evaluate(const Mesh& result, const Mesh& reference, const EvalParams&
     progress.report(stage, 0.05 + 0.6 * fraction);
     return true;
   });
-  r.distance = surface_distance(result, result_index, reference, reference_index, params.distance,
-                                distance_progress);
+  r.distance = surface_distance(result, result_index, reference, reference_index, params.distance, distance_progress);
   r.volume = volume_ratio(result, reference);
   progress.report("evaluate: normals", 0.65);
   r.normals = normal_error(result, reference, reference_index);
@@ -60,15 +59,15 @@ nlohmann::json to_json(const EvalReport& r) {
   j["result"] = {{"vertices", r.result_vertices}, {"faces", r.result_faces}};
   j["reference"] = {{"vertices", r.reference_vertices}, {"faces", r.reference_faces}};
   const auto& d = r.distance;
-  j["distance"] = {{"mean", d.symmetric.mean},
-                   {"rms", d.symmetric.rms},
-                   {"p95", d.symmetric.p95},
-                   {"hausdorff", d.symmetric.max},
-                   {"e_v", d.e_v},
-                   {"result_to_reference", stats_json(d.result_to_reference)},
-                   {"reference_to_result", stats_json(d.reference_to_result)},
-                   {"vertex_histogram",
-                    {{"edges_mm", d.vertex_histogram.edges}, {"percent", d.vertex_histogram.percent}}}};
+  j["distance"] = {
+      {"mean", d.symmetric.mean},
+      {"rms", d.symmetric.rms},
+      {"p95", d.symmetric.p95},
+      {"hausdorff", d.symmetric.max},
+      {"e_v", d.e_v},
+      {"result_to_reference", stats_json(d.result_to_reference)},
+      {"reference_to_result", stats_json(d.reference_to_result)},
+      {"vertex_histogram", {{"edges_mm", d.vertex_histogram.edges}, {"percent", d.vertex_histogram.percent}}}};
   const auto& v = r.volume;
   j["volume"] = {{"result", v.result},
                  {"reference", v.reference},

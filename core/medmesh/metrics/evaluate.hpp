@@ -18,7 +18,7 @@ namespace medmesh::metrics {
 struct EvalParams {
   SurfaceDistanceParams distance;
   SelfIntersectionParams self_intersection;
-  bool self_intersections = true;        // the slowest metric; off skips it
+  bool self_intersections = true;          // the slowest metric; off skips it
   bool same_connectivity_normals = false;  // also compare face f with face f when counts match
 };
 
@@ -27,13 +27,13 @@ struct EvalReport {
   std::size_t reference_vertices = 0, reference_faces = 0;
   SurfaceDistanceReport distance;
   VolumeReport volume;
-  NormalErrorStats normals;                             // nearest reference face
+  NormalErrorStats normals;  // nearest reference face
   std::optional<NormalErrorStats> normals_same_connectivity;
-  AspectRatioReport aspect;                             // of the result
+  AspectRatioReport aspect;                                  // of the result
   std::optional<SelfIntersectionReport> self_intersections;  // of the result
-  double smoothness = 0;                                // RMS mean curvature of the result, 1/mm
+  double smoothness = 0;                                     // RMS mean curvature of the result, 1/mm
   double reference_smoothness = 0;
-  std::optional<std::size_t> flipped_faces;             // against `input`, when given
+  std::optional<std::size_t> flipped_faces;  // against `input`, when given
 };
 
 // `input` (optional) is the mesh the result was computed from, with the same connectivity, for

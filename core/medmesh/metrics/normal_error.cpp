@@ -41,24 +41,26 @@ NormalErrorStats normal_error(const Mesh& result, const Mesh& reference) {
   return normal_error(result, reference, TriangleIndex(reference));
 }
 
-NormalErrorStats normal_error(const Mesh& result, const Mesh& reference,
-                              const TriangleIndex& reference_index) {
+NormalErrorStats normal_error(const Mesh& result, const Mesh& reference, const TriangleIndex& reference_index) {
   const Positions n = face_normals(result);
   const Positions c = face_centroids(result);
   const Positions n_ref = face_normals(reference);
   std::vector<double> angles(result.num_faces());
-  parallel_for(angles.size(), [&](std::size_t f) {
-    const auto nearest = reference_index.closest_point(c.row(static_cast<Eigen::Index>(f)).transpose());
-    angles[f] = angle_deg(n.row(static_cast<Eigen::Index>(f)), n_ref.row(nearest.face));
-  }, 256);
+  parallel_for(
+      angles.size(),
+      [&](std::size_t f) {
+        const auto nearest = reference_index.closest_point(c.row(static_cast<Eigen::Index>(f)).transpose());
+        angles[f] = angle_deg(n.row(static_cast<Eigen::Index>(f)), n_ref.row(nearest.face));
+      },
+      256);
   return summarize(angles);
 }
 
 NormalErrorStats normal_error_same_connectivity(const Mesh& result, const Mesh& reference) {
   if (result.num_faces() != reference.num_faces())
-    throw Error(ErrorKind::InvalidArgument,
-                "same-connectivity normal error needs equal face counts (" +
-                    std::to_string(result.num_faces()) + " vs " + std::to_string(reference.num_faces()) + ")");
+    throw Error(ErrorKind::InvalidArgument, "same-connectivity normal error needs equal face counts (" +
+                                                std::to_string(result.num_faces()) + " vs " +
+                                                std::to_string(reference.num_faces()) + ")");
   const Positions n = face_normals(result);
   const Positions n_ref = face_normals(reference);
   std::vector<double> angles(result.num_faces());

@@ -8,15 +8,14 @@
 namespace medmesh::metrics {
 
 struct NormalErrorStats {
-  std::size_t faces = 0;   // faces compared (zero-area faces have no normal and are skipped)
-  double mean_deg = 0;     // (1/|F|) Σ acos(clamp(n_f·n_f^gt, -1, 1))
-  double rms_deg = 0;      // sqrt(mean θ²)
+  std::size_t faces = 0;  // faces compared (zero-area faces have no normal and are skipped)
+  double mean_deg = 0;    // (1/|F|) Σ acos(clamp(n_f·n_f^gt, -1, 1))
+  double rms_deg = 0;     // sqrt(mean θ²)
 };
 
 // Nearest-reference-face variant: works for any two meshes in the same world frame.
 NormalErrorStats normal_error(const Mesh& result, const Mesh& reference);
-NormalErrorStats normal_error(const Mesh& result, const Mesh& reference,
-                              const TriangleIndex& reference_index);
+NormalErrorStats normal_error(const Mesh& result, const Mesh& reference, const TriangleIndex& reference_index);
 
 // Face f of the result against face f of the reference; throws InvalidArgument when the face
 // counts differ.

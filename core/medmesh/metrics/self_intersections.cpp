@@ -4,10 +4,10 @@
 
 #include <vector>
 
-#include <boost/function_output_iterator.hpp>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Polygon_mesh_processing/self_intersections.h>
 #include <CGAL/Surface_mesh.h>
+#include <boost/function_output_iterator.hpp>
 
 #include "medmesh/error.hpp"
 
@@ -46,9 +46,9 @@ SelfIntersectionReport self_intersections(const Mesh& mesh, const SelfIntersecti
   std::size_t pairs = 0;
   auto count = boost::make_function_output_iterator(
       [&pairs](const std::pair<SurfaceMesh::Face_index, SurfaceMesh::Face_index>&) { ++pairs; });
-  CGAL::Polygon_mesh_processing::self_intersections(
-      sm, count,
-      CGAL::parameters::maximum_number(static_cast<unsigned int>(std::min<std::size_t>(params.max_pairs, 0xffffffffu))));
+  CGAL::Polygon_mesh_processing::self_intersections(sm, count,
+                                                    CGAL::parameters::maximum_number(static_cast<unsigned int>(
+                                                        std::min<std::size_t>(params.max_pairs, 0xffffffffu))));
   report.pairs = pairs;
   report.capped = pairs >= params.max_pairs;
   return report;

@@ -13,11 +13,11 @@ struct SelfIntersectionParams {
 };
 
 struct SelfIntersectionReport {
-  std::size_t pairs = 0;              // intersecting face pairs (pairs sharing a vertex or edge
-                                      // count only when they overlap beyond what they share)
-  bool skipped = false;               // mesh above max_faces: pairs is meaningless
-  bool capped = false;                // the count reached max_pairs and stopped
-  std::size_t faces_not_tested = 0;   // non-manifold faces a halfedge mesh could not hold
+  std::size_t pairs = 0;             // intersecting face pairs (pairs sharing a vertex or edge
+                                     // count only when they overlap beyond what they share)
+  bool skipped = false;              // mesh above max_faces: pairs is meaningless
+  bool capped = false;               // the count reached max_pairs and stopped
+  std::size_t faces_not_tested = 0;  // non-manifold faces a halfedge mesh could not hold
 };
 
 SelfIntersectionReport self_intersections(const Mesh& mesh, const SelfIntersectionParams& params = {});

@@ -7,8 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "medmesh/metrics/triangle_index.hpp"
 #include "medmesh/mask_volume.hpp"
+#include "medmesh/metrics/triangle_index.hpp"
 
 namespace medmesh::metrics {
 
@@ -16,7 +16,7 @@ struct SliceConsistency {
   std::size_t interior_pixels = 0;  // not on the label boundary
   std::size_t interior_wrong = 0;   // of those, on the wrong side of the surface
   std::size_t boundary_pixels = 0;
-  std::size_t boundary_agree = 0;   // of those, on the side their label says
+  std::size_t boundary_agree = 0;  // of those, on the side their label says
 };
 
 // `surface` must index a closed, outward surface in the mask's world frame. Non-zero voxels are

@@ -7,9 +7,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "medmesh/mask_volume.hpp"
 #include "medmesh/mesh.hpp"
 #include "medmesh/metrics/triangle_index.hpp"
-#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::metrics {
 

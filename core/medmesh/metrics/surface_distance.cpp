@@ -13,9 +13,12 @@ namespace medmesh::metrics {
 
 std::vector<double> distances_to(const Positions& points, const TriangleIndex& surface) {
   std::vector<double> d(static_cast<std::size_t>(points.rows()));
-  parallel_for(d.size(), [&](std::size_t i) {
-    d[i] = surface.closest_point(points.row(static_cast<Eigen::Index>(i)).transpose()).distance;
-  }, 256);
+  parallel_for(
+      d.size(),
+      [&](std::size_t i) {
+        d[i] = surface.closest_point(points.row(static_cast<Eigen::Index>(i)).transpose()).distance;
+      },
+      256);
   return d;
 }
 
@@ -63,8 +66,7 @@ DistanceHistogram distance_histogram(std::span<const double> distances, int bins
   h.edges.resize(bins + 1);
   for (int b = 0; b <= bins; ++b) h.edges[b] = upper * b / bins;
   h.percent.assign(bins, 0.0);
-  for (double d : distances)
-    h.percent[std::min(bins - 1, static_cast<int>(d / upper * bins))] += 1.0;
+  for (double d : distances) h.percent[std::min(bins - 1, static_cast<int>(d / upper * bins))] += 1.0;
   if (!distances.empty())
     for (double& p : h.percent) p *= 100.0 / static_cast<double>(distances.size());
   return h;
@@ -80,17 +82,17 @@ Positions distance_points(const Mesh& mesh, const SurfaceDistanceParams& params,
 }
 }  // namespace
 
-SurfaceDistanceReport surface_distance(const Mesh& result, const Mesh& reference,
-                                       const SurfaceDistanceParams& params, const Progress& progress) {
+SurfaceDistanceReport surface_distance(const Mesh& result, const Mesh& reference, const SurfaceDistanceParams& params,
+                                       const Progress& progress) {
   progress.report("distance: indexing", 0.0);
   const TriangleIndex result_index(result);
   const TriangleIndex reference_index(reference);
   return surface_distance(result, result_index, reference, reference_index, params, progress);
 }
 
-SurfaceDistanceReport surface_distance(const Mesh& result, const TriangleIndex& result_index,
-                                       const Mesh& reference, const TriangleIndex& reference_index,
-                                       const SurfaceDistanceParams& params, const Progress& progress) {
+SurfaceDistanceReport surface_distance(const Mesh& result, const TriangleIndex& result_index, const Mesh& reference,
+                                       const TriangleIndex& reference_index, const SurfaceDistanceParams& params,
+                                       const Progress& progress) {
   progress.report("distance: result to reference", 0.1);
   const auto forward = distances_to(distance_points(result, params, params.seed), reference_index);
   progress.report("distance: reference to result", 0.55);

@@ -12,10 +12,10 @@
 namespace medmesh::metrics {
 
 struct SurfaceDistanceParams {
-  std::size_t samples = 100'000;   // area-uniform samples per mesh, on top of its vertices
-  std::uint64_t seed = 1;          // sampling seed (deterministic results)
-  int histogram_bins = 10;         // vertex-distance histogram of the paper's Fig. 10
-  double histogram_max_mm = 0.0;   // upper edge of the last bin; 0: the largest vertex distance
+  std::size_t samples = 100'000;  // area-uniform samples per mesh, on top of its vertices
+  std::uint64_t seed = 1;         // sampling seed (deterministic results)
+  int histogram_bins = 10;        // vertex-distance histogram of the paper's Fig. 10
+  double histogram_max_mm = 0.0;  // upper edge of the last bin; 0: the largest vertex distance
 };
 
 struct DistanceStats {
@@ -31,9 +31,9 @@ struct DistanceHistogram {
 struct SurfaceDistanceReport {
   DistanceStats result_to_reference;  // points of the result, distances to the reference surface
   DistanceStats reference_to_result;
-  DistanceStats symmetric;            // over the union of both point sets; max = Hausdorff H
-  double e_v = 0;                     // Sun 2007 vertex error, exact point-to-triangle distances
-  DistanceHistogram vertex_histogram; // result vertices to the reference
+  DistanceStats symmetric;             // over the union of both point sets; max = Hausdorff H
+  double e_v = 0;                      // Sun 2007 vertex error, exact point-to-triangle distances
+  DistanceHistogram vertex_histogram;  // result vertices to the reference
 };
 
 // Distance from every point (row) to the indexed surface, in parallel.
@@ -49,11 +49,9 @@ DistanceHistogram distance_histogram(std::span<const double> distances, int bins
 
 // Builds both indexes itself; the overload taking indexes lets a caller reuse them.
 SurfaceDistanceReport surface_distance(const Mesh& result, const Mesh& reference,
-                                       const SurfaceDistanceParams& params = {},
-                                       const Progress& progress = {});
-SurfaceDistanceReport surface_distance(const Mesh& result, const TriangleIndex& result_index,
-                                       const Mesh& reference, const TriangleIndex& reference_index,
-                                       const SurfaceDistanceParams& params = {},
+                                       const SurfaceDistanceParams& params = {}, const Progress& progress = {});
+SurfaceDistanceReport surface_distance(const Mesh& result, const TriangleIndex& result_index, const Mesh& reference,
+                                       const TriangleIndex& reference_index, const SurfaceDistanceParams& params = {},
                                        const Progress& progress = {});
 
 }  // namespace medmesh::metrics

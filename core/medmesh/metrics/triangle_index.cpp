@@ -39,8 +39,8 @@ TriangleIndex::TriangleIndex(const Mesh& mesh) : impl_(std::make_unique<Impl>())
     for (int k = 0; k < 3; ++k) {
       const auto v = F(f, k);
       if (v < 0 || v >= nv)
-        throw Error(ErrorKind::InvalidInput, "face " + std::to_string(f) + " refers to vertex " +
-                                                 std::to_string(v) + " of " + std::to_string(nv));
+        throw Error(ErrorKind::InvalidInput, "face " + std::to_string(f) + " refers to vertex " + std::to_string(v) +
+                                                 " of " + std::to_string(nv));
       p[k] = Point(V(v, 0), V(v, 1), V(v, 2));
     }
     Triangle t(p[0], p[1], p[2]);
@@ -71,8 +71,8 @@ ClosestPoint TriangleIndex::closest_point(const Vec3& query) const {
 bool TriangleIndex::encloses(const Vec3& query) const {
   // Three rays in fixed, irrational-looking directions; a ray through an edge or vertex can miscount
   // its crossings, so the majority of the three parities decides.
-  static const Kernel::Vector_3 directions[3] = {{0.5773, 0.6133, 0.5392}, {-0.3719, 0.8468, -0.3805},
-                                                 {0.7071, -0.2236, -0.6708}};
+  static const Kernel::Vector_3 directions[3] = {
+      {0.5773, 0.6133, 0.5392}, {-0.3719, 0.8468, -0.3805}, {0.7071, -0.2236, -0.6708}};
   const Point q(query.x(), query.y(), query.z());
   int odd = 0;
   for (const auto& d : directions) odd += impl_->tree.number_of_intersected_primitives(Kernel::Ray_3(q, d)) % 2;

@@ -9,9 +9,9 @@
 namespace medmesh::metrics {
 
 struct ClosestPoint {
-  Vec3 point;          // nearest point on the surface
-  std::int32_t face;   // index of the triangle holding it, in the indexed mesh's face array
-  double distance;     // Euclidean distance from the query, mm
+  Vec3 point;         // nearest point on the surface
+  std::int32_t face;  // index of the triangle holding it, in the indexed mesh's face array
+  double distance;    // Euclidean distance from the query, mm
 };
 
 // Holds its own copy of the geometry, so the mesh may change or go away afterwards. Zero-area

@@ -6,9 +6,9 @@
 namespace medmesh::metrics {
 
 struct VolumeReport {
-  double result_signed = 0, reference_signed = 0;  // mm³, (1/6) Σ x_a·(x_b × x_c)
-  double result = 0, reference = 0;                // |V|, mm³
-  double ratio = 0;                                // |V_result| / |V_reference|; 0 if the reference is flat
+  double result_signed = 0, reference_signed = 0;          // mm³, (1/6) Σ x_a·(x_b × x_c)
+  double result = 0, reference = 0;                        // |V|, mm³
+  double ratio = 0;                                        // |V_result| / |V_reference|; 0 if the reference is flat
   bool result_outward = false, reference_outward = false;  // signed volume > 0
 };
 

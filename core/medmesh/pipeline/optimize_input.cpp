@@ -82,8 +82,9 @@ DecimationSummary decimate_surfaces(std::vector<Mesh>& meshes, const DecimateTar
     const double faces = static_cast<double>(m.num_faces());
     topology::DecimateParams p;
     p.max_error_mm = target.max_error_mm;
-    p.target_faces = static_cast<std::size_t>(std::llround(
-        target.fraction ? *target.fraction * faces : faces / static_cast<double>(total) * double(target.faces.value_or(total))));
+    p.target_faces = static_cast<std::size_t>(
+        std::llround(target.fraction ? *target.fraction * faces
+                                     : faces / static_cast<double>(total) * double(target.faces.value_or(total))));
     p.target_faces = std::clamp<std::size_t>(p.target_faces, 4, m.num_faces());
     const topology::DecimateReport r = topology::decimate_mesh(m, p, progress);
     summary.faces_before += r.faces_before;
@@ -124,7 +125,8 @@ OptimizeOutcome optimize_input(OptimizeInput input, const OptimizeJob& job, cons
   if (job.decimate) {
     const auto t0 = std::chrono::steady_clock::now();
     s.decimation = decimate_surfaces(surfaces.meshes, *job.decimate, progress);
-    s.stage_seconds.emplace_back("decimate", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    s.stage_seconds.emplace_back("decimate",
+                                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
 
   s.frame = surfaces.meshes.front().frame;

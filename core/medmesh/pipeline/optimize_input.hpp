@@ -39,15 +39,15 @@ struct DecimateTarget {
 
 struct OptimizeJob {
   const cascade::CascadeModel* model = nullptr;
-  std::string model_name;            // as reported (a service names models by file); empty: model->name
+  std::string model_name;  // as reported (a service names models by file); empty: model->name
   cascade::OptimizeParams params;
-  LabelChoice labels;                // masks only; a label with a mesh input is InvalidArgument
+  LabelChoice labels;  // masks only; a label with a mesh input is InvalidArgument
   std::optional<DecimateTarget> decimate;
-  std::optional<WorldFrame> frame;   // nullopt: the input's own
+  std::optional<WorldFrame> frame;  // nullopt: the input's own
 };
 
 struct SurfaceSummary {
-  std::int32_t label = 0;            // 0: unlabelled (a mesh, or a label map's union)
+  std::int32_t label = 0;  // 0: unlabelled (a mesh, or a label map's union)
   cascade::OptimizeReport report;
 };
 
@@ -62,7 +62,7 @@ struct DecimationSummary {
 // paper's cascade ran instead.
 struct MeshGridSummary {
   bool recovered = false;
-  std::string reason;          // when not recovered
+  std::string reason;           // when not recovered
   Vec3 spacing = Vec3::Zero();  // mm along the recovered grid's axes
 };
 // "recovered" or "not recovered: <reason>" (the X-Medmesh-Mesh-Grid header, the CLI's line).
@@ -78,7 +78,7 @@ struct OptimizeSummary {
   std::size_t faces = 0, vertices = 0;
   double volume_before = 0.0, volume_after = 0.0;  // mm³, summed over the surfaces
   std::vector<SurfaceSummary> surfaces;
-  bool labels_chosen = false;         // a mask whose surfaces were picked or split by label
+  bool labels_chosen = false;                // a mask whose surfaces were picked or split by label
   std::optional<MeshGridSummary> mesh_grid;  // mesh inputs when the slice-aware pipeline was asked for
   std::optional<DecimationSummary> decimation;
   std::vector<std::pair<std::string, double>> stage_seconds;  // surface, detect, cascade[, decimate]

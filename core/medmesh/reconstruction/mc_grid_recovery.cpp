@@ -44,8 +44,9 @@ std::vector<EdgeCluster> frequent_edge_vectors(const Mesh& mesh, double cell, st
     }
   std::vector<std::pair<Key, double>> by_count;
   for (const auto& [key, value] : cells) by_count.emplace_back(key, value.second);
-  std::sort(by_count.begin(), by_count.end(),
-            [](const auto& a, const auto& b) { return a.second != b.second ? a.second > b.second : a.first < b.first; });
+  std::sort(by_count.begin(), by_count.end(), [](const auto& a, const auto& b) {
+    return a.second != b.second ? a.second > b.second : a.first < b.first;
+  });
   std::vector<EdgeCluster> clusters;
   for (const auto& [key, n] : by_count) {
     if (clusters.size() == count) break;
@@ -81,9 +82,7 @@ std::optional<Eigen::Vector3i> half_voxel_coordinates(const Vec3& x, double tole
   return doubled;
 }
 
-int odd_count(const Eigen::Vector3i& doubled) {
-  return (doubled[0] & 1) + (doubled[1] & 1) + (doubled[2] & 1);
-}
+int odd_count(const Eigen::Vector3i& doubled) { return (doubled[0] & 1) + (doubled[1] & 1) + (doubled[2] & 1); }
 
 // One representative of the 48 bases of a grid that differ by axis order and direction: column c
 // the one most along world axis c, pointing its way, as scanners' grids usually are; so a mask's
@@ -221,9 +220,7 @@ std::optional<LatticeVertices> fit_vertices(const Mesh& mesh, const Eigen::Matri
   return out;
 }
 
-int edge_axis(const Eigen::Vector3i& doubled) {
-  return (doubled[0] & 1) ? 0 : (doubled[1] & 1) ? 1 : 2;
-}
+int edge_axis(const Eigen::Vector3i& doubled) { return (doubled[0] & 1) ? 0 : (doubled[1] & 1) ? 1 : 2; }
 
 // Voxel (in the recovered mask) on the lower side of a vertex's edge.
 std::array<std::int64_t, 3> lower_voxel(const Eigen::Vector3i& doubled, const std::array<std::int64_t, 3>& offset) {
@@ -233,8 +230,8 @@ std::array<std::int64_t, 3> lower_voxel(const Eigen::Vector3i& doubled, const st
 }
 
 // The mask behind the mesh if `axes` is its grid, with every check of the header's contract.
-std::optional<MaskVolume> recover_on_axes(const Mesh& mesh, const Eigen::Matrix3d& axes, const GridRecoveryParams& params,
-                                          std::string& reason) {
+std::optional<MaskVolume> recover_on_axes(const Mesh& mesh, const Eigen::Matrix3d& axes,
+                                          const GridRecoveryParams& params, std::string& reason) {
   const auto fit = fit_vertices(mesh, axes, params.tolerance_voxels, reason);
   if (!fit) return std::nullopt;
 
@@ -255,7 +252,7 @@ std::optional<MaskVolume> recover_on_axes(const Mesh& mesh, const Eigen::Matrix3
   }
   if (voxels > double(params.max_voxels)) {
     reason = "its voxel grid would have " + std::to_string(std::llround(voxels)) + " voxels, over the limit of " +
-                 std::to_string(params.max_voxels);
+             std::to_string(params.max_voxels);
     return std::nullopt;
   }
 
@@ -275,7 +272,8 @@ std::optional<MaskVolume> recover_on_axes(const Mesh& mesh, const Eigen::Matrix3
       reason = "it is not closed along the voxel grid's lines";
       return std::nullopt;
     }
-    for (std::int64_t i = enter[2] + 1; i <= crossings[c + 1][2]; ++i) mask.labels[mask.index(i, enter[1], enter[0])] = 1;
+    for (std::int64_t i = enter[2] + 1; i <= crossings[c + 1][2]; ++i)
+      mask.labels[mask.index(i, enter[1], enter[0])] = 1;
   }
 
   // MC of the mask has a vertex on exactly its crossing edges: those must be the mesh's vertices.

@@ -11,8 +11,8 @@
 #include <optional>
 #include <string>
 
-#include "medmesh/mesh.hpp"
 #include "medmesh/mask_volume.hpp"
+#include "medmesh/mesh.hpp"
 
 namespace medmesh::reconstruction {
 

@@ -6,9 +6,9 @@
 // slices' pixel centres stay on their side. Defaults chosen on held-out pairs (bench/README.md).
 #include "medmesh/filters/displacement_clamp.hpp"
 #include "medmesh/filters/windowed_sinc.hpp"
+#include "medmesh/mask_volume.hpp"
 #include "medmesh/mesh.hpp"
 #include "medmesh/progress.hpp"
-#include "medmesh/mask_volume.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
 
 namespace medmesh::reconstruction {
@@ -47,7 +47,6 @@ double in_plane_spacing(const MaskVolume& volume);
 
 // Closed surface of the selected voxels (params.interpolation.label) in the volume's frame, with its
 // slice direction. Throws as shape_interpolated_surface; Cancelled via `progress`.
-Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& params = {},
-                         const Progress& progress = {});
+Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& params = {}, const Progress& progress = {});
 
 }  // namespace medmesh::reconstruction

@@ -56,12 +56,13 @@ Centres seed_plus_plus(const Samples& x, int clusters, std::mt19937_64& rng) {
       double running = 0.0;
       while (pick + 1 < n && (running += d2[pick]) <= target) ++pick;
       while (d2[pick] == 0.0 && pick > 0) --pick;  // never land on an existing centre by rounding
-    } else {  // every row coincides with a centre: any row does
+    } else {                                       // every row coincides with a centre: any row does
       pick = std::uniform_int_distribution<std::size_t>(0, n - 1)(rng);
     }
     centres.row(c) = x.row(static_cast<Eigen::Index>(pick));
     parallel_for(n, [&](std::size_t i) {
-      d2[i] = std::min(d2[i], static_cast<double>((x.row(static_cast<Eigen::Index>(i)) - centres.row(c)).squaredNorm()));
+      d2[i] =
+          std::min(d2[i], static_cast<double>((x.row(static_cast<Eigen::Index>(i)) - centres.row(c)).squaredNorm()));
     });
   }
   return centres;
@@ -82,7 +83,8 @@ void update_centres(const Samples& x, Assignment& a, Centres& centres) {
       centres.row(c) = (sum.row(c) / static_cast<double>(count[static_cast<std::size_t>(c)])).cast<float>();
       continue;
     }
-    const auto far = static_cast<std::size_t>(std::max_element(a.distance2.begin(), a.distance2.end()) - a.distance2.begin());
+    const auto far =
+        static_cast<std::size_t>(std::max_element(a.distance2.begin(), a.distance2.end()) - a.distance2.begin());
     centres.row(c) = x.row(static_cast<Eigen::Index>(far));
     a.distance2[far] = 0.0;  // not the farthest row for the next empty cluster
   }
@@ -109,7 +111,8 @@ Samples subsample_rows(const Samples& samples, std::size_t limit, std::uint64_t 
 KMeansResult kmeans(const Samples& samples, const KMeansParams& params, const Progress& progress) {
   if (params.clusters < 1) throw Error(ErrorKind::InvalidArgument, "k-means: clusters must be at least 1");
   if (params.restarts < 1 || params.max_iterations < 1 || params.max_fit_samples < 1 || !(params.tolerance >= 0.0))
-    throw Error(ErrorKind::InvalidArgument, "k-means: restarts, max_iterations and max_fit_samples must be positive, tolerance non-negative");
+    throw Error(ErrorKind::InvalidArgument,
+                "k-means: restarts, max_iterations and max_fit_samples must be positive, tolerance non-negative");
   if (samples.cols() < 1) throw Error(ErrorKind::InvalidArgument, "k-means: samples have no dimensions");
   if (samples.rows() < params.clusters)
     throw Error(ErrorKind::InvalidArgument, "k-means: " + std::to_string(samples.rows()) + " samples for " +

@@ -24,7 +24,7 @@ struct KMeansParams {
 };
 
 struct KMeansResult {
-  Eigen::MatrixXd centroids;            // clusters × dims
+  Eigen::MatrixXd centroids;             // clusters × dims
   std::vector<std::int32_t> assignment;  // per sample, in [0, clusters)
   double inertia = 0.0;                  // mean squared distance to the assigned centroid
 };

@@ -42,7 +42,8 @@ NormalRegressor train_normal_regressor(const Samples& descriptors, const Samples
   if (descriptors.rows() != targets.rows() || targets.cols() != 3)
     throw Error(ErrorKind::InvalidArgument, "normal regressor: " + std::to_string(descriptors.rows()) +
                                                 " descriptors need as many 3-vector targets, got " +
-                                                std::to_string(targets.rows()) + " × " + std::to_string(targets.cols()));
+                                                std::to_string(targets.rows()) + " × " +
+                                                std::to_string(targets.cols()));
 
   const auto clusters = static_cast<std::size_t>(std::max(params.clustering.clusters, 0));
   // k-means is cheap next to training: a tenth of the bar, the networks share the rest.
@@ -80,8 +81,7 @@ NormalRegressor train_normal_regressor(const Samples& descriptors, const Samples
 }
 
 Samples predict(const NormalRegressor& regressor, const Samples& descriptors) {
-  if (regressor.networks.size() != static_cast<std::size_t>(regressor.centroids.rows()) ||
-      regressor.networks.empty())
+  if (regressor.networks.size() != static_cast<std::size_t>(regressor.centroids.rows()) || regressor.networks.empty())
     throw Error(ErrorKind::InvalidArgument, "normal regressor: needs one network per centroid");
   const auto assignment = nearest_centroid(regressor.centroids, descriptors);
   const auto rows = members(assignment, regressor.networks.size());

@@ -10,8 +10,8 @@
 namespace medmesh::regression {
 
 struct NormalRegressor {
-  Eigen::MatrixXd centroids;          // clusters × dims
-  std::vector<RbfNetwork> networks;   // one per centroid
+  Eigen::MatrixXd centroids;         // clusters × dims
+  std::vector<RbfNetwork> networks;  // one per centroid
 };
 
 struct RegressorTrainingParams {
@@ -22,14 +22,14 @@ struct RegressorTrainingParams {
 struct RegressorTrainingReport {
   std::vector<RbfTrainingReport> clusters;  // one per cluster
   std::vector<std::size_t> cluster_sizes;
-  double validation_angle_deg = 0.0;        // sample-weighted mean over clusters
+  double validation_angle_deg = 0.0;  // sample-weighted mean over clusters
 };
 
 // Clusters, then trains each cluster's network (a cluster with fewer than 10 samples gets the
 // network of the whole data set instead). Throws InvalidArgument on mismatched sizes.
 NormalRegressor train_normal_regressor(const Samples& descriptors, const Samples& targets,
-                                       const RegressorTrainingParams& params,
-                                       RegressorTrainingReport* report = nullptr, const Progress& progress = {});
+                                       const RegressorTrainingParams& params, RegressorTrainingReport* report = nullptr,
+                                       const Progress& progress = {});
 
 // Unit normals (rows) for descriptor rows; zero rows where a network's output vanished.
 Samples predict(const NormalRegressor& regressor, const Samples& descriptors);

@@ -121,7 +121,8 @@ double loss_in(const RbfNetwork& network, const Samples& x_all, const Samples& t
         const RowMatrix<S> dw = dz.transpose() * x;  // hidden × dims
         double* out = partial.col(static_cast<Eigen::Index>(k)).data();
         Eigen::Map<RowMatrix<double>>(out, hidden, dims) = dw.template cast<double>();
-        Eigen::Map<Eigen::VectorXd>(out + hidden * dims, hidden) = -dz.colwise().sum().transpose().template cast<double>();
+        Eigen::Map<Eigen::VectorXd>(out + hidden * dims, hidden) =
+            -dz.colwise().sum().transpose().template cast<double>();
         Eigen::Map<RowMatrix<double>>(out + hidden * dims + hidden, hidden, 3) = da.template cast<double>();
       },
       1);

@@ -9,8 +9,8 @@
 namespace medmesh::regression {
 
 struct RbfNetwork {
-  Eigen::VectorXd mean;   // dims: per-dimension mean of the cluster's training descriptors
-  Eigen::VectorXd scale;  // dims: 1 / max(σ, 1e-8)
+  Eigen::VectorXd mean;     // dims: per-dimension mean of the cluster's training descriptors
+  Eigen::VectorXd scale;    // dims: 1 / max(σ, 1e-8)
   Eigen::MatrixXd weights;  // hidden × dims (w_k as rows)
   Eigen::VectorXd bias;     // hidden (b_k)
   Eigen::MatrixXd output;   // hidden × 3 (a_k as rows)

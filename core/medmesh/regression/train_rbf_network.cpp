@@ -80,7 +80,8 @@ RbfNetwork train_rbf_network(const Samples& descriptors, const Samples& targets,
                                                     " descriptors but " + std::to_string(targets.rows()) + " targets");
   require(targets.cols() == 3, "RBF training: targets must be 3-vectors");
   require(descriptors.cols() >= 1, "RBF training: descriptors have no dimensions");
-  require(descriptors.rows() >= 10, "RBF training: needs at least 10 samples, got " + std::to_string(descriptors.rows()));
+  require(descriptors.rows() >= 10,
+          "RBF training: needs at least 10 samples, got " + std::to_string(descriptors.rows()));
   require(params.hidden >= 1 && params.max_iterations >= 0 && params.patience >= 1 && params.lbfgs_memory >= 1,
           "RBF training: hidden, patience and L-BFGS memory must be positive");
   require(params.lambda >= 0.0, "RBF training: λ must be non-negative");

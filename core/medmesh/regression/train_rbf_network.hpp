@@ -20,10 +20,10 @@ struct RbfTrainingParams {
 };
 
 struct RbfTrainingReport {
-  int iterations = 0;        // L-BFGS iterations run
-  int best_iteration = 0;    // the restored one
-  double train_loss = 0.0;   // data term (mean ‖Λ(y) − n‖²) at the best iteration, training rows
-  double validation_loss = 0.0;  // same on the validation rows
+  int iterations = 0;                 // L-BFGS iterations run
+  int best_iteration = 0;             // the restored one
+  double train_loss = 0.0;            // data term (mean ‖Λ(y) − n‖²) at the best iteration, training rows
+  double validation_loss = 0.0;       // same on the validation rows
   double validation_angle_deg = 0.0;  // mean angle between Λ(y) and n on the validation rows
   std::size_t train_samples = 0;
   std::size_t validation_samples = 0;

@@ -32,8 +32,7 @@ ParamSpec count(double value) { return {value, 0, 100000, true}; }
 ParamSpec flag(double value) { return {value, 0, 1, true}; }
 
 using Values = std::map<std::string, double>;
-using Runner = std::function<void(Mesh&, const MeshTopology&, const Values&, const Progress&,
-                                  const std::string&)>;
+using Runner = std::function<void(Mesh&, const MeshTopology&, const Values&, const Progress&, const std::string&)>;
 
 struct Entry {
   std::string name, description;
@@ -53,8 +52,7 @@ Entry laplacian_entry(bool cot) {
   return {cot ? "laplacian-cot" : "laplacian",
           cot ? "Laplacian smoothing, clamped cotangent weights (the paper's eq. 4-6)"
               : "Laplacian smoothing, uniform weights",
-          params, [cot](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p,
-                        const std::string& stage) {
+          params, [cot](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
             LaplacianParams q;
             q.iterations = as_int(v, "iterations");
             q.lambda = v.at("lambda");
@@ -69,13 +67,13 @@ Entry laplacian_entry(bool cot) {
 
 Entry taubin_entry() {
   const TaubinParams d;
-  return {"taubin", "Taubin 1995 lambda|mu smoothing, uniform weights (iterations = pairs)",
+  return {"taubin",
+          "Taubin 1995 lambda|mu smoothing, uniform weights (iterations = pairs)",
           {{"iterations", count(d.iterations)},
            {"lambda", {d.lambda, 0, 1, false, true}},
            {"mu", {d.mu, -1, 0, false, false, true}},
            {"fix_boundary", flag(d.fix_boundary)}},
-          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p,
-             const std::string& stage) {
+          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
             TaubinParams q;
             q.iterations = as_int(v, "iterations");
             q.lambda = v.at("lambda");
@@ -95,8 +93,7 @@ Entry hc_entry(bool cot) {
   return {cot ? "hc-cot" : "hc",
           cot ? "HC-Laplacian (Vollmer 1999), clamped cotangent weights; diverges on MC meshes"
               : "HC-Laplacian (Vollmer 1999), uniform weights",
-          params, [cot](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p,
-                        const std::string& stage) {
+          params, [cot](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
             HcParams q;
             q.iterations = as_int(v, "iterations");
             q.alpha = v.at("alpha");
@@ -118,8 +115,7 @@ Entry unilateral_entry() {
            {"threshold", {d.normal.threshold, -1, 1, false, true, true}},
            {"vertex_iterations", count(d.vertex.iterations)},
            {"fix_boundary", flag(d.vertex.fix_boundary)}},
-          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p,
-             const std::string& stage) {
+          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
             UnilateralDenoisingParams q;
             q.normal.iterations = as_int(v, "iterations");
             q.normal.threshold = v.at("threshold");
@@ -138,8 +134,7 @@ Entry bilateral_entry() {
            {"sigma_c_multiplier", {d.normal.sigma_c_multiplier, 0, 100, false, true}},
            {"vertex_iterations", count(d.vertex.iterations)},
            {"fix_boundary", flag(d.vertex.fix_boundary)}},
-          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p,
-             const std::string& stage) {
+          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
             BilateralDenoisingParams q;
             q.normal.iterations = as_int(v, "iterations");
             q.normal.sigma_s = v.at("sigma_s");
@@ -159,8 +154,7 @@ Entry windowed_sinc_entry() {
            {"normalize_coordinates", flag(d.normalize_coordinates)},
            {"boundary_smoothing", flag(d.boundary_smoothing)},
            {"hamming_window", flag(d.window == SincWindow::Hamming)}},
-          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p,
-             const std::string& stage) {
+          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
             WindowedSincParams q;
             q.iterations = as_int(v, "iterations");
             q.pass_band = v.at("pass_band");
@@ -184,13 +178,12 @@ Entry staircase_laplacian_entry() {
            {"local_floor", {d.local_floor, 0, 1}},
            {"restore_volume", flag(d.restore_volume)},
            {"fix_boundary", flag(d.fix_boundary)}},
-          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p,
-             const std::string& stage) {
+          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
             staircase::StaircaseLaplacianParams q;
             q.iterations = as_int(v, "iterations");
             q.cot.c_max = v.at("c_max");
-            q.falloff = as_bool(v, "local_falloff") ? staircase::StaircaseFalloff::Local
-                                                    : staircase::StaircaseFalloff::Global;
+            q.falloff =
+                as_bool(v, "local_falloff") ? staircase::StaircaseFalloff::Local : staircase::StaircaseFalloff::Global;
             q.local_radius_mm = v.at("local_radius_mm");
             q.local_floor = v.at("local_floor");
             q.restore_volume = as_bool(v, "restore_volume");
@@ -209,10 +202,9 @@ Entry staircase_laplacian_entry() {
 }
 
 const std::vector<Entry>& entries() {
-  static const std::vector<Entry> table = {
-      laplacian_entry(false), laplacian_entry(true), taubin_entry(), hc_entry(false),
-      hc_entry(true),         unilateral_entry(),    bilateral_entry(), windowed_sinc_entry(),
-      staircase_laplacian_entry()};
+  static const std::vector<Entry> table = {laplacian_entry(false), laplacian_entry(true), taubin_entry(),
+                                           hc_entry(false),        hc_entry(true),        unilateral_entry(),
+                                           bilateral_entry(),      windowed_sinc_entry(), staircase_laplacian_entry()};
   return table;
 }
 
@@ -223,15 +215,12 @@ std::string describe_range(const ParamSpec& s) {
   return out.str();
 }
 
-void check_value(const std::string& filter, const std::string& key, const ParamSpec& s,
-                 double value) {
+void check_value(const std::string& filter, const std::string& key, const ParamSpec& s, double value) {
   const bool ok = std::isfinite(value) && (s.open_min ? value > s.min : value >= s.min) &&
-                  (s.open_max ? value < s.max : value <= s.max) &&
-                  (!s.integral || value == std::round(value));
+                  (s.open_max ? value < s.max : value <= s.max) && (!s.integral || value == std::round(value));
   if (!ok) {
     std::ostringstream out;
-    out << "filter '" << filter << "': " << key << " = " << value << " is outside "
-        << describe_range(s);
+    out << "filter '" << filter << "': " << key << " = " << value << " is outside " << describe_range(s);
     throw Error(ErrorKind::InvalidArgument, out.str());
   }
 }
@@ -251,11 +240,9 @@ const std::vector<FilterInfo>& available_filters() {
   return infos;
 }
 
-void apply_filter(Mesh& mesh, const std::string& name, const FilterOverrides& overrides,
-                  const Progress& progress) {
+void apply_filter(Mesh& mesh, const std::string& name, const FilterOverrides& overrides, const Progress& progress) {
   const auto& table = entries();
-  const auto it = std::find_if(table.begin(), table.end(),
-                               [&](const Entry& e) { return e.name == name; });
+  const auto it = std::find_if(table.begin(), table.end(), [&](const Entry& e) { return e.name == name; });
   if (it == table.end()) {
     std::string known;
     for (const auto& e : table) known += (known.empty() ? "" : ", ") + e.name;
@@ -274,12 +261,10 @@ void apply_filter(Mesh& mesh, const std::string& name, const FilterOverrides& ov
     check_value(name, key, spec->second, value);
     values[key] = value;
   }
-  if (mesh.empty())
-    throw Error(ErrorKind::Unusable, "filter '" + name + "': the mesh has no faces");
+  if (mesh.empty()) throw Error(ErrorKind::Unusable, "filter '" + name + "': the mesh has no faces");
   const auto nv = static_cast<std::int32_t>(mesh.num_vertices());
   if (mesh.faces.size() > 0 && (mesh.faces.minCoeff() < 0 || mesh.faces.maxCoeff() >= nv))
-    throw Error(ErrorKind::InvalidInput,
-                "filter '" + name + "': a face refers to a missing vertex");
+    throw Error(ErrorKind::InvalidInput, "filter '" + name + "': a face refers to a missing vertex");
   progress.report(name, 0.0);
   const MeshTopology topo = MeshTopology::build(mesh);
   it->run(mesh, topo, values, progress, name);

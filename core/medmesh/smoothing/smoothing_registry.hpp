@@ -1,6 +1,6 @@
 #pragma once
-// Name-based access to every smoothing method (comparison filters, staircase-aware), for the CLI (`medmesh smooth --method NAME`),
-// `medmesh mc --smooth`, the service and the quality benchmark.
+// Name-based access to every smoothing method (comparison filters, staircase-aware), for the CLI (`medmesh smooth
+// --method NAME`), `medmesh mc --smooth`, the service and the quality benchmark.
 #include <map>
 #include <string>
 #include <vector>
@@ -15,8 +15,8 @@ namespace medmesh::smoothing {
 using FilterOverrides = std::map<std::string, double>;
 
 struct FilterInfo {
-  std::string name;          // laplacian, laplacian-cot, taubin, hc, hc-cot, bilateral, ...
-  std::string description;   // one line, with the paper it follows
+  std::string name;                        // laplacian, laplacian-cot, taubin, hc, hc-cot, bilateral, ...
+  std::string description;                 // one line, with the paper it follows
   std::map<std::string, double> defaults;  // every parameter it accepts, with its default
 };
 

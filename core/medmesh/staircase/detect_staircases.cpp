@@ -21,7 +21,8 @@ std::size_t StaircaseDetection::crease_count() const {
 
 VertexLabel StaircaseDetection::label(std::size_t v) const {
   if (staircase[v]) return VertexLabel::Staircase;
-  return is_feature(voting.classes[v]) || (v < crease.size() && crease[v]) ? VertexLabel::RealFeature : VertexLabel::Other;
+  return is_feature(voting.classes[v]) || (v < crease.size() && crease[v]) ? VertexLabel::RealFeature
+                                                                           : VertexLabel::Other;
 }
 
 StaircaseDetection detect_staircases(const Mesh& mesh, const MeshTopology& topo, const StaircaseParams& params,
@@ -34,9 +35,9 @@ StaircaseDetection detect_staircases(const Mesh& mesh, const MeshTopology& topo,
     throw Error(ErrorKind::InvalidArgument, "slice direction must be a non-zero vector");
 
   StaircaseDetection out;
-  out.filtered_normals = filters::unilateral_normal_filter(face_normals(mesh), topo, params.normal_filter,
-                                                           filters::sub_progress(progress, 0.0, 0.6),
-                                                           "staircase: normal filter");
+  out.filtered_normals =
+      filters::unilateral_normal_filter(face_normals(mesh), topo, params.normal_filter,
+                                        filters::sub_progress(progress, 0.0, 0.6), "staircase: normal filter");
   progress.report("staircase: tensor voting", 0.6);
   out.voting = normal_tensor_voting(mesh, topo, out.filtered_normals, params.voting);
   progress.report("staircase: slice direction", 0.8);
@@ -44,17 +45,17 @@ StaircaseDetection detect_staircases(const Mesh& mesh, const MeshTopology& topo,
     out.slice_direction = axis.normalized();
   } else {
     out.estimated = true;
-    out.estimate = estimate_slice_direction(out.filtered_normals, feature_faces(topo, out.voting.classes),
-                                            params.direction);
+    out.estimate =
+        estimate_slice_direction(out.filtered_normals, feature_faces(topo, out.voting.classes), params.direction);
     out.slice_direction = out.estimate.direction;
     out.confidence = out.estimate.confidence;
   }
   progress.report("staircase: decoupling", 0.9);
-  out.staircase = decouple_staircases(topo, out.filtered_normals, out.voting.classes, out.slice_direction,
-                                      params.decoupling);
+  out.staircase =
+      decouple_staircases(topo, out.filtered_normals, out.voting.classes, out.slice_direction, params.decoupling);
   progress.report("staircase: creases", 0.95);
-  out.crease = detect_slice_creases(mesh, topo, out.filtered_normals, out.slice_direction, out.staircase,
-                                   params.creases);
+  out.crease =
+      detect_slice_creases(mesh, topo, out.filtered_normals, out.slice_direction, out.staircase, params.creases);
   progress.report("staircase: creases", 1.0);
   return out;
 }

@@ -31,14 +31,14 @@ struct StaircaseParams {
 enum class VertexLabel : std::uint8_t { Other = 0, Staircase = 1, RealFeature = 2 };
 
 struct StaircaseDetection {
-  Positions filtered_normals;           // per face, unit
+  Positions filtered_normals;  // per face, unit
   TensorVoting voting;
-  std::vector<std::uint8_t> staircase;  // 1 per staircase vertex
-  std::vector<std::uint8_t> crease;     // 1 per vertex on a crease across the slices (slice_crease_detection)
-  Vec3 slice_direction = Vec3::UnitZ(); // unit, world
-  bool estimated = false;               // false when a known axis was used
-  double confidence = 1.0;              // estimate's confidence; 1 for a known axis
-  SliceDirectionEstimate estimate;      // filled when estimated
+  std::vector<std::uint8_t> staircase;   // 1 per staircase vertex
+  std::vector<std::uint8_t> crease;      // 1 per vertex on a crease across the slices (slice_crease_detection)
+  Vec3 slice_direction = Vec3::UnitZ();  // unit, world
+  bool estimated = false;                // false when a known axis was used
+  double confidence = 1.0;               // estimate's confidence; 1 for a known axis
+  SliceDirectionEstimate estimate;       // filled when estimated
 
   std::size_t count(VertexClass c) const;
   std::size_t staircase_count() const;

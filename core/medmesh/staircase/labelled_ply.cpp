@@ -32,11 +32,13 @@ constexpr std::array<std::array<std::uint8_t, 3>, 3> kColours{{
 std::vector<std::uint8_t> labelled_ply(const Mesh& mesh, const StaircaseDetection& detection) {
   if (detection.staircase.size() != mesh.num_vertices())
     throw Error(ErrorKind::InvalidArgument, "detection does not belong to this mesh");
-  const std::string header = "ply\nformat binary_little_endian 1.0\ncomment medmesh staircase labels: 0 other, "
-                             "1 staircase, 2 real feature\nelement vertex " + std::to_string(mesh.num_vertices()) +
-                             "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
-                             "property uchar green\nproperty uchar blue\nproperty uchar label\nelement face " +
-                             std::to_string(mesh.num_faces()) + "\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string header =
+      "ply\nformat binary_little_endian 1.0\ncomment medmesh staircase labels: 0 other, "
+      "1 staircase, 2 real feature\nelement vertex " +
+      std::to_string(mesh.num_vertices()) +
+      "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
+      "property uchar green\nproperty uchar blue\nproperty uchar label\nelement face " +
+      std::to_string(mesh.num_faces()) + "\nproperty list uchar int vertex_indices\nend_header\n";
   std::vector<std::uint8_t> out(header.begin(), header.end());
   out.reserve(out.size() + mesh.num_vertices() * 16 + mesh.num_faces() * 13);
   for (std::size_t v = 0; v < mesh.num_vertices(); ++v) {

@@ -21,8 +21,8 @@ const char* to_string(VertexClass c) noexcept {
 
 namespace {
 
-Vec3 eigenvalue_triple(const Mesh& mesh, const MeshTopology& topo, const Positions& normals,
-                       const Positions& centroids, const Eigen::VectorXd& areas, std::size_t v) {
+Vec3 eigenvalue_triple(const Mesh& mesh, const MeshTopology& topo, const Positions& normals, const Positions& centroids,
+                       const Eigen::VectorXd& areas, std::size_t v) {
   const auto ring = topo.vertex_faces.row(v);
   const Vec3 x = mesh.vertices.row(static_cast<Eigen::Index>(v));
   double a_max = 0.0, sigma = 0.0;
@@ -51,8 +51,7 @@ TensorVoting normal_tensor_voting(const Mesh& mesh, const MeshTopology& topo, co
                                   const TensorVotingParams& params) {
   if (normals.rows() != mesh.faces.rows())
     throw Error(ErrorKind::InvalidArgument, "tensor voting needs one normal per face");
-  if (params.kmeans_iterations < 1)
-    throw Error(ErrorKind::InvalidArgument, "k-means needs at least one iteration");
+  if (params.kmeans_iterations < 1) throw Error(ErrorKind::InvalidArgument, "k-means needs at least one iteration");
   const std::size_t n = mesh.num_vertices();
   const Positions centroids = face_centroids(mesh);
   const Eigen::VectorXd areas = face_areas(mesh);

@@ -18,9 +18,9 @@ struct TensorVotingParams {
 };
 
 struct TensorVoting {
-  Positions eigenvalues;              // per vertex (λ1, λ2, λ3)/‖·‖, λ1 ≥ λ2 ≥ λ3 ≥ 0
-  std::vector<VertexClass> classes;   // k-means cluster of each vertex
-  std::array<Vec3, 3> centroids;      // final cluster centres, indexed by VertexClass
+  Positions eigenvalues;             // per vertex (λ1, λ2, λ3)/‖·‖, λ1 ≥ λ2 ≥ λ3 ≥ 0
+  std::vector<VertexClass> classes;  // k-means cluster of each vertex
+  std::array<Vec3, 3> centroids;     // final cluster centres, indexed by VertexClass
 };
 
 // `normals` are per-face unit normals (the unilateral-filtered ones in the pipeline). k-means

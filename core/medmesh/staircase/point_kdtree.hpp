@@ -15,9 +15,7 @@ namespace medmesh::staircase::detail {
 // Points are copied so the tree never dangles; rows are unit normals or vertex positions.
 class PointKdTree {
  public:
-  explicit PointKdTree(Positions points) : cloud_{std::move(points)}, tree_(3, cloud_, {10}) {
-    tree_.buildIndex();
-  }
+  explicit PointKdTree(Positions points) : cloud_{std::move(points)}, tree_(3, cloud_, {10}) { tree_.buildIndex(); }
   PointKdTree(const PointKdTree&) = delete;  // the tree refers to cloud_
   PointKdTree& operator=(const PointKdTree&) = delete;
   std::size_t size() const { return static_cast<std::size_t>(cloud_.points.rows()); }
@@ -46,7 +44,9 @@ class PointKdTree {
       return points(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(d));
     }
     template <class Box>
-    bool kdtree_get_bbox(Box&) const { return false; }
+    bool kdtree_get_bbox(Box&) const {
+      return false;
+    }
   };
   using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3, std::size_t>;
   Cloud cloud_;

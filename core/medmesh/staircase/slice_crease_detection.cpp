@@ -5,8 +5,8 @@
 #include <cstdint>
 #include <vector>
 
-#include <Eigen/Eigenvalues>
 #include <tbb/enumerable_thread_specific.h>
+#include <Eigen/Eigenvalues>
 
 #include "medmesh/error.hpp"
 #include "medmesh/parallel.hpp"
@@ -94,10 +94,11 @@ std::vector<std::uint8_t> detect_slice_creases(const Mesh& mesh, const MeshTopol
       t.noalias() += areas(s.faces[i]) * std::exp(-3.0 * s.distance[i] / sigma) * nf * nf.transpose();
     }
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
-    solver.computeDirect(t);  // closed form for 3×3: the crease test needs no more precision
+    solver.computeDirect(t);                   // closed form for 3×3: the crease test needs no more precision
     const Vec3 lambda = solver.eigenvalues();  // ascending
     if (!(lambda(2) > 0.0)) return;
-    crease[v] = lambda(1) >= min_ratio * lambda(2) && std::abs(solver.eigenvectors().col(0).dot(direction)) >= min_alignment;
+    crease[v] =
+        lambda(1) >= min_ratio * lambda(2) && std::abs(solver.eigenvectors().col(0).dot(direction)) >= min_alignment;
   });
   return crease;
 }

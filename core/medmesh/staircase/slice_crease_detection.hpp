@@ -17,9 +17,9 @@ namespace medmesh::staircase {
 // is shape, which the slicing leaves intact.
 struct SliceCreaseParams {
   bool enabled = true;
-  int hops = 3;                     // faces incident to the vertices within this many edges of v
-  double min_dihedral_deg = 35.0;   // two equal sides at φ give λ2/λ1 = tan²(φ/2)
-  double max_axis_angle_deg = 45.0; // between the crease axis e3 and the slice direction
+  int hops = 3;                      // faces incident to the vertices within this many edges of v
+  double min_dihedral_deg = 35.0;    // two equal sides at φ give λ2/λ1 = tan²(φ/2)
+  double max_axis_angle_deg = 45.0;  // between the crease axis e3 and the slice direction
 };
 
 // 1 for vertices on a crease across the slices. `normals` are unit face normals (the filtered ones

@@ -81,11 +81,14 @@ SliceDirectionEstimate estimate_slice_direction(const Positions& normals, std::s
   const detail::PointKdTree tree(std::move(points));
   const std::size_t n = tree.size();
   std::vector<std::size_t> density(n, 0);
-  parallel_for(n, [&](std::size_t i) {
-    std::vector<std::pair<std::size_t, double>> hits;
-    tree.within(tree.points().row(static_cast<Eigen::Index>(i)).transpose(), params.density_radius, hits);
-    density[i] = hits.size();
-  }, 256);
+  parallel_for(
+      n,
+      [&](std::size_t i) {
+        std::vector<std::pair<std::size_t, double>> hits;
+        tree.within(tree.points().row(static_cast<Eigen::Index>(i)).transpose(), params.density_radius, hits);
+        density[i] = hits.size();
+      },
+      256);
   const std::size_t max_density = *std::max_element(density.begin(), density.end());
   const double threshold = params.density_fraction * static_cast<double>(max_density);
 
@@ -130,16 +133,20 @@ SliceDirectionEstimate estimate_slice_direction(const Positions& normals, std::s
 
   std::vector<Vec3> refined(axes.size());
   std::vector<std::size_t> score(axes.size());
-  parallel_for(axes.size(), [&](std::size_t i) {
-    refined[i] = refine(normals, faces, axes[i], params);
-    score[i] = count_perpendicular(normals, faces, refined[i], params.epsilon);
-  }, 1);
+  parallel_for(
+      axes.size(),
+      [&](std::size_t i) {
+        refined[i] = refine(normals, faces, axes[i], params);
+        score[i] = count_perpendicular(normals, faces, refined[i], params.epsilon);
+      },
+      1);
   const std::size_t best = static_cast<std::size_t>(std::max_element(score.begin(), score.end()) - score.begin());
   out.direction = canonical_sign(refined[best]);
   out.perpendicular_faces = score[best];
   const double separated = std::cos(params.min_separation_deg * 3.14159265358979323846 / 180.0);
   for (std::size_t i = 0; i < axes.size(); ++i)
-    if (std::abs(refined[i].dot(out.direction)) < separated) out.runner_up_faces = std::max(out.runner_up_faces, score[i]);
+    if (std::abs(refined[i].dot(out.direction)) < separated)
+      out.runner_up_faces = std::max(out.runner_up_faces, score[i]);
 
   const double separation =
       score[best] == 0 ? 0.0 : 1.0 - static_cast<double>(out.runner_up_faces) / static_cast<double>(score[best]);

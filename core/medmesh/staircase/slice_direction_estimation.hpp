@@ -16,11 +16,11 @@ namespace medmesh::staircase {
 inline constexpr double kPerpendicularEpsilon = 0.03;
 
 struct SliceDirectionParams {
-  double density_radius = 0.1;     // r, Euclidean on the unit sphere [paper]
-  double density_fraction = 0.1;   // samples below this share of the largest density are dropped
+  double density_radius = 0.1;    // r, Euclidean on the unit sphere [paper]
+  double density_fraction = 0.1;  // samples below this share of the largest density are dropped
   double epsilon = kPerpendicularEpsilon;
-  std::size_t max_samples = 5000;   // deterministic stride subsample for density and clustering (cost ∝ samples²)
-  int refinement_iterations = 3;    // principal axis of the perpendicular facets, re-selected each time
+  std::size_t max_samples = 5000;  // deterministic stride subsample for density and clustering (cost ∝ samples²)
+  int refinement_iterations = 3;   // principal axis of the perpendicular facets, re-selected each time
   // Confidence = separation × support. Separation: the best axis must beat every candidate more
   // than min_separation_deg away. Support: share of all facets that are perpendicular feature facets
   // (tread rims), ramped from min_tread_share to full_tread_share. Measured: isotropic MC meshes of
@@ -31,10 +31,10 @@ struct SliceDirectionParams {
 };
 
 struct SliceDirectionEstimate {
-  Vec3 direction = Vec3::UnitZ();   // unit, sign chosen with a non-negative largest component
-  double confidence = 0.0;          // [0, 1]; 0 without feature facets
-  std::size_t feature_faces = 0;    // |F_e|
-  std::size_t candidates = 0;       // distinct cluster centres scored
+  Vec3 direction = Vec3::UnitZ();       // unit, sign chosen with a non-negative largest component
+  double confidence = 0.0;              // [0, 1]; 0 without feature facets
+  std::size_t feature_faces = 0;        // |F_e|
+  std::size_t candidates = 0;           // distinct cluster centres scored
   std::size_t perpendicular_faces = 0;  // #{f ∈ F_e : θ_f < ε} for the chosen direction
   std::size_t runner_up_faces = 0;      // same for the best candidate ≥ min_separation_deg away
 };

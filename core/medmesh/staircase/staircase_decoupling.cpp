@@ -26,8 +26,8 @@ std::vector<std::uint8_t> decouple_staircases(const MeshTopology& topo, const Po
       lo = std::min(lo, theta);
       hi = std::max(hi, theta);
     }
-    staircase[v] = perpendicular >= params.min_perpendicular ||
-                   (perpendicular >= 1 && hi - lo >= params.orientation_change);
+    staircase[v] =
+        perpendicular >= params.min_perpendicular || (perpendicular >= 1 && hi - lo >= params.orientation_change);
   });
   return staircase;
 }

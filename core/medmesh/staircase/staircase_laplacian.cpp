@@ -39,8 +39,7 @@ std::vector<double> staircase_step_weights(const Positions& vertices, std::span<
     if (params.falloff == StaircaseFalloff::Global)
       lambda[v] = d_max > 0.0 ? 1.0 - d[v] / d_max : 1.0;
     else
-      lambda[v] = params.local_floor +
-                  (1.0 - params.local_floor) * std::max(0.0, 1.0 - d[v] / params.local_radius_mm);
+      lambda[v] = params.local_floor + (1.0 - params.local_floor) * std::max(0.0, 1.0 - d[v] / params.local_radius_mm);
   }
   return lambda;
 }

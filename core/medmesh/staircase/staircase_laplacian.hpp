@@ -21,7 +21,7 @@ enum class StaircaseFalloff {
 };
 
 struct StaircaseLaplacianParams {
-  int iterations = 5;  // [paper]
+  int iterations = 5;                                                              // [paper]
   filters::LaplacianWeighting weighting = filters::LaplacianWeighting::Cotangent;  // eq. 6 [paper]
   filters::CotangentParams cot;  // clamped to [0, 10], uniform fallback for vanishing rows
   StaircaseFalloff falloff = StaircaseFalloff::Global;
@@ -48,7 +48,7 @@ struct StaircaseLaplacianParams {
 
 struct StaircaseLaplacianReport {
   std::size_t staircase_vertices = 0;
-  double d_max = 0.0;             // mm, largest distance to a staircase vertex
+  double d_max = 0.0;                     // mm, largest distance to a staircase vertex
   std::size_t uniform_fallback_rows = 0;  // summed over iterations
   std::size_t reverted_vertices = 0;      // by the flip guard, summed over iterations
   double volume_offset_mm = 0.0;          // δ of restore_volume (0 when off or the mesh is open)

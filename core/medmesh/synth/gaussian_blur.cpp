@@ -17,7 +17,8 @@ std::vector<float> gaussian_blur_indicator(const MaskVolume& mask, double sigma_
   const int radius = static_cast<int>(std::ceil(3.0 * sigma_voxels));
   std::vector<double> kernel(static_cast<std::size_t>(2 * radius + 1));
   double sum = 0.0;
-  for (int t = -radius; t <= radius; ++t) sum += kernel[static_cast<std::size_t>(t + radius)] = std::exp(-0.5 * t * t / (sigma_voxels * sigma_voxels));
+  for (int t = -radius; t <= radius; ++t)
+    sum += kernel[static_cast<std::size_t>(t + radius)] = std::exp(-0.5 * t * t / (sigma_voxels * sigma_voxels));
   for (double& w : kernel) w /= sum;
 
   std::vector<float> field(mask.num_voxels());
@@ -34,12 +35,14 @@ std::vector<float> gaussian_blur_indicator(const MaskVolume& mask, double sigma_
           // First voxel of the line: the line index enumerates the other two axes.
           const std::int64_t base = axis == 0 ? l * n0 : axis == 1 ? (l % n0) + (l / n0) * n0 * n1 : l;
           std::vector<float> in(static_cast<std::size_t>(n));
-          for (std::int64_t t = 0; t < n; ++t) in[static_cast<std::size_t>(t)] = field[static_cast<std::size_t>(base + t * stride)];
+          for (std::int64_t t = 0; t < n; ++t)
+            in[static_cast<std::size_t>(t)] = field[static_cast<std::size_t>(base + t * stride)];
           for (std::int64_t t = 0; t < n; ++t) {
             double acc = 0.0;
             for (int d = -radius; d <= radius; ++d) {
               const std::int64_t s = t + d;
-              if (s >= 0 && s < n) acc += kernel[static_cast<std::size_t>(d + radius)] * in[static_cast<std::size_t>(s)];
+              if (s >= 0 && s < n)
+                acc += kernel[static_cast<std::size_t>(d + radius)] * in[static_cast<std::size_t>(s)];
             }
             field[static_cast<std::size_t>(base + t * stride)] = static_cast<float>(acc);
           }

@@ -41,7 +41,8 @@ std::vector<float> sample_phantom(const Phantom& phantom, const MaskVolume& grid
         const auto kk = static_cast<std::int64_t>(k);
         for (std::int64_t j = 0; j < ny; ++j)
           for (std::int64_t i = 0; i < nx; ++i) {
-            const Vec3 p = origin + linear * Vec3(static_cast<double>(i), static_cast<double>(j), static_cast<double>(kk));
+            const Vec3 p =
+                origin + linear * Vec3(static_cast<double>(i), static_cast<double>(j), static_cast<double>(kk));
             field[grid.index(i, j, kk)] = static_cast<float>(phantom.eval(p));
           }
       },
@@ -54,7 +55,8 @@ Box tight_bounds(const Phantom& phantom, double step) {
   const Box loose = phantom.bounds();
   const MaskVolume grid = grid_around(loose, step, step);
   const std::vector<float> field = sample_phantom(phantom, grid);
-  Box box{Vec3::Constant(std::numeric_limits<double>::infinity()), Vec3::Constant(-std::numeric_limits<double>::infinity())};
+  Box box{Vec3::Constant(std::numeric_limits<double>::infinity()),
+          Vec3::Constant(-std::numeric_limits<double>::infinity())};
   for (std::int64_t k = 0; k < grid.dims[2]; ++k)
     for (std::int64_t j = 0; j < grid.dims[1]; ++j)
       for (std::int64_t i = 0; i < grid.dims[0]; ++i) {
@@ -72,24 +74,27 @@ Box tight_bounds(const Phantom& phantom, double step) {
 
 double project_to_zero_set(Mesh& mesh, const Phantom& phantom, const ZeroSetProjection& params) {
   std::vector<double> moved(mesh.num_vertices(), 0.0);
-  parallel_for(mesh.num_vertices(), [&](std::size_t v) {
-    const Vec3 start = mesh.vertices.row(static_cast<Eigen::Index>(v)).transpose();
-    Vec3 p = start;
-    for (int it = 0; it < params.iterations; ++it) {
-      const double f = phantom.eval(p);
-      const Vec3 g = phantom_gradient(phantom, p);
-      const double g2 = g.squaredNorm();
-      if (g2 < 1e-12 || std::abs(f) < 1e-7) break;
-      p -= (f / g2) * g;
-    }
-    const Vec3 step = p - start;
-    const double length = step.norm();
-    // A longer step means the gradient flow left the local sheet (near a crease or a thin
-    // gap): keep the interpolated MC vertex there instead of tearing the mesh.
-    if (length > params.max_displacement) return;
-    mesh.vertices.row(static_cast<Eigen::Index>(v)) = p.transpose();
-    moved[v] = length;
-  }, 256);
+  parallel_for(
+      mesh.num_vertices(),
+      [&](std::size_t v) {
+        const Vec3 start = mesh.vertices.row(static_cast<Eigen::Index>(v)).transpose();
+        Vec3 p = start;
+        for (int it = 0; it < params.iterations; ++it) {
+          const double f = phantom.eval(p);
+          const Vec3 g = phantom_gradient(phantom, p);
+          const double g2 = g.squaredNorm();
+          if (g2 < 1e-12 || std::abs(f) < 1e-7) break;
+          p -= (f / g2) * g;
+        }
+        const Vec3 step = p - start;
+        const double length = step.norm();
+        // A longer step means the gradient flow left the local sheet (near a crease or a thin
+        // gap): keep the interpolated MC vertex there instead of tearing the mesh.
+        if (length > params.max_displacement) return;
+        mesh.vertices.row(static_cast<Eigen::Index>(v)) = p.transpose();
+        moved[v] = length;
+      },
+      256);
   double largest = 0.0;
   for (double d : moved) largest = std::max(largest, d);
   return largest;

@@ -3,9 +3,9 @@
 // zero set (Newton steps along the gradient), so references carry no grid artefacts of their own.
 #include <vector>
 
+#include "medmesh/mask_volume.hpp"
 #include "medmesh/mesh.hpp"
 #include "medmesh/synth/phantoms.hpp"
-#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::synth {
 

@@ -92,8 +92,7 @@ struct Ellipsoid {
     return e;
   }
   nlohmann::json to_json() const {
-    return {{"centre", vec_json(centre)}, {"rotation", mat_json(rotation)},
-            {"radii", vec_json(radii)}};
+    return {{"centre", vec_json(centre)}, {"rotation", mat_json(rotation)}, {"radii", vec_json(radii)}};
   }
 };
 
@@ -109,8 +108,8 @@ class BlobPhantom final : public Phantom {
     const int extra = rng.uniform_int(1, 3);
     for (int i = 0; i < extra; ++i) {
       const Vec3 centre = offset + rng.unit_vector() * rng.uniform(0.4, 0.75) * main_radii.maxCoeff();
-      lobes_.push_back({centre, rng.rotation(),
-                        Vec3(rng.uniform(9.0, 18.0), rng.uniform(8.0, 16.0), rng.uniform(7.0, 14.0))});
+      lobes_.push_back(
+          {centre, rng.rotation(), Vec3(rng.uniform(9.0, 18.0), rng.uniform(8.0, 16.0), rng.uniform(7.0, 14.0))});
     }
     centre_ = offset;
     blend_ = rng.uniform(5.0, 8.0);
@@ -138,8 +137,11 @@ class BlobPhantom final : public Phantom {
   nlohmann::json parameters() const override {
     nlohmann::json lobes = nlohmann::json::array();
     for (const auto& e : lobes_) lobes.push_back(e.to_json());
-    return {{"lobes", lobes}, {"blend_mm", blend_}, {"perturbation_centre", vec_json(centre_)},
-            {"perturbation_amplitude_mm", amplitude_}, {"perturbation_waves", waves_.to_json()}};
+    return {{"lobes", lobes},
+            {"blend_mm", blend_},
+            {"perturbation_centre", vec_json(centre_)},
+            {"perturbation_amplitude_mm", amplitude_},
+            {"perturbation_waves", waves_.to_json()}};
   }
 
  private:
@@ -178,9 +180,9 @@ struct RoundCone {
 
 class VesselPhantom final : public Phantom {
  public:
-  static constexpr double kMinRadius = 1.0;   // mm, tips of the terminal branches
-  static constexpr double kBand = 2.0;        // mm beyond which f is clamped (cells without pieces)
-  static constexpr double kCell = 4.0;        // mm, side of the culling grid cells
+  static constexpr double kMinRadius = 1.0;  // mm, tips of the terminal branches
+  static constexpr double kBand = 2.0;       // mm beyond which f is clamped (cells without pieces)
+  static constexpr double kCell = 4.0;       // mm, side of the culling grid cells
   static constexpr int kMaxBranches = 48;
 
   explicit VesselPhantom(std::uint64_t seed) {
@@ -223,12 +225,15 @@ class VesselPhantom final : public Phantom {
     nlohmann::json pieces = nlohmann::json::array();
     double min_radius = root_radius_;
     for (const auto& piece : pieces_) {
-      pieces.push_back({{"a", vec_json(piece.a)}, {"b", vec_json(piece.b)}, {"r1", piece.r1},
-                        {"r2", piece.r2}, {"branch", piece.branch}});
+      pieces.push_back({{"a", vec_json(piece.a)},
+                        {"b", vec_json(piece.b)},
+                        {"r1", piece.r1},
+                        {"r2", piece.r2},
+                        {"branch", piece.branch}});
       min_radius = std::min({min_radius, piece.r1, piece.r2});
     }
     return {{"root_radius_mm", root_radius_}, {"min_radius_mm", min_radius}, {"blend_mm", blend_},
-            {"branches", branches_}, {"clamp_band_mm", kBand}, {"pieces", pieces}};
+            {"branches", branches_},          {"clamp_band_mm", kBand},      {"pieces", pieces}};
   }
 
  private:
@@ -277,7 +282,8 @@ class VesselPhantom final : public Phantom {
     }
     origin_ = bounds_.min - Vec3::Constant(kBand + blend_ + kCell);
     for (int i = 0; i < 3; ++i)
-      cell_dims_[i] = static_cast<std::int64_t>(std::ceil((bounds_.max[i] - origin_[i] + kBand + blend_ + kCell) / kCell));
+      cell_dims_[i] =
+          static_cast<std::int64_t>(std::ceil((bounds_.max[i] - origin_[i] + kBand + blend_ + kCell) / kCell));
     const std::size_t num_cells = static_cast<std::size_t>(cell_dims_[0] * cell_dims_[1] * cell_dims_[2]);
     std::vector<std::vector<std::int32_t>> lists(num_cells);
     for (std::size_t p = 0; p < pieces_.size(); ++p) {
@@ -332,10 +338,9 @@ class BonePhantom final : public Phantom {
         Vec3(std::sin(tilt) * std::cos(tilt_azimuth), std::sin(tilt) * std::sin(tilt_azimuth), -std::cos(tilt));
     planes_.push_back({end_normal, end_normal.dot(Vec3(0, 0, -0.5 * length_))});
     tilt_ = tilt;
-    epiphysis_ = {Vec3(0, 0, 0.5 * length_),
-                  Eigen::AngleAxisd(rng.uniform(0.0, 2.0 * kPi), Vec3::UnitZ()).toRotationMatrix(),
-                  Vec3(rng.uniform(1.4, 1.7) * radius_, rng.uniform(1.2, 1.4) * radius_,
-                       rng.uniform(1.0, 1.2) * radius_)};
+    epiphysis_ = {
+        Vec3(0, 0, 0.5 * length_), Eigen::AngleAxisd(rng.uniform(0.0, 2.0 * kPi), Vec3::UnitZ()).toRotationMatrix(),
+        Vec3(rng.uniform(1.4, 1.7) * radius_, rng.uniform(1.2, 1.4) * radius_, rng.uniform(1.0, 1.2) * radius_)};
     blend_ = 4.0;
   }
   PhantomKind kind() const override { return PhantomKind::Bone; }
@@ -414,9 +419,12 @@ class SheetPhantom final : public Phantom {
   }
   Vec3 interior_point() const override { return centre_ + radius_at(Vec3::UnitZ()) * Vec3::UnitZ(); }
   nlohmann::json parameters() const override {
-    return {{"sphere_centre", vec_json(centre_)}, {"sphere_radius_mm", sphere_radius_},
-            {"cap_half_angle_deg", half_angle_ * 180.0 / kPi}, {"thickness_mm", thickness_},
-            {"radius_perturbation_mm", amplitude_}, {"perturbation_waves", waves_.to_json()}};
+    return {{"sphere_centre", vec_json(centre_)},
+            {"sphere_radius_mm", sphere_radius_},
+            {"cap_half_angle_deg", half_angle_ * 180.0 / kPi},
+            {"thickness_mm", thickness_},
+            {"radius_perturbation_mm", amplitude_},
+            {"perturbation_waves", waves_.to_json()}};
   }
 
  private:
@@ -447,7 +455,9 @@ class TorusPhantom final : public Phantom {
   }
   Vec3 interior_point() const override { return centre_ + Vec3(major_, 0, 0); }
   nlohmann::json parameters() const override {
-    return {{"centre", vec_json(centre_)}, {"axis", vec_json(Vec3::UnitZ())}, {"major_radius_mm", major_},
+    return {{"centre", vec_json(centre_)},
+            {"axis", vec_json(Vec3::UnitZ())},
+            {"major_radius_mm", major_},
             {"minor_radius_mm", minor_}};
   }
   std::optional<double> analytic_volume() const override { return 2.0 * kPi * kPi * major_ * minor_ * minor_; }

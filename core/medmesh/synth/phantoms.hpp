@@ -20,7 +20,7 @@ enum class PhantomKind {
   Bone,     // cylindrical shaft cut by planes (sharp ridge and rim) joined to an epiphysis
   Sheet,    // curved shell 1.5-3 mm thick with a rounded rim
   Torus,
-  Sphere    // exact answer for error-floor checks; not in the default mix
+  Sphere  // exact answer for error-floor checks; not in the default mix
 };
 
 const char* to_string(PhantomKind kind) noexcept;

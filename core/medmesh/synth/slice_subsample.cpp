@@ -98,8 +98,8 @@ std::size_t add_slice_boundary_noise(MaskVolume& mask, int axis, const SliceNois
           const double angle = rng.uniform(0.0, 2.0 * 3.14159265358979323846);
           const double wavelength = rng.uniform(params.min_wavelength_mm, params.max_wavelength_mm);
           const double kk = 2.0 * 3.14159265358979323846 / wavelength;
-          waves.push_back({kk * std::cos(angle), kk * std::sin(angle), rng.uniform(0.0, 6.283185307179586),
-                           rng.uniform(0.5, 1.0)});
+          waves.push_back(
+              {kk * std::cos(angle), kk * std::sin(angle), rng.uniform(0.0, 6.283185307179586), rng.uniform(0.5, 1.0)});
           total += waves.back()[3];
         }
         std::size_t local_flips = 0;

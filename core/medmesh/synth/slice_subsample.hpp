@@ -14,7 +14,7 @@ namespace medmesh::synth {
 MaskVolume keep_every_kth_slice(const MaskVolume& hr, int axis, int k);
 
 struct SliceNoiseParams {
-  double amplitude_voxels = 0.0;  // largest contour displacement; 0 = no noise
+  double amplitude_voxels = 0.0;   // largest contour displacement; 0 = no noise
   double min_wavelength_mm = 8.0;  // contour wiggles of a slice-by-slice tracing, not pixel noise
   double max_wavelength_mm = 30.0;
   int waves = 6;

@@ -28,22 +28,23 @@ void check_common(const PairParams& params) {
 }
 
 void check_grid_size(const MaskVolume& grid, const char* what) {
-  const double voxels = static_cast<double>(grid.dims[0]) * static_cast<double>(grid.dims[1]) *
-                        static_cast<double>(grid.dims[2]);
+  const double voxels =
+      static_cast<double>(grid.dims[0]) * static_cast<double>(grid.dims[1]) * static_cast<double>(grid.dims[2]);
   if (voxels > static_cast<double>(InputLimits{}.max_voxels))
-    throw Error(ErrorKind::TooLarge, std::string(what) + " grid would have " + std::to_string(voxels) +
-                                         " voxels; use a larger spacing");
+    throw Error(ErrorKind::TooLarge,
+                std::string(what) + " grid would have " + std::to_string(voxels) + " voxels; use a larger spacing");
 }
 
 std::size_t count_foreground(const MaskVolume& mask) {
-  return static_cast<std::size_t>(std::count_if(mask.labels.begin(), mask.labels.end(), [](std::int32_t l) { return l != 0; }));
+  return static_cast<std::size_t>(
+      std::count_if(mask.labels.begin(), mask.labels.end(), [](std::int32_t l) { return l != 0; }));
 }
 
-double voxel_volume(const MaskVolume& mask) { return std::abs(mask.voxel_to_world.topLeftCorner<3, 3>().determinant()); }
-
-Vec3 axis_direction(const MaskVolume& mask, int axis) {
-  return mask.voxel_to_world.block<3, 1>(0, axis).normalized();
+double voxel_volume(const MaskVolume& mask) {
+  return std::abs(mask.voxel_to_world.topLeftCorner<3, 3>().determinant());
 }
+
+Vec3 axis_direction(const MaskVolume& mask, int axis) { return mask.voxel_to_world.block<3, 1>(0, axis).normalized(); }
 
 nlohmann::json dims_json(const MaskVolume& mask) { return {mask.dims[0], mask.dims[1], mask.dims[2]}; }
 
@@ -93,8 +94,10 @@ void finish_meta(SynthPair& pair) {
       {"coarse_mesh", signed_volume(pair.coarse)},
       {"reference_mesh", signed_volume(pair.reference)}};
   pair.meta["closed"] = {{"coarse", coarse_report.closed}, {"reference", reference_report.closed}};
-  pair.meta["files"] = {{"hr_mask", "hr_mask.nii.gz"}, {"coarse_mask", "coarse_mask.nii.gz"},
-                        {"coarse", "coarse.ply"}, {"reference", "reference.ply"}};
+  pair.meta["files"] = {{"hr_mask", "hr_mask.nii.gz"},
+                        {"coarse_mask", "coarse_mask.nii.gz"},
+                        {"coarse", "coarse.ply"},
+                        {"reference", "reference.ply"}};
 }
 
 }  // namespace
@@ -128,8 +131,10 @@ SynthPair make_phantom_pair(const Phantom& phantom, const PairParams& params, co
 
   const nlohmann::json parameters = phantom.parameters();
   pair.meta["source"] = "phantom";
-  pair.meta["phantom"] = {{"kind", to_string(phantom.kind())}, {"parameters", parameters},
-                          {"bounds_min", vec_json(box.min)}, {"bounds_max", vec_json(box.max)}};
+  pair.meta["phantom"] = {{"kind", to_string(phantom.kind())},
+                          {"parameters", parameters},
+                          {"bounds_min", vec_json(box.min)},
+                          {"bounds_max", vec_json(box.max)}};
   pair.meta["rotation"] = parameters.contains("rotation")
                               ? parameters["rotation"]
                               : nlohmann::json{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}};
@@ -148,9 +153,10 @@ SynthPair make_phantom_pair(const Phantom& phantom, const PairParams& params, co
   topology::clean_mesh(pair.reference);
   pair.reference.frame = WorldFrame::RAS;
   pair.reference.slice_direction = pair.coarse.slice_direction;
-  pair.meta["reference"] = {{"method", params.project_reference ? "mc_of_phantom_field_projected" : "mc_of_phantom_field"},
-                            {"spacing_mm", params.ref_spacing},
-                            {"max_projection_mm", projected}};
+  pair.meta["reference"] = {
+      {"method", params.project_reference ? "mc_of_phantom_field_projected" : "mc_of_phantom_field"},
+      {"spacing_mm", params.ref_spacing},
+      {"max_projection_mm", projected}};
   finish_meta(pair);
   progress.report("synth: pair", 1.0);
   return pair;
@@ -178,8 +184,8 @@ SynthPair make_mask_pair(const MaskVolume& hr, const PairParams& params, const P
   topology::clean_mesh(pair.reference);
   pair.reference.frame = pair.hr_mask.frame;
   pair.reference.slice_direction = pair.coarse.slice_direction;
-  pair.meta["reference"] = {{"method", "mc_of_blurred_hr_mask"}, {"blur_sigma_voxels", params.blur_sigma_voxels},
-                            {"level", 0.5}};
+  pair.meta["reference"] = {
+      {"method", "mc_of_blurred_hr_mask"}, {"blur_sigma_voxels", params.blur_sigma_voxels}, {"level", 0.5}};
   finish_meta(pair);
   progress.report("synth: pair", 1.0);
   return pair;

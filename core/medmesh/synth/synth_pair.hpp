@@ -18,23 +18,23 @@
 
 #include <nlohmann/json.hpp>
 
+#include "medmesh/mask_volume.hpp"
 #include "medmesh/mesh.hpp"
 #include "medmesh/progress.hpp"
 #include "medmesh/synth/phantoms.hpp"
 #include "medmesh/synth/slice_subsample.hpp"
-#include "medmesh/mask_volume.hpp"
 
 namespace medmesh::synth {
 
 struct PairParams {
-  int k = 4;                        // keep every k-th slice, 2..6 in the paper's range
-  std::optional<int> axis;          // voxel axis of the slices; nullopt: the HR slice axis
-  SliceNoiseParams noise;           // in-slice contour jitter of the coarse slices
+  int k = 4;                // keep every k-th slice, 2..6 in the paper's range
+  std::optional<int> axis;  // voxel axis of the slices; nullopt: the HR slice axis
+  SliceNoiseParams noise;   // in-slice contour jitter of the coarse slices
   // Phantom pairs only:
-  double hr_spacing = 0.5;          // mm, isotropic HR mask
-  double ref_spacing = 0.25;        // mm, grid of the reference iso-surface
-  double margin_mm = 2.0;           // around the phantom's bounding box
-  bool project_reference = true;    // Newton-project reference vertices onto f = 0
+  double hr_spacing = 0.5;        // mm, isotropic HR mask
+  double ref_spacing = 0.25;      // mm, grid of the reference iso-surface
+  double margin_mm = 2.0;         // around the phantom's bounding box
+  bool project_reference = true;  // Newton-project reference vertices onto f = 0
   // Mask pairs only:
   double blur_sigma_voxels = 0.75;  // Gaussian blur of the HR indicator before MC at 0.5
 };
@@ -42,8 +42,8 @@ struct PairParams {
 struct SynthPair {
   MaskVolume hr_mask;
   MaskVolume coarse_mask;
-  Mesh coarse;     // MC of coarse_mask, slice_direction set
-  Mesh reference;  // outward, closed where the shape is
+  Mesh coarse;          // MC of coarse_mask, slice_direction set
+  Mesh reference;       // outward, closed where the shape is
   nlohmann::json meta;  // everything but the case name and seed, which the caller adds
 };
 

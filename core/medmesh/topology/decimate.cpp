@@ -30,8 +30,7 @@ DecimateReport decimate_mesh(Mesh& mesh, const DecimateParams& params, const Pro
   if (params.target_faces < 4 || params.target_faces > mesh.num_faces())
     throw Error(ErrorKind::InvalidArgument, "decimation target of " + std::to_string(params.target_faces) +
                                                 " faces must be in [4, " + std::to_string(mesh.num_faces()) + "]");
-  if (!(params.max_error_mm > 0))
-    throw Error(ErrorKind::InvalidArgument, "decimation error bound must be positive");
+  if (!(params.max_error_mm > 0)) throw Error(ErrorKind::InvalidArgument, "decimation error bound must be positive");
   progress.report("decimate", 0.0);
 
   OMesh om;

@@ -9,8 +9,8 @@
 namespace medmesh::topology {
 
 struct DecimateParams {
-  std::size_t target_faces = 0;      // collapse until this many faces remain (or the bound stops it)
-  double max_error_mm = 0.1;         // no collapse whose quadric error exceeds max_error_mm²
+  std::size_t target_faces = 0;            // collapse until this many faces remain (or the bound stops it)
+  double max_error_mm = 0.1;               // no collapse whose quadric error exceeds max_error_mm²
   double max_normal_deviation_deg = 45.0;  // no collapse that turns a face normal more than this
 };
 
@@ -18,7 +18,7 @@ struct DecimateReport {
   std::size_t faces_before = 0;
   std::size_t faces_after = 0;
   std::size_t vertices_after = 0;
-  bool reached_target = false;       // false: the error bound stopped it first
+  bool reached_target = false;  // false: the error bound stopped it first
 };
 
 // Decimates in place; frame and slice direction are kept. Throws InvalidArgument for a target

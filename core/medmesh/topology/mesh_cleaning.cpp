@@ -39,13 +39,12 @@ struct CellHash {
 // Maps every vertex to the first earlier vertex within `tol` (or itself); returns the number of
 // distinct vertices, numbered in order of first appearance. Cells are much larger than tol, so a
 // vertex only looks into a neighbouring cell when it lies within tol of that cell's face.
-std::int32_t merge_vertices(const Positions& v, double tol, double cell,
-                            std::vector<std::int32_t>& new_index) {
+std::int32_t merge_vertices(const Positions& v, double tol, double cell, std::vector<std::int32_t>& new_index) {
   const Vec3 lo = v.colwise().minCoeff();
   std::unordered_map<Cell, std::int32_t, CellHash> head;  // cell -> last representative
   head.reserve(static_cast<std::size_t>(v.rows()));
-  std::vector<std::int32_t> next;                         // chain of representatives in a cell
-  std::vector<std::int32_t> rep_vertex;                   // representative -> original vertex
+  std::vector<std::int32_t> next;        // chain of representatives in a cell
+  std::vector<std::int32_t> rep_vertex;  // representative -> original vertex
   new_index.assign(static_cast<std::size_t>(v.rows()), -1);
   const double tol2 = tol * tol;
   for (Eigen::Index i = 0; i < v.rows(); ++i) {
@@ -84,8 +83,7 @@ std::int32_t merge_vertices(const Positions& v, double tol, double cell,
 
 // Topology analysis and orientation of a clean mesh (no repeated indices). Fills the topology
 // fields of `report` and returns, per face, whether it must be flipped.
-std::vector<std::uint8_t> analyze(const Mesh& mesh, const CleaningParams& params,
-                                  CleaningReport& report) {
+std::vector<std::uint8_t> analyze(const Mesh& mesh, const CleaningParams& params, CleaningReport& report) {
   const auto nf = static_cast<std::int32_t>(mesh.num_faces());
   const Triangles& F = mesh.faces;
   // Half-edges 3f+k run from corner k to corner k+1; grouped by undirected edge.

@@ -8,8 +8,8 @@
 namespace medmesh::topology {
 
 struct CleaningParams {
-  double merge_tolerance = 1e-9;   // relative to the bounding-box diagonal
-  bool orient_outward = true;      // flip components whose signed volume is negative
+  double merge_tolerance = 1e-9;  // relative to the bounding-box diagonal
+  bool orient_outward = true;     // flip components whose signed volume is negative
   bool remove_unreferenced = true;
 };
 
@@ -23,8 +23,8 @@ struct CleaningReport {
   std::size_t non_manifold_vertices = 0;  // vertices whose faces form more than one fan
   std::size_t boundary_edges = 0;
   std::size_t components = 0;
-  bool closed = false;                    // no boundary and no non-manifold edge
-  bool orientable = true;                 // false when a component cannot be oriented consistently
+  bool closed = false;     // no boundary and no non-manifold edge
+  bool orientable = true;  // false when a component cannot be oriented consistently
 };
 
 CleaningReport clean_mesh(Mesh& mesh, const CleaningParams& params = {});

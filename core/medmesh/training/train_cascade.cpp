@@ -25,7 +25,7 @@ struct CaseState {
   MeshTopology topo;
   staircase::StaircaseDetection detection;
   ReferenceSurface reference;
-  Positions input_normals;  // the orientation guard of every stage
+  Positions input_normals;                        // the orientation guard of every stage
   staircase::StaircaseLaplacianParams laplacian;  // the model's, on this case's slice direction
 };
 
@@ -86,7 +86,7 @@ double mean_normal_error_deg(const Mesh& mesh, const ReferenceSurface& reference
 }
 
 cascade::CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainingParams& params,
-                           CascadeTrainingReport* report_out, const Progress& progress) {
+                                    CascadeTrainingReport* report_out, const Progress& progress) {
   const auto start = Clock::now();
   if (cases.size() < 2) throw Error(ErrorKind::InvalidArgument, "training needs at least two cases (one held out)");
   if (params.max_stages < 1) throw Error(ErrorKind::InvalidArgument, "max_stages must be at least 1");
@@ -112,8 +112,13 @@ cascade::CascadeModel train_cascade(std::vector<TrainingCase> cases, const Casca
     Positions input_normals = face_normals(c.coarse);
     staircase::StaircaseLaplacianParams laplacian = settings.laplacian;
     laplacian.slice_direction = detection.slice_direction;
-    CaseState state{c.name,          std::move(c.coarse),          std::move(topo), std::move(detection),
-                    ReferenceSurface(std::move(c.reference)), std::move(input_normals), laplacian};
+    CaseState state{c.name,
+                    std::move(c.coarse),
+                    std::move(topo),
+                    std::move(detection),
+                    ReferenceSurface(std::move(c.reference)),
+                    std::move(input_normals),
+                    laplacian};
     (i < held_out ? validation : train).push_back(std::move(state));
     (i < held_out ? report.validation_cases : report.train_cases).push_back(cases[order[i]].name);
     progress.report("prepare cases", static_cast<double>(i + 1) / static_cast<double>(order.size()));
@@ -146,8 +151,8 @@ cascade::CascadeModel train_cascade(std::vector<TrainingCase> cases, const Casca
       train_before.push_back(c.mesh.vertices);
       if (s == 0 || settings.laplacian_every_stage)
         staircase::staircase_laplacian(c.mesh, c.topo, c.laplacian, c.detection.staircase);
-      const cascade::UfndDescriptors d =
-          cascade::ufnd_descriptors(c.mesh, c.topo, face_normals(c.mesh), settings.descriptor, c.detection.slice_direction);
+      const cascade::UfndDescriptors d = cascade::ufnd_descriptors(c.mesh, c.topo, face_normals(c.mesh),
+                                                                   settings.descriptor, c.detection.slice_direction);
       const FacetPairs pairs = match_reference_normals(c.mesh, c.reference, params.pairs);
       stage.rejected += pairs.rejected;
       regression::Samples x(static_cast<Eigen::Index>(pairs.faces.size()), dims);
@@ -180,9 +185,9 @@ cascade::CascadeModel train_cascade(std::vector<TrainingCase> cases, const Casca
     auto regressor_params = params.regressor;
     regressor_params.clustering.seed = params.seed + 101 * static_cast<std::uint64_t>(s);
     regressor_params.network.seed = params.seed + 211 * static_cast<std::uint64_t>(s);
-    regression::NormalRegressor regressor = regression::train_normal_regressor(
-        all_x, all_y, regressor_params, &stage.regressor,
-        filters::sub_progress(progress, from + 0.1 * span, from + 0.8 * span));
+    regression::NormalRegressor regressor =
+        regression::train_normal_regressor(all_x, all_y, regressor_params, &stage.regressor,
+                                           filters::sub_progress(progress, from + 0.1 * span, from + 0.8 * span));
 
     // Apply the stage to the held-out cases and score it.
     std::vector<Mesh> before;
@@ -190,7 +195,8 @@ cascade::CascadeModel train_cascade(std::vector<TrainingCase> cases, const Casca
       before.push_back(v.mesh);
       if (s == 0 || settings.laplacian_every_stage)
         staircase::staircase_laplacian(v.mesh, v.topo, v.laplacian, v.detection.staircase);
-      cascade::update_to_regressed_normals(v.mesh, v.topo, regressor, settings, v.detection.slice_direction, v.input_normals);
+      cascade::update_to_regressed_normals(v.mesh, v.topo, regressor, settings, v.detection.slice_direction,
+                                           v.input_normals);
       filters::revert_flipped_faces(before.back().vertices, v.mesh.faces, v.input_normals, v.mesh.vertices);
     }
     validation_scores(stage.validation_distance_mm, stage.validation_normal_deg);
@@ -206,7 +212,8 @@ cascade::CascadeModel train_cascade(std::vector<TrainingCase> cases, const Casca
     // The next stage trains on this stage's output.
     for (std::size_t i = 0; i < train.size(); ++i) {
       auto& c = train[i];
-      cascade::update_to_regressed_normals(c.mesh, c.topo, regressor, settings, c.detection.slice_direction, c.input_normals);
+      cascade::update_to_regressed_normals(c.mesh, c.topo, regressor, settings, c.detection.slice_direction,
+                                           c.input_normals);
       filters::revert_flipped_faces(train_before[i], c.mesh.faces, c.input_normals, c.mesh.vertices);
     }
     model.stages.push_back(std::move(regressor));

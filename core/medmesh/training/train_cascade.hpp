@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "medmesh/cascade/cascade_model.hpp"
-#include "medmesh/training/training_pairs.hpp"
 #include "medmesh/progress.hpp"
+#include "medmesh/training/training_pairs.hpp"
 
 namespace medmesh::training {
 
@@ -36,8 +36,8 @@ struct StageTrainingReport {
   std::size_t pairs = 0;
   std::size_t rejected = 0;
   regression::RegressorTrainingReport regressor;
-  double validation_distance_mm = 0.0;   // mean vertex → reference distance after the stage
-  double validation_normal_deg = 0.0;    // mean facet normal angle to the reference after the stage
+  double validation_distance_mm = 0.0;  // mean vertex → reference distance after the stage
+  double validation_normal_deg = 0.0;   // mean facet normal angle to the reference after the stage
   double seconds = 0.0;
   bool kept = false;
 };
@@ -53,7 +53,7 @@ struct CascadeTrainingReport {
 
 // Throws InvalidArgument with fewer than two cases. The model's provenance records the report.
 cascade::CascadeModel train_cascade(std::vector<TrainingCase> cases, const CascadeTrainingParams& params,
-                           CascadeTrainingReport* report = nullptr, const Progress& progress = {});
+                                    CascadeTrainingReport* report = nullptr, const Progress& progress = {});
 
 // Mean angle (degrees) between the mesh's facet normals and their paired reference normals.
 double mean_normal_error_deg(const Mesh& mesh, const ReferenceSurface& reference, const PairParams& params = {});

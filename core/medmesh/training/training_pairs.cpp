@@ -63,9 +63,12 @@ FacetPairs match_reference_normals(const Mesh& coarse, const ReferenceSurface& r
 
 double mean_vertex_distance(const Mesh& mesh, const ReferenceSurface& reference) {
   std::vector<double> d(mesh.num_vertices());
-  parallel_for(d.size(), [&](std::size_t v) {
-    d[v] = reference.index.closest_point(mesh.vertices.row(static_cast<Eigen::Index>(v))).distance;
-  }, 512);
+  parallel_for(
+      d.size(),
+      [&](std::size_t v) {
+        d[v] = reference.index.closest_point(mesh.vertices.row(static_cast<Eigen::Index>(v))).distance;
+      },
+      512);
   double sum = 0.0;
   for (const double x : d) sum += x;  // fixed order: deterministic
   return d.empty() ? 0.0 : sum / static_cast<double>(d.size());

@@ -34,7 +34,8 @@ struct FacetPairs {
   std::size_t rejected = 0;
 };
 
-FacetPairs match_reference_normals(const Mesh& coarse, const ReferenceSurface& reference, const PairParams& params = {});
+FacetPairs match_reference_normals(const Mesh& coarse, const ReferenceSurface& reference,
+                                   const PairParams& params = {});
 
 // Mean distance of the mesh's vertices to the reference surface, mm (the cascade's validation score).
 double mean_vertex_distance(const Mesh& mesh, const ReferenceSurface& reference);

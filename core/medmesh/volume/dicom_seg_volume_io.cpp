@@ -51,13 +51,13 @@ class OwnedSegmentation : public DcmSegmentation {
 
 // One frame's plane: where it lies and what it holds.
 struct FrameInfo {
-  Vec3 position;        // Image Position (Patient): centre of the first transmitted pixel, mm
-  Vec3 row, column;     // Image Orientation (Patient): direction of increasing column / row index
+  Vec3 position;     // Image Position (Patient): centre of the first transmitted pixel, mm
+  Vec3 row, column;  // Image Orientation (Patient): direction of increasing column / row index
   double row_spacing = 0, column_spacing = 0;  // Pixel Spacing [0] (between rows), [1] (between columns)
   double slice_spacing = 0;                    // Spacing Between Slices when given, else 0
   double slice_thickness = 0;
   std::uint16_t segment = 0;
-  std::int64_t slice = 0;                      // index along the normal, set once the grid is known
+  std::int64_t slice = 0;  // index along the normal, set once the grid is known
 };
 
 FrameInfo frame_info(FGInterface& fg, std::size_t f) {
@@ -111,8 +111,9 @@ Grid build_grid(std::vector<FrameInfo>& frames, const InputLimits& limits, std::
   for (const FrameInfo& f : frames) {
     if ((f.row - first.row).cwiseAbs().maxCoeff() > tol.orientation ||
         (f.column - first.column).cwiseAbs().maxCoeff() > tol.orientation)
-      fail(ErrorKind::UnsupportedFormat, "frames have different orientations (not one stack of parallel planes); "
-                                         "resampling is not supported");
+      fail(ErrorKind::UnsupportedFormat,
+           "frames have different orientations (not one stack of parallel planes); "
+           "resampling is not supported");
     if (std::abs(f.row_spacing - first.row_spacing) > 1e-6 * first.row_spacing ||
         std::abs(f.column_spacing - first.column_spacing) > 1e-6 * first.column_spacing)
       fail(ErrorKind::UnsupportedFormat, "frames have different pixel spacings (segments on different grids)");
@@ -156,8 +157,9 @@ Grid build_grid(std::vector<FrameInfo>& frames, const InputLimits& limits, std::
     for (std::size_t i = 2; i < unique.size(); ++i) smallest = std::min(smallest, unique[i] - unique[i - 1]);
     step = first.slice_spacing > 0 && whole_multiples(first.slice_spacing) ? first.slice_spacing : smallest;
     if (!whole_multiples(step))
-      fail(ErrorKind::UnsupportedFormat, "frame positions along the slice normal are not on a regular grid "
-                                         "(irregular slice spacing); resampling is not supported");
+      fail(ErrorKind::UnsupportedFormat,
+           "frame positions along the slice normal are not on a regular grid "
+           "(irregular slice spacing); resampling is not supported");
     const double span = (unique.back() - unique.front()) / step;
     if (!(span < static_cast<double>(limits.max_voxels)))
       fail(ErrorKind::TooLarge, "the frames span more slices than the voxel limit allows");
@@ -216,8 +218,8 @@ void place_segment(const std::vector<std::size_t>& frames, std::uint16_t number,
     return;
   }
   if ((layers.size() + 1) * geometry.num_voxels() > limits.max_voxels)
-    fail(ErrorKind::TooLarge, "overlapping segments need " + std::to_string(layers.size() + 1) +
-                                  " label layers, over the voxel limit");
+    fail(ErrorKind::TooLarge,
+         "overlapping segments need " + std::to_string(layers.size() + 1) + " label layers, over the voxel limit");
   MaskVolume layer = geometry;
   layer.labels.assign(geometry.num_voxels(), 0);
   for_each_voxel([&](std::size_t v) { return (layer.labels[v] = number), true; });
@@ -237,7 +239,8 @@ LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimit
   file.transferInit();
   const OFCondition parsed = file.read(stream, EXS_Unknown, EGL_noChange, DCM_MaxReadLength);
   file.transferEnd();
-  if (parsed.bad()) fail(ErrorKind::InvalidInput, std::string("not a readable DICOM file (truncated?): ") + parsed.text());
+  if (parsed.bad())
+    fail(ErrorKind::InvalidInput, std::string("not a readable DICOM file (truncated?): ") + parsed.text());
   DcmDataset& dataset = *file.getDataset();
 
   OFString sop_class;
@@ -245,9 +248,9 @@ LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimit
   if (sop_class != UID_SegmentationStorage)
     fail(ErrorKind::UnsupportedFormat,
          "the DICOM object is " +
-             (sop_class.empty() ? std::string("without a SOP Class UID")
-                                : std::string(dcmFindNameOfUID(sop_class.c_str(), "of SOP class")) + " (" +
-                                      sop_class.c_str() + ")") +
+             (sop_class.empty()
+                  ? std::string("without a SOP Class UID")
+                  : std::string(dcmFindNameOfUID(sop_class.c_str(), "of SOP class")) + " (" + sop_class.c_str() + ")") +
              ", not a Segmentation (SegmentationStorage, " UID_SegmentationStorage ")");
   Uint16 rows = 0, columns = 0, bits = 0;
   Sint32 declared_frames = 0;
@@ -263,7 +266,8 @@ LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimit
   if (!checked_mul(plane, frames, stored)) fail(ErrorKind::InvalidInput, "Rows x Columns x Number of Frames overflows");
 
   if (DcmXfer(dataset.getOriginalXfer()).isEncapsulated())
-    fail(ErrorKind::UnsupportedFormat, std::string("compressed Pixel Data (") + DcmXfer(dataset.getOriginalXfer()).getXferName() +
+    fail(ErrorKind::UnsupportedFormat, std::string("compressed Pixel Data (") +
+                                           DcmXfer(dataset.getOriginalXfer()).getXferName() +
                                            ") is not supported; send an uncompressed transfer syntax");
   const auto seg = std::make_unique<OwnedSegmentation>();
   const OFCondition read = seg->load(dataset);
@@ -273,9 +277,10 @@ LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimit
     fail(ErrorKind::UnsupportedFormat, "Segmentation Type must be BINARY or FRACTIONAL");
   // dcmseg accepts a file without Per-frame Functional Groups and then reports 0 frames.
   if (seg->getNumberOfFrames() != frames)
-    fail(ErrorKind::InvalidInput, "Number of Frames is " + std::to_string(frames) + " but the Per-frame Functional "
-                                  "Groups Sequence describes " + std::to_string(seg->getNumberOfFrames()) +
-                                  " (frame positions unknown)");
+    fail(ErrorKind::InvalidInput, "Number of Frames is " + std::to_string(frames) +
+                                      " but the Per-frame Functional "
+                                      "Groups Sequence describes " +
+                                      std::to_string(seg->getNumberOfFrames()) + " (frame positions unknown)");
 
   PixelSource pixels;
   pixels.pixels_per_frame = plane;
@@ -328,8 +333,8 @@ LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimit
     for (; end < frames && info[order[end]].segment == number; ++end)
       if (info[order[end]].slice == info[order[end - 1]].slice)
         fail(ErrorKind::InvalidInput, "segment " + std::to_string(number) + " has two frames in one plane");
-    place_segment(std::vector<std::size_t>(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end)), number, info,
-                  pixels, geometry, out.layers, limits);
+    place_segment(std::vector<std::size_t>(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end)),
+                  number, info, pixels, geometry, out.layers, limits);
     begin = end;
   }
   if (out.layers.empty()) {  // every segment empty: the grid still tells where nothing is

@@ -72,8 +72,8 @@ std::vector<double> squared_distance_transform_2d(std::span<const std::uint8_t> 
   return d;
 }
 
-std::vector<float> signed_distance_2d(std::span<const std::uint8_t> inside, std::int64_t nx, std::int64_t ny,
-                                      double sx, double sy, double clamp) {
+std::vector<float> signed_distance_2d(std::span<const std::uint8_t> inside, std::int64_t nx, std::int64_t ny, double sx,
+                                      double sy, double clamp) {
   std::vector<std::uint8_t> outside(inside.size());
   for (std::size_t n = 0; n < inside.size(); ++n) outside[n] = inside[n] ? 0 : 1;
   const std::vector<double> to_inside = squared_distance_transform_2d(inside, nx, ny, sx, sy);

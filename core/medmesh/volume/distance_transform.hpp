@@ -15,7 +15,7 @@ std::vector<double> squared_distance_transform_2d(std::span<const std::uint8_t> 
 // Signed distance (mm): inside pixels get +distance to the nearest outside pixel, outside pixels
 // -distance to the nearest inside pixel, so the zero level lies halfway between them. Values are
 // clamped to [-clamp, clamp] (which also stands in for an image that is all inside or all outside).
-std::vector<float> signed_distance_2d(std::span<const std::uint8_t> inside, std::int64_t nx, std::int64_t ny,
-                                      double sx, double sy, double clamp);
+std::vector<float> signed_distance_2d(std::span<const std::uint8_t> inside, std::int64_t nx, std::int64_t ny, double sx,
+                                      double sy, double clamp);
 
 }  // namespace medmesh::volume

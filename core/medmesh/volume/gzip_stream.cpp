@@ -27,8 +27,10 @@ std::size_t GzipStream::read(std::uint8_t* out, std::size_t size) {
     produced += want - zs_.avail_out;
     if (rc == Z_STREAM_END) {
       // Another member may follow; anything else after a member is corrupt input.
-      if (zs_.avail_in == 0) finished_ = true;
-      else if (inflateReset(&zs_) != Z_OK) throw Error(ErrorKind::Internal, what_ + ": zlib reset failed");
+      if (zs_.avail_in == 0)
+        finished_ = true;
+      else if (inflateReset(&zs_) != Z_OK)
+        throw Error(ErrorKind::Internal, what_ + ": zlib reset failed");
     } else if (rc == Z_BUF_ERROR && zs_.avail_in == 0) {
       throw Error(ErrorKind::InvalidInput, what_ + ": gzip stream is truncated");
     } else if (rc != Z_OK) {

@@ -40,9 +40,7 @@ int edge_between(int c0, int c1) {
   throw Error(ErrorKind::Internal, "marching cubes: corners are not adjacent");
 }
 
-Eigen::Vector3d edge_midpoint(int e) {
-  return 0.5 * (corner_position(kEdges[e].c0) + corner_position(kEdges[e].c1));
-}
+Eigen::Vector3d edge_midpoint(int e) { return 0.5 * (corner_position(kEdges[e].c0) + corner_position(kEdges[e].c1)); }
 
 // Bit mask of the two cube faces containing edge e (face 2a + s is the face at coordinate s on axis a).
 int edge_faces(int e) {
@@ -107,7 +105,7 @@ void triangulate_loop(const std::vector<int>& loop, std::vector<std::array<std::
 }
 
 struct CaseTable {
-  std::array<std::uint16_t, 257> start{};       // triangles of case s: tris[start[s] .. start[s+1])
+  std::array<std::uint16_t, 257> start{};         // triangles of case s: tris[start[s] .. start[s+1])
   std::vector<std::array<std::uint8_t, 3>> tris;  // cube edge ids, counter-clockwise seen from outside
 };
 
@@ -192,8 +190,8 @@ constexpr double kMinCrossing = 1e-3;
 constexpr std::int64_t kSlabLayers = 8;
 
 struct SlabOutput {
-  std::vector<double> xyz;            // world positions
-  std::vector<std::int32_t> tri;      // local vertex ids
+  std::vector<double> xyz;                // world positions
+  std::vector<std::int32_t> tri;          // local vertex ids
   std::int32_t first_layer_vertices = 0;  // vertices on the slab's bottom grid layer (shared)
 };
 
@@ -202,8 +200,7 @@ struct SlabOutput {
 // edges of layer k, then z edges between k and k+1), so a slab's bottom-layer vertices are exactly
 // the previous slab's top-layer vertices in the same order and the merged output equals a serial run.
 template <class Fill>
-Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& affine, double level,
-             const Fill& fill) {
+Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& affine, double level, const Fill& fill) {
   const std::int64_t P0 = dims[0] + 2, P1 = dims[1] + 2, P2 = dims[2] + 2;
   const std::size_t layer = static_cast<std::size_t>(P0 * P1);
   const std::int64_t cube_layers = P2 - 1;
@@ -289,8 +286,7 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
     start[s + 1] = start[s] + n - (s == 0 ? 0 : slabs[s].first_layer_vertices);
     num_faces += static_cast<std::int64_t>(slabs[s].tri.size() / 3);
   }
-  if (start.back() >= std::numeric_limits<std::int32_t>::max() ||
-      num_faces >= std::numeric_limits<std::int32_t>::max())
+  if (start.back() >= std::numeric_limits<std::int32_t>::max() || num_faces >= std::numeric_limits<std::int32_t>::max())
     throw Error(ErrorKind::TooLarge, "marching cubes: surface has more than 2^31 vertices or faces");
   Mesh mesh;
   mesh.vertices.resize(start.back(), 3);
@@ -314,7 +310,8 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
 void check_geometry(const MaskVolume& geometry) {
   for (const std::int64_t d : geometry.dims)
     if (d <= 0) throw Error(ErrorKind::InvalidArgument, "marching cubes: volume has a zero dimension");
-  if (!geometry.voxel_to_world.allFinite() || std::abs(geometry.voxel_to_world.topLeftCorner<3, 3>().determinant()) < 1e-12)
+  if (!geometry.voxel_to_world.allFinite() ||
+      std::abs(geometry.voxel_to_world.topLeftCorner<3, 3>().determinant()) < 1e-12)
     throw Error(ErrorKind::InvalidArgument, "marching cubes: voxel-to-world affine is singular or not finite");
 }
 
@@ -328,9 +325,9 @@ Mesh marching_cubes(const MaskVolume& volume, const MarchingCubesParams& params)
     throw Error(ErrorKind::InvalidArgument, "marching cubes: level must lie strictly between 0 and 1");
   const auto selected = [&params](std::int32_t v) { return params.label ? v == *params.label : v != 0; };
   if (std::none_of(volume.labels.begin(), volume.labels.end(), selected))
-    throw Error(ErrorKind::Unusable, params.label ? "marching cubes: label " + std::to_string(*params.label) +
-                                                        " is absent from the mask"
-                                                  : std::string("marching cubes: the mask is empty"));
+    throw Error(ErrorKind::Unusable,
+                params.label ? "marching cubes: label " + std::to_string(*params.label) + " is absent from the mask"
+                             : std::string("marching cubes: the mask is empty"));
   const std::int64_t nx = volume.dims[0], ny = volume.dims[1], nz = volume.dims[2];
   Mesh mesh = extract(volume.dims, volume.voxel_to_world, params.level, [&](std::int64_t kp, float* out) {
     std::fill(out, out + (nx + 2) * (ny + 2), 0.0f);

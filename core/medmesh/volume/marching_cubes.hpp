@@ -6,14 +6,14 @@
 #include <optional>
 #include <vector>
 
-#include "medmesh/mesh.hpp"
 #include "medmesh/mask_volume.hpp"
+#include "medmesh/mesh.hpp"
 
 namespace medmesh::volume {
 
 struct MarchingCubesParams {
-  std::optional<std::int32_t> label;  // extract voxels == label; nullopt: all non-zero voxels
-  double level = 0.5;                 // iso level on the binary indicator
+  std::optional<std::int32_t> label;    // extract voxels == label; nullopt: all non-zero voxels
+  double level = 0.5;                   // iso level on the binary indicator
   std::optional<Vec3> slice_direction;  // overrides the volume's own slice axis on the mesh
 };
 

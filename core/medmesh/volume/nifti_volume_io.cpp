@@ -2,8 +2,8 @@
 // sform if sform_code > 0, else qform, else pixdim). nifti_clib only reads named files, so the
 // bytes go to a private temp file: gzip is inflated here, capped at the size the header claims.
 #include <algorithm>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <mutex>
 #include <optional>
@@ -138,12 +138,12 @@ Eigen::Matrix4d world_affine(const nifti_image& nim) {
   return a;
 }
 
-
 // nifti_image_write in nifti_clib 3.0.1 emits no header for NIFTI_FTYPE_NIFTI2_1 (only the voxels),
 // so NIfTI-2 is assembled here from the library's own header conversion.
 void write_nifti2(const nifti_image& nim, const std::filesystem::path& path, bool gz) {
   nifti_2_header hdr{};
-  if (nifti_convert_nim2n2hdr(&nim, &hdr) != 0) throw Error(ErrorKind::Internal, "nifti: cannot build a NIfTI-2 header");
+  if (nifti_convert_nim2n2hdr(&nim, &hdr) != 0)
+    throw Error(ErrorKind::Internal, "nifti: cannot build a NIfTI-2 header");
   hdr.sizeof_hdr = 540;
   hdr.vox_offset = 544;  // header plus the 4-byte (empty) extension flag
   std::memcpy(hdr.magic, "n+2\0\r\n\032\n", 8);
@@ -236,7 +236,7 @@ void write_nifti_file(const MaskVolume& volume, const std::filesystem::path& pat
   if (volume.frame == WorldFrame::LPS) affine.row(0) *= -1, affine.row(1) *= -1;  // NIfTI is RAS
 
   const auto [lo, hi] = std::minmax_element(volume.labels.begin(), volume.labels.end());
-  VoxelType type = options.type.value_or(*lo >= 0 && *hi <= 255             ? VoxelType::UInt8
+  VoxelType type = options.type.value_or(*lo >= 0 && *hi <= 255          ? VoxelType::UInt8
                                          : *lo >= -32768 && *hi <= 32767 ? VoxelType::Int16
                                                                          : VoxelType::Int32);
   const std::int64_t dims[8] = {3, volume.dims[0], volume.dims[1], volume.dims[2], 1, 1, 1, 1};

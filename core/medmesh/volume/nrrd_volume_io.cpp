@@ -63,7 +63,8 @@ std::string trimmed_lower(std::string_view text) {
 }
 
 NrrdHeaderScan scan_header(std::span<const std::uint8_t> bytes) {
-  const std::string_view text(reinterpret_cast<const char*>(bytes.data()), std::min<std::size_t>(bytes.size(), 1u << 20));
+  const std::string_view text(reinterpret_cast<const char*>(bytes.data()),
+                              std::min<std::size_t>(bytes.size(), 1u << 20));
   NrrdHeaderScan scan;
   std::size_t at = 0;
   bool first = true, ended = false;
@@ -87,11 +88,13 @@ NrrdHeaderScan scan_header(std::span<const std::uint8_t> bytes) {
     if (key == "datafile")
       throw Error(ErrorKind::UnsupportedFormat, "nrrd: detached data files are not accepted; attach the data (.nrrd)");
     if ((key == "lineskip" || key == "byteskip") && value != "0")
-      throw Error(ErrorKind::UnsupportedFormat, "nrrd: '" + key + "' is only meaningful for detached data, which is not accepted");
+      throw Error(ErrorKind::UnsupportedFormat,
+                  "nrrd: '" + key + "' is only meaningful for detached data, which is not accepted");
     if (key == "encoding") scan.encoding = value;
   }
   if (!ended)
-    throw Error(ErrorKind::InvalidInput, "nrrd: the header has no end (blank line) within 1 MiB: truncated or detached");
+    throw Error(ErrorKind::InvalidInput,
+                "nrrd: the header has no end (blank line) within 1 MiB: truncated or detached");
   if (scan.encoding != "raw" && scan.encoding != "gzip" && scan.encoding != "gz")
     throw Error(ErrorKind::UnsupportedFormat, "nrrd: encoding '" + scan.encoding.substr(0, 32) +
                                                   "' is not accepted; write the mask with raw or gzip encoding");
@@ -108,7 +111,8 @@ void check_data(std::span<const std::uint8_t> bytes, const NrrdHeaderScan& scan,
   std::vector<std::uint8_t> scratch(std::min<std::uint64_t>(data_bytes, 1u << 20) + 1);
   std::uint64_t total = 0;
   while (total < data_bytes) {
-    const std::size_t n = stream.read(scratch.data(), static_cast<std::size_t>(std::min<std::uint64_t>(scratch.size(), data_bytes - total)));
+    const std::size_t n = stream.read(
+        scratch.data(), static_cast<std::size_t>(std::min<std::uint64_t>(scratch.size(), data_bytes - total)));
     if (n == 0) break;
     total += n;
   }
@@ -120,8 +124,7 @@ void read_nrrd_locked(std::span<const std::uint8_t> bytes, NrrdHandles& h, bool 
   h.file = fmemopen(const_cast<std::uint8_t*>(bytes.data()), bytes.size(), "rb");
   if (!h.file) throw Error(ErrorKind::Internal, "nrrd: fmemopen failed");
   h.nio->skipData = skip_data ? AIR_TRUE : AIR_FALSE;
-  if (nrrdRead(h.nrrd, h.file, h.nio) != 0)
-    throw Error(ErrorKind::InvalidInput, "nrrd: " + biff_message());
+  if (nrrdRead(h.nrrd, h.file, h.nio) != 0) throw Error(ErrorKind::InvalidInput, "nrrd: " + biff_message());
 }
 
 // World matrix from the space a file declares to LPS (DICOM, 3D Slicer).
@@ -141,15 +144,23 @@ Eigen::Matrix3d to_lps(int space) {
 VoxelType convert(const Nrrd& nrrd, std::size_t count, std::vector<std::int32_t>& out) {
   switch (nrrd.type) {
     case nrrdTypeChar: detail::convert_labels<std::int8_t>(nrrd.data, count, 0, 0, out, "nrrd"); return VoxelType::Int8;
-    case nrrdTypeUChar: detail::convert_labels<std::uint8_t>(nrrd.data, count, 0, 0, out, "nrrd"); return VoxelType::UInt8;
-    case nrrdTypeShort: detail::convert_labels<std::int16_t>(nrrd.data, count, 0, 0, out, "nrrd"); return VoxelType::Int16;
-    case nrrdTypeUShort: detail::convert_labels<std::uint16_t>(nrrd.data, count, 0, 0, out, "nrrd"); return VoxelType::UInt16;
-    case nrrdTypeInt: detail::convert_labels<std::int32_t>(nrrd.data, count, 0, 0, out, "nrrd"); return VoxelType::Int32;
+    case nrrdTypeUChar:
+      detail::convert_labels<std::uint8_t>(nrrd.data, count, 0, 0, out, "nrrd");
+      return VoxelType::UInt8;
+    case nrrdTypeShort:
+      detail::convert_labels<std::int16_t>(nrrd.data, count, 0, 0, out, "nrrd");
+      return VoxelType::Int16;
+    case nrrdTypeUShort:
+      detail::convert_labels<std::uint16_t>(nrrd.data, count, 0, 0, out, "nrrd");
+      return VoxelType::UInt16;
+    case nrrdTypeInt:
+      detail::convert_labels<std::int32_t>(nrrd.data, count, 0, 0, out, "nrrd");
+      return VoxelType::Int32;
     case nrrdTypeFloat: detail::convert_labels<float>(nrrd.data, count, 0, 0, out, "nrrd"); return VoxelType::Float32;
     case nrrdTypeDouble: detail::convert_labels<double>(nrrd.data, count, 0, 0, out, "nrrd"); return VoxelType::Float64;
     default:
-      throw Error(ErrorKind::UnsupportedFormat, std::string("nrrd: voxel type '") + airEnumStr(nrrdType, nrrd.type) +
-                                                    "' is not a label type");
+      throw Error(ErrorKind::UnsupportedFormat,
+                  std::string("nrrd: voxel type '") + airEnumStr(nrrdType, nrrd.type) + "' is not a label type");
   }
 }
 
@@ -178,7 +189,10 @@ std::vector<std::int32_t> merge_layers(const std::vector<std::int32_t>& raw, std
   for (std::size_t a = 0; a < layers && !collide; ++a)
     for (std::size_t b = a + 1; b < layers && !collide; ++b)
       for (const std::int32_t x : values[a])
-        if (std::binary_search(values[b].begin(), values[b].end(), x)) { collide = true; break; }
+        if (std::binary_search(values[b].begin(), values[b].end(), x)) {
+          collide = true;
+          break;
+        }
   std::vector<std::int64_t> offset(layers, 0);
   for (std::size_t l = 1; collide && l < layers; ++l)
     offset[l] = offset[l - 1] + (values[l - 1].empty() ? 0 : values[l - 1].back());
@@ -218,8 +232,9 @@ MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& lim
     read_nrrd_locked(bytes, header, true);
     const Nrrd& n = *header.nrrd;
     if (n.dim != 3 && n.dim != 4)
-      throw Error(ErrorKind::UnsupportedFormat, "nrrd: " + std::to_string(n.dim) + "-D data; expected a 3-D mask "
-                                                "or a 4-D segmentation with one list axis");
+      throw Error(ErrorKind::UnsupportedFormat, "nrrd: " + std::to_string(n.dim) +
+                                                    "-D data; expected a 3-D mask "
+                                                    "or a 4-D segmentation with one list axis");
     std::uint64_t elements = 1, data_bytes = 0;
     for (unsigned a = 0; a < n.dim; ++a)
       if (n.axis[a].size == 0 || !checked_mul(elements, n.axis[a].size, elements))
@@ -251,9 +266,12 @@ MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& lim
   int list_axis = -1;
   for (unsigned a = 0; a < n.dim; ++a) {
     const bool has_direction = n.spaceDim > 0 && !std::isnan(n.axis[a].spaceDirection[0]);
-    if (has_direction || (n.spaceDim == 0 && n.dim == 3)) spatial.push_back(a);
-    else if (list_axis < 0) list_axis = static_cast<int>(a);
-    else throw Error(ErrorKind::UnsupportedFormat, "nrrd: more than one axis without a space direction");
+    if (has_direction || (n.spaceDim == 0 && n.dim == 3))
+      spatial.push_back(a);
+    else if (list_axis < 0)
+      list_axis = static_cast<int>(a);
+    else
+      throw Error(ErrorKind::UnsupportedFormat, "nrrd: more than one axis without a space direction");
   }
   if (spatial.size() != 3)
     throw Error(ErrorKind::UnsupportedFormat, "nrrd: expected three spatial axes with space directions");
@@ -281,7 +299,8 @@ MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& lim
   if (!affine.allFinite() || std::abs(affine.topLeftCorner<3, 3>().determinant()) < 1e-12)
     throw Error(ErrorKind::InvalidInput, "nrrd: space directions are singular or not finite");
   volume.voxel_to_world = affine;
-  for (int c = 0; c < 3; ++c) volume.dims[c] = static_cast<std::int64_t>(n.axis[spatial[static_cast<std::size_t>(c)]].size);
+  for (int c = 0; c < 3; ++c)
+    volume.dims[c] = static_cast<std::int64_t>(n.axis[spatial[static_cast<std::size_t>(c)]].size);
 
   const std::size_t elements = nrrdElementNumber(&n);
   std::vector<std::int32_t> raw;
@@ -292,9 +311,12 @@ MaskVolume read_nrrd(std::span<const std::uint8_t> bytes, const InputLimits& lim
     // Strides: axis 0 is fastest. The spatial axes stay in order, so a voxel's offset is
     // p * voxel_stride only when the list axis is first or last.
     const std::size_t layers = n.axis[list_axis].size, voxels = elements / layers;
-    if (list_axis == 0) volume.labels = merge_layers(raw, voxels, layers, 1, layers);
-    else if (list_axis == 3) volume.labels = merge_layers(raw, voxels, layers, voxels, 1);
-    else throw Error(ErrorKind::UnsupportedFormat, "nrrd: the list axis of a 4-D segmentation must be first or last");
+    if (list_axis == 0)
+      volume.labels = merge_layers(raw, voxels, layers, 1, layers);
+    else if (list_axis == 3)
+      volume.labels = merge_layers(raw, voxels, layers, voxels, 1);
+    else
+      throw Error(ErrorKind::UnsupportedFormat, "nrrd: the list axis of a 4-D segmentation must be first or last");
   }
   return volume;
 }

@@ -29,7 +29,9 @@ inline float central_slope(float left, float right) { return 0.5f * (left + righ
 
 // Relative slack 1e-6: spacings read from float32 files or recovered from a mesh's vertices carry
 // that much noise, and a ratio of 4 must stay 4 steps.
-double steps_per_slab(double slice_mm, double target_mm) { return std::max(1.0, std::ceil(slice_mm / target_mm - 1e-6)); }
+double steps_per_slab(double slice_mm, double target_mm) {
+  return std::max(1.0, std::ceil(slice_mm / target_mm - 1e-6));
+}
 
 double target_step(const MaskVolume& volume, const ShapeInterpolationParams& params) {
   const int axis = volume.slice_axis();
@@ -109,7 +111,8 @@ SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& p
     if (d <= 0) throw Error(ErrorKind::InvalidArgument, "shape interpolation: volume has a zero dimension");
   if (full.labels.size() != full.num_voxels())
     throw Error(ErrorKind::InvalidArgument, "shape interpolation: label array does not match the dimensions");
-  if (!(params.clamp_slices > 0)) throw Error(ErrorKind::InvalidArgument, "shape interpolation: clamp must be positive");
+  if (!(params.clamp_slices > 0))
+    throw Error(ErrorKind::InvalidArgument, "shape interpolation: clamp must be positive");
   const auto selected = [&params](std::int32_t v) { return params.label ? v == *params.label : v != 0; };
   axis_ = full.slice_axis();
   const int axis = axis_;
@@ -171,7 +174,8 @@ SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& p
   slice_.assign(static_cast<std::size_t>(n + 4), nullptr);
   auto& slice = slice_;
   for (std::int64_t k = 0; k < n; ++k)
-    if (!sdf[static_cast<std::size_t>(k)].empty()) slice[static_cast<std::size_t>(k + 2)] = &sdf[static_cast<std::size_t>(k)];
+    if (!sdf[static_cast<std::size_t>(k)].empty())
+      slice[static_cast<std::size_t>(k + 2)] = &sdf[static_cast<std::size_t>(k)];
   domes_.resize(static_cast<std::size_t>(n + 4));
   auto& domes = domes_;
   if (params.dome_caps) {
@@ -245,7 +249,9 @@ void SliceStack::fine_row(std::int64_t f, std::int64_t v, float* out) const {
   const double c = -1.0 + double(f) * step_;
   const std::int64_t k0 = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(c)), -1, n - 1);
   const float w = static_cast<float>(std::clamp(c - double(k0), 0.0, 1.0));
-  const auto at = [&](std::int64_t k) { return slice_[static_cast<std::size_t>(std::clamp<std::int64_t>(k, -2, n + 1) + 2)]; };
+  const auto at = [&](std::int64_t k) {
+    return slice_[static_cast<std::size_t>(std::clamp<std::int64_t>(k, -2, n + 1) + 2)];
+  };
   const std::vector<float>* sm = at(k0 - 1);
   const std::vector<float>* s0 = at(k0);
   const std::vector<float>* s1 = at(k0 + 1);
@@ -310,10 +316,11 @@ double fine_slice_step(const MaskVolume& volume, const ShapeInterpolationParams&
 // stored; other slice axes go through the stored field.
 Mesh shape_interpolated_surface(const MaskVolume& volume, const ShapeInterpolationParams& params) {
   const SliceStack stack(volume, params);
-  Mesh mesh = stack.slice_axis() == 2
-                  ? marching_cubes_rows(stack.geometry(), 0.0,
-                                        [&stack](std::int64_t k, std::int64_t j, float* row) { stack.fine_row(k, j, row); })
-                  : marching_cubes_field(stack.field(), stack.geometry(), 0.0);
+  Mesh mesh =
+      stack.slice_axis() == 2
+          ? marching_cubes_rows(stack.geometry(), 0.0,
+                                [&stack](std::int64_t k, std::int64_t j, float* row) { stack.fine_row(k, j, row); })
+          : marching_cubes_field(stack.field(), stack.geometry(), 0.0);
   mesh.slice_direction = volume.slice_direction();  // the fine grid is near-isotropic
   return mesh;
 }

@@ -6,14 +6,14 @@
 #include <optional>
 #include <vector>
 
-#include "medmesh/mesh.hpp"
 #include "medmesh/mask_volume.hpp"
+#include "medmesh/mesh.hpp"
 
 namespace medmesh::volume {
 
 enum class SliceInterpolation {
-  Linear,  // the classic method: a chord between two slices
-  Pchip,   // monotone cubic Hermite over four slices (Fritsch & Carlson 1980): C1, no overshoot
+  Linear,         // the classic method: a chord between two slices
+  Pchip,          // monotone cubic Hermite over four slices (Fritsch & Carlson 1980): C1, no overshoot
   CatmullRom,     // cubic Hermite with central-difference slopes (Keys 1981): C1, third order
   NaturalSpline,  // interpolating cubic spline through every slice of the column: C2, fourth order
 };
@@ -24,10 +24,10 @@ struct ShapeInterpolationParams {
   // foreground instead of a flat -clamp, so the surface closes in a dome that follows the last
   // contour instead of a flat lid half a slice out. Needs clamp_slices > 1 to reach past one slice.
   bool dome_caps = false;
-  std::optional<std::int32_t> label;          // voxels == label; nullopt: all non-zero voxels
-  std::optional<double> target_spacing_mm;    // fine slice spacing; default: the finer in-plane spacing
-  double clamp_slices = 1.0;                  // |distance| clamp in coarse slice spacings (also the
-                                              // value of empty slices and of the caps beyond the stack)
+  std::optional<std::int32_t> label;             // voxels == label; nullopt: all non-zero voxels
+  std::optional<double> target_spacing_mm;       // fine slice spacing; default: the finer in-plane spacing
+  double clamp_slices = 1.0;                     // |distance| clamp in coarse slice spacings (also the
+                                                 // value of empty slices and of the caps beyond the stack)
   std::uint64_t max_field_voxels = 400'000'000;  // fine-grid guard (1.6 GB of floats)
 };
 

@@ -31,10 +31,10 @@ std::optional<VolumeFormat> sniff_volume_format(std::span<const std::uint8_t> by
   if (bytes.size() >= 7 && std::memcmp(bytes.data(), "NRRD000", 7) == 0) return VolumeFormat::Nrrd;
   const auto sizeof_hdr = [&](std::uint32_t want) {
     if (bytes.size() < 4) return false;
-    const std::uint32_t le = std::uint32_t(bytes[0]) | std::uint32_t(bytes[1]) << 8 |
-                             std::uint32_t(bytes[2]) << 16 | std::uint32_t(bytes[3]) << 24;
-    const std::uint32_t be = std::uint32_t(bytes[3]) | std::uint32_t(bytes[2]) << 8 |
-                             std::uint32_t(bytes[1]) << 16 | std::uint32_t(bytes[0]) << 24;
+    const std::uint32_t le = std::uint32_t(bytes[0]) | std::uint32_t(bytes[1]) << 8 | std::uint32_t(bytes[2]) << 16 |
+                             std::uint32_t(bytes[3]) << 24;
+    const std::uint32_t be = std::uint32_t(bytes[3]) | std::uint32_t(bytes[2]) << 8 | std::uint32_t(bytes[1]) << 16 |
+                             std::uint32_t(bytes[0]) << 24;
     return le == want || be == want;
   };
   if (bytes.size() >= 348 && sizeof_hdr(348) && std::memcmp(bytes.data() + 344, "n+1", 4) == 0)
@@ -66,8 +66,8 @@ const MaskVolume& LabelLayers::layer_of(std::int32_t label) const {
     if (i) list += ',';  // not `(i ? "," : "") + ...`: GCC 12 warns falsely about that (-Wrestrict)
     list += std::to_string(present[i]);
   }
-  throw Error(ErrorKind::Unusable, "label " + std::to_string(label) + " is absent from the mask; present labels: " +
-                                       (list.empty() ? "none" : list));
+  throw Error(ErrorKind::Unusable, "label " + std::to_string(label) +
+                                       " is absent from the mask; present labels: " + (list.empty() ? "none" : list));
 }
 
 namespace {

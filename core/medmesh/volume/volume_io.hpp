@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "medmesh/limits.hpp"
-#include "medmesh/sandbox.hpp"
 #include "medmesh/mask_volume.hpp"
+#include "medmesh/sandbox.hpp"
 
 namespace medmesh::volume {
 
@@ -67,7 +67,6 @@ struct NiftiWriteOptions {
   double scl_slope = 0.0;         // 0: no scaling; else stored = (label - scl_inter) / scl_slope
   double scl_inter = 0.0;
 };
-void write_nifti_file(const MaskVolume& volume, const std::filesystem::path& path,
-                      const NiftiWriteOptions& options);
+void write_nifti_file(const MaskVolume& volume, const std::filesystem::path& path, const NiftiWriteOptions& options);
 
 }  // namespace medmesh::volume

@@ -20,8 +20,8 @@ namespace medmesh::volume::detail {
 // Rounds (optionally scaled) voxel values to labels: NaN counts as background, values that do not
 // fit int32 are lying input. slope == 0 means "no scaling" (NIfTI convention).
 template <class T>
-void convert_labels(const void* data, std::size_t count, double slope, double inter,
-                    std::vector<std::int32_t>& out, const char* what) {
+void convert_labels(const void* data, std::size_t count, double slope, double inter, std::vector<std::int32_t>& out,
+                    const char* what) {
   out.resize(count);
   const bool scaled = slope != 0 && std::isfinite(slope) && std::isfinite(inter) && !(slope == 1 && inter == 0);
   const auto* src = static_cast<const unsigned char*>(data);
@@ -29,11 +29,17 @@ void convert_labels(const void* data, std::size_t count, double slope, double in
     T raw;
     std::memcpy(&raw, src + n * sizeof(T), sizeof(T));  // data may be unaligned
     if constexpr (std::is_integral_v<T> && sizeof(T) <= 2) {
-      if (!scaled) { out[n] = static_cast<std::int32_t>(raw); continue; }
+      if (!scaled) {
+        out[n] = static_cast<std::int32_t>(raw);
+        continue;
+      }
     }
     double v = static_cast<double>(raw);
     if (scaled) v = v * slope + inter;
-    if (std::isnan(v)) { out[n] = 0; continue; }
+    if (std::isnan(v)) {
+      out[n] = 0;
+      continue;
+    }
     v = std::nearbyint(v);
     if (!(v >= std::numeric_limits<std::int32_t>::min() && v <= std::numeric_limits<std::int32_t>::max()))
       throw Error(ErrorKind::InvalidInput, std::string(what) + ": voxel value does not fit an int32 label");
