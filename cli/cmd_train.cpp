@@ -84,6 +84,7 @@ void run(const TrainArgs& args) {
   model.name = args.name;
   model.description = args.description;
   std::vector<std::string> data;
+  data.reserve(folders.size());
   for (const auto& f : folders) data.push_back(f.filename().string());
   model.provenance["data"] = data;
   model.provenance["medmesh_version"] = MEDMESH_VERSION;

@@ -11,7 +11,7 @@ PACKAGES=(
   libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev liblbfgspp-dev
   libcpp-httplib-dev libyaml-dev wrk
   libgtest-dev libgmock-dev libbenchmark-dev
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format clang-tidy
   libdcmtk-dev dcmtk python3-pydicom python3-numpy
   chromium orthanc orthanc-python
 )

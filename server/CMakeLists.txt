@@ -1,4 +1,4 @@
-# server/: medmeshd, the HTTP service over medmesh::runtime (README, "Service"; docs/architecture.md).
+# server/: medmeshd, the HTTP service over medmesh::runtime (docs/service.md, docs/architecture.md).
 # cpp-httplib is Debian's split build: link it through pkg-config so every TU that sees httplib.h
 # gets the same CPPHTTPLIB_* defines as the .so (docs/architecture.md, "Third-party libraries").
 # Only http_server.cpp includes it, because <resolv.h> breaks Eigen headers that follow it.

@@ -1,4 +1,4 @@
-// The web viewer (README, "Web viewer"): GET / is web/index.html, GET /web/{file} the page's own
+// The web viewer (docs/viewer.md): GET / is web/index.html, GET /web/{file} the page's own
 // files, GET /vendor/three/… the parts of web/node_modules/three it imports (build/, examples/jsm/),
 // so nothing is loaded from the internet. Files are confined to their folder after canonicalisation
 // and served only with an allow-listed extension; the page carries the viewer's CSP with its import

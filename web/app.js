@@ -12,7 +12,7 @@ import { PLYExporter } from 'three/addons/exporters/PLYExporter.js';
 import { STLExporter } from 'three/addons/exporters/STLExporter.js';
 import { mergeVertices } from 'three/addons/utils/BufferGeometryUtils.js';
 
-// The loader's promise never settles when the CSP refuses its wasm or worker (README, "Web viewer": the CSP).
+// The loader's promise never settles when the CSP refuses its wasm or worker (docs/viewer.md: the CSP).
 const DECODE_TIMEOUT_MS = 20000;
 const POLL_MS = 250;
 const BACKGROUND = 0xffffff;

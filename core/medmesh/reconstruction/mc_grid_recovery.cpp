@@ -43,6 +43,7 @@ std::vector<EdgeCluster> frequent_edge_vectors(const Mesh& mesh, double cell, st
       n += 1;
     }
   std::vector<std::pair<Key, double>> by_count;
+  by_count.reserve(cells.size());
   for (const auto& [key, value] : cells) by_count.emplace_back(key, value.second);
   std::sort(by_count.begin(), by_count.end(), [](const auto& a, const auto& b) {
     return a.second != b.second ? a.second > b.second : a.first < b.first;
@@ -113,6 +114,7 @@ Eigen::Matrix3d canonical_axes(const Eigen::Matrix3d& axes) {
 std::vector<Eigen::Matrix3d> lattice_axes(const std::vector<EdgeCluster>& clusters, double tolerance,
                                           std::size_t count) {
   std::vector<Vec3> candidates;
+  candidates.reserve(clusters.size() * clusters.size());
   for (const EdgeCluster& c : clusters) candidates.push_back(c.centre);
   for (std::size_t i = 0; i < clusters.size(); ++i)
     for (std::size_t j = i + 1; j < clusters.size(); ++j) {

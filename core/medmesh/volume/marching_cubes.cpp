@@ -74,7 +74,7 @@ void triangulate_loop(const std::vector<int>& loop, std::vector<std::array<std::
   // cost[i][j], split[i][j]: best triangulation of the sub-polygon loop[i..j] closed by chord (i, j).
   std::vector<double> cost(static_cast<std::size_t>(n * n), 0.0);
   std::vector<int> split(static_cast<std::size_t>(n * n), -1);
-  const auto at = [n](int i, int j) { return static_cast<std::size_t>(i * n + j); };
+  const auto at = [n](int i, int j) { return static_cast<std::size_t>(i) * static_cast<std::size_t>(n) + j; };
   for (int len = 2; len < n; ++len)
     for (int i = 0; i + len < n; ++i) {
       const int j = i + len;
@@ -245,10 +245,11 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
         for (std::int64_t kc = k0; kc < k1; ++kc) {
           fill(kc + 1, val_hi.data());
           std::fill(ids_z.begin(), ids_z.end(), -1);
-          for (std::size_t p = 0; p < layer; ++p)
-            if ((val_lo[p] > level) != (val_hi[p] > level))
-              ids_z[p] = add_vertex(double(std::int64_t(p) % P0), double(std::int64_t(p) / P0),
-                                    double(kc) + crossing(val_lo[p], val_hi[p]));
+          for (std::size_t p = 0; p < layer; ++p) {
+            if ((val_lo[p] > level) == (val_hi[p] > level)) continue;
+            const std::int64_t column = std::int64_t(p) % P0, row = std::int64_t(p) / P0;
+            ids_z[p] = add_vertex(double(column), double(row), double(kc) + crossing(val_lo[p], val_hi[p]));
+          }
           layer_vertices(val_hi, kc + 1, ids_hi);
           const float* vals[2] = {val_lo.data(), val_hi.data()};
           const std::int32_t* xy[2] = {ids_lo.data(), ids_hi.data()};

@@ -30,7 +30,7 @@ void convert_labels(const void* data, std::size_t count, double slope, double in
     std::memcpy(&raw, src + n * sizeof(T), sizeof(T));  // data may be unaligned
     if constexpr (std::is_integral_v<T> && sizeof(T) <= 2) {
       if (!scaled) {
-        out[n] = static_cast<std::int32_t>(raw);
+        out[n] = static_cast<std::int32_t>(raw);  // NOLINT(bugprone-signed-char-misuse): Int8 voxels are signed
         continue;
       }
     }
