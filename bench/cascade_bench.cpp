@@ -73,21 +73,13 @@ void BM_WindowedSincSameMesh(benchmark::State& state) {
   state.counters["faces"] = static_cast<double>(staircase_mesh().num_faces());
 }
 
-BENCHMARK(BM_DefaultCascade)
-    ->Arg(1)
-    ->Arg(0)
-    ->Unit(benchmark::kMillisecond)
-    ->Iterations(1)
-    ->Repetitions(3)
-    ->ReportAggregatesOnly(true)
-    ->UseRealTime();
-BENCHMARK(BM_WindowedSincSameMesh)
-    ->Arg(1)
-    ->Arg(0)
-    ->Unit(benchmark::kMillisecond)
-    ->Iterations(1)
-    ->Repetitions(3)
-    ->ReportAggregatesOnly(true)
-    ->UseRealTime();
+// Arg 1: one thread, 0: all cores; one run each, medians of 3.
+void all_cores_and_one(benchmark::internal::Benchmark* b) {
+  b->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+  b->UseRealTime();
+}
+
+BENCHMARK(BM_DefaultCascade)->Apply(all_cores_and_one);
+BENCHMARK(BM_WindowedSincSameMesh)->Apply(all_cores_and_one);
 
 }  // namespace

@@ -141,23 +141,21 @@ Eigen::Matrix3d to_lps(int space) {
   }
 }
 
+template <class T>
+VoxelType labels_as(const Nrrd& nrrd, std::size_t count, std::vector<std::int32_t>& out, VoxelType type) {
+  detail::convert_labels<T>(nrrd.data, count, 0, 0, out, "nrrd");
+  return type;
+}
+
 VoxelType convert(const Nrrd& nrrd, std::size_t count, std::vector<std::int32_t>& out) {
   switch (nrrd.type) {
-    case nrrdTypeChar: detail::convert_labels<std::int8_t>(nrrd.data, count, 0, 0, out, "nrrd"); return VoxelType::Int8;
-    case nrrdTypeUChar:
-      detail::convert_labels<std::uint8_t>(nrrd.data, count, 0, 0, out, "nrrd");
-      return VoxelType::UInt8;
-    case nrrdTypeShort:
-      detail::convert_labels<std::int16_t>(nrrd.data, count, 0, 0, out, "nrrd");
-      return VoxelType::Int16;
-    case nrrdTypeUShort:
-      detail::convert_labels<std::uint16_t>(nrrd.data, count, 0, 0, out, "nrrd");
-      return VoxelType::UInt16;
-    case nrrdTypeInt:
-      detail::convert_labels<std::int32_t>(nrrd.data, count, 0, 0, out, "nrrd");
-      return VoxelType::Int32;
-    case nrrdTypeFloat: detail::convert_labels<float>(nrrd.data, count, 0, 0, out, "nrrd"); return VoxelType::Float32;
-    case nrrdTypeDouble: detail::convert_labels<double>(nrrd.data, count, 0, 0, out, "nrrd"); return VoxelType::Float64;
+    case nrrdTypeChar: return labels_as<std::int8_t>(nrrd, count, out, VoxelType::Int8);
+    case nrrdTypeUChar: return labels_as<std::uint8_t>(nrrd, count, out, VoxelType::UInt8);
+    case nrrdTypeShort: return labels_as<std::int16_t>(nrrd, count, out, VoxelType::Int16);
+    case nrrdTypeUShort: return labels_as<std::uint16_t>(nrrd, count, out, VoxelType::UInt16);
+    case nrrdTypeInt: return labels_as<std::int32_t>(nrrd, count, out, VoxelType::Int32);
+    case nrrdTypeFloat: return labels_as<float>(nrrd, count, out, VoxelType::Float32);
+    case nrrdTypeDouble: return labels_as<double>(nrrd, count, out, VoxelType::Float64);
     default:
       throw Error(ErrorKind::UnsupportedFormat,
                   std::string("nrrd: voxel type '") + airEnumStr(nrrdType, nrrd.type) + "' is not a label type");
