@@ -3,6 +3,7 @@
 #include <cmath>
 #include <functional>
 #include <sstream>
+#include <type_traits>
 
 #include "medmesh/error.hpp"
 #include "medmesh/filters/bilateral_normal_filter.hpp"
@@ -21,15 +22,19 @@ using namespace medmesh::filters;  // the filter functions this table names
 namespace {
 
 // Admissible values of one parameter: [min, max] (or open ends), optionally integral.
-struct ParamSpec {
-  double value;
+struct Range {
   double min, max;
   bool integral = false;
   bool open_min = false, open_max = false;
 };
 
-ParamSpec count(double value) { return {value, 0, 100000, true}; }
-ParamSpec flag(double value) { return {value, 0, 1, true}; }
+struct ParamSpec {
+  double value;  // the default
+  Range range;
+};
+
+constexpr Range kCount{0, 100000, true};
+constexpr Range kFlag{0, 1, true};
 
 using Values = std::map<std::string, double>;
 using Runner = std::function<void(Mesh&, const MeshTopology&, const Values&, const Progress&, const std::string&)>;
@@ -40,166 +45,170 @@ struct Entry {
   Runner run;
 };
 
-int as_int(const Values& v, const char* key) { return static_cast<int>(std::lround(v.at(key))); }
-bool as_bool(const Values& v, const char* key) { return v.at(key) != 0.0; }
+// One field of a filter's parameter struct P, written once: its name, its range, and how to read
+// and write it as a number (ints round, bools are 0/1, a two-valued enum is a 0/1 choice).
+template <class P>
+struct Field {
+  std::string name;
+  Range range;
+  std::function<double(P)> get;
+  std::function<void(P&, double)> set;
+};
+
+template <class P, class Access>
+Field<P> number(std::string name, Access access, Range range) {
+  return {std::move(name), range, [access](P p) { return static_cast<double>(access(p)); },
+          [access](P& p, double v) {
+            using T = std::remove_reference_t<decltype(access(p))>;
+            if constexpr (std::is_same_v<T, bool>)
+              access(p) = v != 0.0;
+            else if constexpr (std::is_integral_v<T>)
+              access(p) = static_cast<T>(std::lround(v));
+            else
+              access(p) = v;
+          }};
+}
+
+template <class P, class Access, class E>
+Field<P> choice(std::string name, Access access, E off, E on) {
+  return {std::move(name), kFlag, [access, on](P p) { return access(p) == on ? 1.0 : 0.0; },
+          [access, off, on](P& p, double v) { access(p) = v != 0.0 ? on : off; }};
+}
+
+// An entry from its parameter struct's defaults and field table: the table gives the listed
+// defaults and ranges and fills a copy of `defaults` from the checked values before `run`.
+template <class P>
+Entry entry(std::string name, std::string description, const P& defaults, std::vector<Field<P>> fields,
+            std::function<void(Mesh&, const MeshTopology&, const P&, const Progress&, const std::string&)> run) {
+  std::map<std::string, ParamSpec> params;
+  for (const auto& f : fields) params[f.name] = {f.get(defaults), f.range};
+  return {std::move(name), std::move(description), std::move(params),
+          [defaults, fields = std::move(fields), run = std::move(run)](Mesh& m, const MeshTopology& t, const Values& v,
+                                                                       const Progress& p, const std::string& stage) {
+            P q = defaults;
+            for (const auto& f : fields) f.set(q, v.at(f.name));
+            run(m, t, q, p, stage);
+          }};
+}
+
+#define MEDMESH_FIELD_ACCESS(member) \
+  [](auto& q) -> auto& { return q.member; }
 
 Entry laplacian_entry(bool cot) {
-  const LaplacianParams d;
-  std::map<std::string, ParamSpec> params = {{"iterations", count(d.iterations)},
-                                             {"lambda", {d.lambda, 0, 1, false, true}},
-                                             {"fix_boundary", flag(d.fix_boundary)}};
-  if (cot) params["c_max"] = {d.cot.c_max, 0, 1e6, false, true};
-  return {cot ? "laplacian-cot" : "laplacian",
-          cot ? "Laplacian smoothing, clamped cotangent weights (the paper's eq. 4-6)"
-              : "Laplacian smoothing, uniform weights",
-          params, [cot](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
-            LaplacianParams q;
-            q.iterations = as_int(v, "iterations");
-            q.lambda = v.at("lambda");
-            q.fix_boundary = as_bool(v, "fix_boundary");
-            if (cot) {
-              q.weighting = LaplacianWeighting::Cotangent;
-              q.cot.c_max = v.at("c_max");
-            }
-            laplacian_smoothing(m, t, q, {}, p, stage);
-          }};
+  LaplacianParams d;
+  std::vector<Field<LaplacianParams>> fields = {
+      number<LaplacianParams>("iterations", MEDMESH_FIELD_ACCESS(iterations), kCount),
+      number<LaplacianParams>("lambda", MEDMESH_FIELD_ACCESS(lambda), {0, 1, false, true}),
+      number<LaplacianParams>("fix_boundary", MEDMESH_FIELD_ACCESS(fix_boundary), kFlag)};
+  if (cot) {
+    d.weighting = LaplacianWeighting::Cotangent;
+    fields.push_back(number<LaplacianParams>("c_max", MEDMESH_FIELD_ACCESS(cot.c_max), {0, 1e6, false, true}));
+  }
+  return entry<LaplacianParams>(cot ? "laplacian-cot" : "laplacian",
+                                cot ? "Laplacian smoothing, clamped cotangent weights (the paper's eq. 4-6)"
+                                    : "Laplacian smoothing, uniform weights",
+                                d, std::move(fields),
+                                [](Mesh& m, const MeshTopology& t, const LaplacianParams& q, const Progress& p,
+                                   const std::string& stage) { laplacian_smoothing(m, t, q, {}, p, stage); });
 }
 
 Entry taubin_entry() {
-  const TaubinParams d;
-  return {"taubin",
-          "Taubin 1995 lambda|mu smoothing, uniform weights (iterations = pairs)",
-          {{"iterations", count(d.iterations)},
-           {"lambda", {d.lambda, 0, 1, false, true}},
-           {"mu", {d.mu, -1, 0, false, false, true}},
-           {"fix_boundary", flag(d.fix_boundary)}},
-          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
-            TaubinParams q;
-            q.iterations = as_int(v, "iterations");
-            q.lambda = v.at("lambda");
-            q.mu = v.at("mu");
-            q.fix_boundary = as_bool(v, "fix_boundary");
-            taubin_smoothing(m, t, q, {}, p, stage);
-          }};
+  return entry<TaubinParams>("taubin", "Taubin 1995 lambda|mu smoothing, uniform weights (iterations = pairs)", {},
+                             {number<TaubinParams>("iterations", MEDMESH_FIELD_ACCESS(iterations), kCount),
+                              number<TaubinParams>("lambda", MEDMESH_FIELD_ACCESS(lambda), {0, 1, false, true}),
+                              number<TaubinParams>("mu", MEDMESH_FIELD_ACCESS(mu), {-1, 0, false, false, true}),
+                              number<TaubinParams>("fix_boundary", MEDMESH_FIELD_ACCESS(fix_boundary), kFlag)},
+                             [](Mesh& m, const MeshTopology& t, const TaubinParams& q, const Progress& p,
+                                const std::string& stage) { taubin_smoothing(m, t, q, {}, p, stage); });
 }
 
 Entry hc_entry(bool cot) {
-  const HcParams d;
-  std::map<std::string, ParamSpec> params = {{"iterations", count(d.iterations)},
-                                             {"alpha", {d.alpha, 0, 1}},
-                                             {"beta", {d.beta, 0, 1}},
-                                             {"fix_boundary", flag(d.fix_boundary)}};
-  if (cot) params["c_max"] = {d.cot.c_max, 0, 1e6, false, true};
-  return {cot ? "hc-cot" : "hc",
-          cot ? "HC-Laplacian (Vollmer 1999), clamped cotangent weights; diverges on MC meshes"
-              : "HC-Laplacian (Vollmer 1999), uniform weights",
-          params, [cot](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
-            HcParams q;
-            q.iterations = as_int(v, "iterations");
-            q.alpha = v.at("alpha");
-            q.beta = v.at("beta");
-            q.fix_boundary = as_bool(v, "fix_boundary");
-            if (cot) {
-              q.weighting = LaplacianWeighting::Cotangent;
-              q.cot.c_max = v.at("c_max");
-            }
-            hc_smoothing(m, t, q, {}, p, stage);
-          }};
+  HcParams d;
+  std::vector<Field<HcParams>> fields = {number<HcParams>("iterations", MEDMESH_FIELD_ACCESS(iterations), kCount),
+                                         number<HcParams>("alpha", MEDMESH_FIELD_ACCESS(alpha), {0, 1}),
+                                         number<HcParams>("beta", MEDMESH_FIELD_ACCESS(beta), {0, 1}),
+                                         number<HcParams>("fix_boundary", MEDMESH_FIELD_ACCESS(fix_boundary), kFlag)};
+  if (cot) {
+    d.weighting = LaplacianWeighting::Cotangent;
+    fields.push_back(number<HcParams>("c_max", MEDMESH_FIELD_ACCESS(cot.c_max), {0, 1e6, false, true}));
+  }
+  return entry<HcParams>(cot ? "hc-cot" : "hc",
+                         cot ? "HC-Laplacian (Vollmer 1999), clamped cotangent weights; diverges on MC meshes"
+                             : "HC-Laplacian (Vollmer 1999), uniform weights",
+                         d, std::move(fields),
+                         [](Mesh& m, const MeshTopology& t, const HcParams& q, const Progress& p,
+                            const std::string& stage) { hc_smoothing(m, t, q, {}, p, stage); });
 }
 
 Entry unilateral_entry() {
-  const UnilateralDenoisingParams d;
-  return {"unilateral",
-          "Sun et al. 2007: unilateral normal filter, then vertex update (iterations = normal)",
-          {{"iterations", count(d.normal.iterations)},
-           {"threshold", {d.normal.threshold, -1, 1, false, true, true}},
-           {"vertex_iterations", count(d.vertex.iterations)},
-           {"fix_boundary", flag(d.vertex.fix_boundary)}},
-          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
-            UnilateralDenoisingParams q;
-            q.normal.iterations = as_int(v, "iterations");
-            q.normal.threshold = v.at("threshold");
-            q.vertex.iterations = as_int(v, "vertex_iterations");
-            q.vertex.fix_boundary = as_bool(v, "fix_boundary");
-            unilateral_denoising(m, t, q, p, stage);
-          }};
+  using P = UnilateralDenoisingParams;
+  return entry<P>("unilateral", "Sun et al. 2007: unilateral normal filter, then vertex update (iterations = normal)",
+                  {},
+                  {number<P>("iterations", MEDMESH_FIELD_ACCESS(normal.iterations), kCount),
+                   number<P>("threshold", MEDMESH_FIELD_ACCESS(normal.threshold), {-1, 1, false, true, true}),
+                   number<P>("vertex_iterations", MEDMESH_FIELD_ACCESS(vertex.iterations), kCount),
+                   number<P>("fix_boundary", MEDMESH_FIELD_ACCESS(vertex.fix_boundary), kFlag)},
+                  [](Mesh& m, const MeshTopology& t, const P& q, const Progress& p, const std::string& stage) {
+                    unilateral_denoising(m, t, q, p, stage);
+                  });
 }
 
 Entry bilateral_entry() {
-  const BilateralDenoisingParams d;
-  return {"bilateral",
-          "Zheng et al. 2011 local bilateral normal filter, then vertex update (iterations = n1)",
-          {{"iterations", count(d.normal.iterations)},
-           {"sigma_s", {d.normal.sigma_s, 0, 10, false, true}},
-           {"sigma_c_multiplier", {d.normal.sigma_c_multiplier, 0, 100, false, true}},
-           {"vertex_iterations", count(d.vertex.iterations)},
-           {"fix_boundary", flag(d.vertex.fix_boundary)}},
-          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
-            BilateralDenoisingParams q;
-            q.normal.iterations = as_int(v, "iterations");
-            q.normal.sigma_s = v.at("sigma_s");
-            q.normal.sigma_c_multiplier = v.at("sigma_c_multiplier");
-            q.vertex.iterations = as_int(v, "vertex_iterations");
-            q.vertex.fix_boundary = as_bool(v, "fix_boundary");
-            bilateral_denoising(m, t, q, p, stage);
-          }};
+  using P = BilateralDenoisingParams;
+  return entry<P>(
+      "bilateral", "Zheng et al. 2011 local bilateral normal filter, then vertex update (iterations = n1)", {},
+      {number<P>("iterations", MEDMESH_FIELD_ACCESS(normal.iterations), kCount),
+       number<P>("sigma_s", MEDMESH_FIELD_ACCESS(normal.sigma_s), {0, 10, false, true}),
+       number<P>("sigma_c_multiplier", MEDMESH_FIELD_ACCESS(normal.sigma_c_multiplier), {0, 100, false, true}),
+       number<P>("vertex_iterations", MEDMESH_FIELD_ACCESS(vertex.iterations), kCount),
+       number<P>("fix_boundary", MEDMESH_FIELD_ACCESS(vertex.fix_boundary), kFlag)},
+      [](Mesh& m, const MeshTopology& t, const P& q, const Progress& p, const std::string& stage) {
+        bilateral_denoising(m, t, q, p, stage);
+      });
 }
 
 Entry windowed_sinc_entry() {
-  const WindowedSincParams d;
-  return {"windowed-sinc",
-          "Taubin-Zhang-Golub 1996 windowed sinc as VTK / 3D Slicer (Nuttall window)",
-          {{"iterations", count(d.iterations)},
-           {"pass_band", {d.pass_band, 0, 2, false, true, true}},
-           {"normalize_coordinates", flag(d.normalize_coordinates)},
-           {"boundary_smoothing", flag(d.boundary_smoothing)},
-           {"hamming_window", flag(d.window == SincWindow::Hamming)}},
-          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
-            WindowedSincParams q;
-            q.iterations = as_int(v, "iterations");
-            q.pass_band = v.at("pass_band");
-            q.normalize_coordinates = as_bool(v, "normalize_coordinates");
-            q.boundary_smoothing = as_bool(v, "boundary_smoothing");
-            q.window = as_bool(v, "hamming_window") ? SincWindow::Hamming : SincWindow::Nuttall;
-            windowed_sinc(m, t, q, p, stage);
-          }};
+  using P = WindowedSincParams;
+  return entry<P>("windowed-sinc", "Taubin-Zhang-Golub 1996 windowed sinc as VTK / 3D Slicer (Nuttall window)", {},
+                  {number<P>("iterations", MEDMESH_FIELD_ACCESS(iterations), kCount),
+                   number<P>("pass_band", MEDMESH_FIELD_ACCESS(pass_band), {0, 2, false, true, true}),
+                   number<P>("normalize_coordinates", MEDMESH_FIELD_ACCESS(normalize_coordinates), kFlag),
+                   number<P>("boundary_smoothing", MEDMESH_FIELD_ACCESS(boundary_smoothing), kFlag),
+                   choice<P>("hamming_window", MEDMESH_FIELD_ACCESS(window), SincWindow::Nuttall, SincWindow::Hamming)},
+                  [](Mesh& m, const MeshTopology& t, const P& q, const Progress& p, const std::string& stage) {
+                    windowed_sinc(m, t, q, p, stage);
+                  });
 }
 
 // Staircase detection (the paper's §4.1) on the mesh, then the staircase-sensitive Laplacian (eq. 4-7).
 // The slice direction is the mesh's own (from its mask) when known, else estimated.
 Entry staircase_laplacian_entry() {
-  const staircase::StaircaseLaplacianParams d;
-  return {"staircase-laplacian",
-          "Wei et al. 2018 staircase-sensitive cotangent Laplacian after staircase detection",
-          {{"iterations", count(d.iterations)},
-           {"c_max", {d.cot.c_max, 0, 1e6, false, true}},
-           {"local_falloff", flag(d.falloff == staircase::StaircaseFalloff::Local)},
-           {"local_radius_mm", {d.local_radius_mm, 0, 1e4, false, true}},
-           {"local_floor", {d.local_floor, 0, 1}},
-           {"restore_volume", flag(d.restore_volume)},
-           {"fix_boundary", flag(d.fix_boundary)}},
-          [](Mesh& m, const MeshTopology& t, const Values& v, const Progress& p, const std::string& stage) {
-            staircase::StaircaseLaplacianParams q;
-            q.iterations = as_int(v, "iterations");
-            q.cot.c_max = v.at("c_max");
-            q.falloff =
-                as_bool(v, "local_falloff") ? staircase::StaircaseFalloff::Local : staircase::StaircaseFalloff::Global;
-            q.local_radius_mm = v.at("local_radius_mm");
-            q.local_floor = v.at("local_floor");
-            q.restore_volume = as_bool(v, "restore_volume");
-            q.fix_boundary = as_bool(v, "fix_boundary");
-            // Both halves report under this method's own name, as every other entry does.
-            const auto half = [&p, &stage](double begin) {
-              return Progress([&p, &stage, begin](std::string_view, double fraction) {
-                p.report(stage, begin + 0.5 * fraction);
-                return true;
-              });
-            };
-            const auto detection = staircase::detect_staircases(m, t, {}, half(0.0));
-            staircase::staircase_laplacian(m, t, q, detection.staircase, half(0.5));
-            p.report(stage, 1.0);  // also when no staircase vertex left the Laplacian nothing to do
-          }};
+  using P = staircase::StaircaseLaplacianParams;
+  using staircase::StaircaseFalloff;
+  return entry<P>(
+      "staircase-laplacian", "Wei et al. 2018 staircase-sensitive cotangent Laplacian after staircase detection", {},
+      {number<P>("iterations", MEDMESH_FIELD_ACCESS(iterations), kCount),
+       number<P>("c_max", MEDMESH_FIELD_ACCESS(cot.c_max), {0, 1e6, false, true}),
+       choice<P>("local_falloff", MEDMESH_FIELD_ACCESS(falloff), StaircaseFalloff::Global, StaircaseFalloff::Local),
+       number<P>("local_radius_mm", MEDMESH_FIELD_ACCESS(local_radius_mm), {0, 1e4, false, true}),
+       number<P>("local_floor", MEDMESH_FIELD_ACCESS(local_floor), {0, 1}),
+       number<P>("restore_volume", MEDMESH_FIELD_ACCESS(restore_volume), kFlag),
+       number<P>("fix_boundary", MEDMESH_FIELD_ACCESS(fix_boundary), kFlag)},
+      [](Mesh& m, const MeshTopology& t, const P& q, const Progress& p, const std::string& stage) {
+        // Both halves report under this method's own name, as every other entry does.
+        const auto half = [&p, &stage](double begin) {
+          return Progress([&p, &stage, begin](std::string_view, double fraction) {
+            p.report(stage, begin + 0.5 * fraction);
+            return true;
+          });
+        };
+        const auto detection = staircase::detect_staircases(m, t, {}, half(0.0));
+        staircase::staircase_laplacian(m, t, q, detection.staircase, half(0.5));
+        p.report(stage, 1.0);  // also when no staircase vertex left the Laplacian nothing to do
+      });
 }
+
+#undef MEDMESH_FIELD_ACCESS
 
 const std::vector<Entry>& entries() {
   static const std::vector<Entry> table = {laplacian_entry(false), laplacian_entry(true), taubin_entry(),
@@ -208,14 +217,14 @@ const std::vector<Entry>& entries() {
   return table;
 }
 
-std::string describe_range(const ParamSpec& s) {
+std::string describe_range(const Range& s) {
   std::ostringstream out;
   out << (s.open_min ? "(" : "[") << s.min << ", " << s.max << (s.open_max ? ")" : "]");
   if (s.integral) out << " (integer)";
   return out.str();
 }
 
-void check_value(const std::string& filter, const std::string& key, const ParamSpec& s, double value) {
+void check_value(const std::string& filter, const std::string& key, const Range& s, double value) {
   const bool ok = std::isfinite(value) && (s.open_min ? value > s.min : value >= s.min) &&
                   (s.open_max ? value < s.max : value <= s.max) && (!s.integral || value == std::round(value));
   if (!ok) {
@@ -258,7 +267,7 @@ void apply_filter(Mesh& mesh, const std::string& name, const FilterOverrides& ov
       throw Error(ErrorKind::InvalidArgument,
                   "filter '" + name + "' has no parameter '" + key + "' (it has: " + known + ")");
     }
-    check_value(name, key, spec->second, value);
+    check_value(name, key, spec->second.range, value);
     values[key] = value;
   }
   if (mesh.empty()) throw Error(ErrorKind::Unusable, "filter '" + name + "': the mesh has no faces");
