@@ -2,6 +2,8 @@
 // blob phantom at 2.5 mm slices, never trained on) both mask pipelines, the paper's cascade and
 // the default slice-aware reconstruction, beat the MC input on distance and normals.
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
 #include <gtest/gtest.h>
 
@@ -23,6 +25,15 @@ TEST(DefaultModel, LoadsWithItsProvenance) {
   EXPECT_EQ(model.checksum.rfind("sha256:", 0), 0u);
   EXPECT_TRUE(model.provenance.contains("training"));
   EXPECT_TRUE(model.provenance.contains("data"));
+}
+
+// Every setting and weight written back as it was read: the reader and the writer agree field by
+// field on the shipped file.
+TEST(DefaultModel, WritesBackToItsOwnFileBytes) {
+  std::ifstream in(cascade::default_model_path(), std::ios::binary);
+  const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  cascade::CascadeModel model = cascade::parse_model(file);
+  EXPECT_EQ(cascade::serialize_model(model), file);
 }
 
 TEST(DefaultModel, ImprovesTheBundledExample) {

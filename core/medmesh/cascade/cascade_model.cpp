@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "medmesh/error.hpp"
@@ -64,41 +65,6 @@ Eigen::VectorXd decode_vector(const json& j, const std::string& where) {
   return m.row(0).transpose();
 }
 
-const char* to_string(DescriptorFrame f) { return f == DescriptorFrame::SliceAware ? "slice-aware" : "tensor"; }
-const char* to_string(MaskStart s) {
-  return s == MaskStart::ShapeInterpolation ? "shape-interpolation" : "marching-cubes";
-}
-const char* to_string(staircase::StaircaseFalloff f) {
-  return f == staircase::StaircaseFalloff::Local ? "local" : "global";
-}
-
-json settings_to_json(const CascadeSettings& s) {
-  return {
-      {"detection",
-       {{"normal_filter_threshold", s.detection.normal_filter.threshold},
-        {"normal_filter_iterations", s.detection.normal_filter.iterations},
-        {"density_radius", s.detection.direction.density_radius},
-        {"orientation_change", s.detection.decoupling.orientation_change}}},
-      {"laplacian",
-       {{"iterations", s.laplacian.iterations},
-        {"falloff", to_string(s.laplacian.falloff)},
-        {"local_radius_mm", s.laplacian.local_radius_mm},
-        {"local_floor", s.laplacian.local_floor},
-        {"restore_volume", s.laplacian.restore_volume},
-        {"every_stage", s.laplacian_every_stage}}},
-      {"descriptor",
-       {{"thresholds", s.descriptor.thresholds},
-        {"iterations", s.descriptor.iterations},
-        {"include_raw", s.descriptor.include_raw},
-        {"frame", to_string(s.descriptor.frame)},
-        {"frame_radius_edges", s.descriptor.frame_radius_edges}}},
-      {"vertex_update",
-       {{"iterations", s.vertex_update.iterations}, {"max_step_halvings", s.vertex_update.max_step_halvings}}},
-      {"mask_start", to_string(s.mask_start)},
-      {"restore_volume", s.restore_volume},
-  };
-}
-
 template <class T>
 T get(const json& j, const char* key, const std::string& where) {
   if (!j.contains(key)) invalid(where + "." + key + " is missing");
@@ -109,46 +75,90 @@ T get(const json& j, const char* key, const std::string& where) {
   }
 }
 
-template <class Enum>
-Enum get_enum(const json& j, const char* key, const std::string& where,
-              std::initializer_list<std::pair<const char*, Enum>> names) {
-  const auto text = get<std::string>(j, key, where);
-  for (const auto& [name, value] : names)
-    if (text == name) return value;
-  invalid(where + "." + key + ": unknown value '" + text + "'");
+// One setting of the model file, written once: where it lives in "settings" (group, key), and
+// how to write it and read it back (numbers, flags, lists, or an enum by its names).
+struct SettingField {
+  const char* group;  // "" for settings itself
+  const char* key;
+  std::function<json(const CascadeSettings&)> write;
+  std::function<void(CascadeSettings&, const json& group, const std::string& where)> read;
+};
+
+template <class T, class Access>
+SettingField value_field(const char* group, const char* key, Access access) {
+  return {group, key, [access](const CascadeSettings& s) { return json(access(s)); },
+          [access, key](CascadeSettings& s, const json& g, const std::string& where) {
+            access(s) = get<T>(g, key, where);
+          }};
+}
+
+template <class Enum, class Access>
+SettingField enum_field(const char* group, const char* key, Access access,
+                        std::vector<std::pair<const char*, Enum>> names) {
+  return {group, key,
+          [access, key, names](const CascadeSettings& s) -> json {
+            for (const auto& [name, value] : names)
+              if (access(s) == value) return name;
+            invalid(std::string(key) + ": value without a name");
+          },
+          [access, key, names](CascadeSettings& s, const json& g, const std::string& where) {
+            const auto text = get<std::string>(g, key, where);
+            for (const auto& [name, value] : names)
+              if (text == name) {
+                access(s) = value;
+                return;
+              }
+            invalid(where + "." + key + ": unknown value '" + text + "'");
+          }};
+}
+
+const std::vector<SettingField>& setting_fields() {
+  using staircase::StaircaseFalloff;
+#define MEDMESH_SETTING(member) \
+  [](auto& s) -> auto& { return s.member; }
+  static const std::vector<SettingField> fields = {
+      value_field<double>("detection", "normal_filter_threshold", MEDMESH_SETTING(detection.normal_filter.threshold)),
+      value_field<int>("detection", "normal_filter_iterations", MEDMESH_SETTING(detection.normal_filter.iterations)),
+      value_field<double>("detection", "density_radius", MEDMESH_SETTING(detection.direction.density_radius)),
+      value_field<double>("detection", "orientation_change", MEDMESH_SETTING(detection.decoupling.orientation_change)),
+      value_field<int>("laplacian", "iterations", MEDMESH_SETTING(laplacian.iterations)),
+      enum_field<StaircaseFalloff>("laplacian", "falloff", MEDMESH_SETTING(laplacian.falloff),
+                                   {{"global", StaircaseFalloff::Global}, {"local", StaircaseFalloff::Local}}),
+      value_field<double>("laplacian", "local_radius_mm", MEDMESH_SETTING(laplacian.local_radius_mm)),
+      value_field<double>("laplacian", "local_floor", MEDMESH_SETTING(laplacian.local_floor)),
+      value_field<bool>("laplacian", "restore_volume", MEDMESH_SETTING(laplacian.restore_volume)),
+      value_field<bool>("laplacian", "every_stage", MEDMESH_SETTING(laplacian_every_stage)),
+      value_field<std::vector<double>>("descriptor", "thresholds", MEDMESH_SETTING(descriptor.thresholds)),
+      value_field<int>("descriptor", "iterations", MEDMESH_SETTING(descriptor.iterations)),
+      value_field<bool>("descriptor", "include_raw", MEDMESH_SETTING(descriptor.include_raw)),
+      enum_field<DescriptorFrame>(
+          "descriptor", "frame", MEDMESH_SETTING(descriptor.frame),
+          {{"slice-aware", DescriptorFrame::SliceAware}, {"tensor", DescriptorFrame::NeighbourhoodTensor}}),
+      value_field<double>("descriptor", "frame_radius_edges", MEDMESH_SETTING(descriptor.frame_radius_edges)),
+      value_field<int>("vertex_update", "iterations", MEDMESH_SETTING(vertex_update.iterations)),
+      value_field<int>("vertex_update", "max_step_halvings", MEDMESH_SETTING(vertex_update.max_step_halvings)),
+      enum_field<MaskStart>(
+          "", "mask_start", MEDMESH_SETTING(mask_start),
+          {{"marching-cubes", MaskStart::MarchingCubes}, {"shape-interpolation", MaskStart::ShapeInterpolation}}),
+      value_field<bool>("", "restore_volume", MEDMESH_SETTING(restore_volume)),
+  };
+#undef MEDMESH_SETTING
+  return fields;
+}
+
+json settings_to_json(const CascadeSettings& s) {
+  json out = json::object();
+  for (const SettingField& f : setting_fields()) (*f.group ? out[f.group] : out)[f.key] = f.write(s);
+  return out;
 }
 
 CascadeSettings settings_from_json(const json& j) {
   CascadeSettings s;
-  const json& det = j.at("detection");
-  s.detection.normal_filter.threshold = get<double>(det, "normal_filter_threshold", "settings.detection");
-  s.detection.normal_filter.iterations = get<int>(det, "normal_filter_iterations", "settings.detection");
-  s.detection.direction.density_radius = get<double>(det, "density_radius", "settings.detection");
-  s.detection.decoupling.orientation_change = get<double>(det, "orientation_change", "settings.detection");
-  const json& lap = j.at("laplacian");
-  s.laplacian.iterations = get<int>(lap, "iterations", "settings.laplacian");
-  s.laplacian.falloff = get_enum<staircase::StaircaseFalloff>(
-      lap, "falloff", "settings.laplacian",
-      {{"global", staircase::StaircaseFalloff::Global}, {"local", staircase::StaircaseFalloff::Local}});
-  s.laplacian.local_radius_mm = get<double>(lap, "local_radius_mm", "settings.laplacian");
-  s.laplacian.local_floor = get<double>(lap, "local_floor", "settings.laplacian");
-  s.laplacian.restore_volume = get<bool>(lap, "restore_volume", "settings.laplacian");
-  s.laplacian_every_stage = get<bool>(lap, "every_stage", "settings.laplacian");
-  const json& desc = j.at("descriptor");
-  s.descriptor.thresholds = get<std::vector<double>>(desc, "thresholds", "settings.descriptor");
-  s.descriptor.iterations = get<int>(desc, "iterations", "settings.descriptor");
-  s.descriptor.include_raw = get<bool>(desc, "include_raw", "settings.descriptor");
-  s.descriptor.frame = get_enum<DescriptorFrame>(
-      desc, "frame", "settings.descriptor",
-      {{"slice-aware", DescriptorFrame::SliceAware}, {"tensor", DescriptorFrame::NeighbourhoodTensor}});
-  s.descriptor.frame_radius_edges = get<double>(desc, "frame_radius_edges", "settings.descriptor");
-  const json& vu = j.at("vertex_update");
-  s.vertex_update.iterations = get<int>(vu, "iterations", "settings.vertex_update");
-  s.vertex_update.max_step_halvings = get<int>(vu, "max_step_halvings", "settings.vertex_update");
-  s.mask_start = get_enum<MaskStart>(
-      j, "mask_start", "settings",
-      {{"marching-cubes", MaskStart::MarchingCubes}, {"shape-interpolation", MaskStart::ShapeInterpolation}});
-  s.restore_volume = get<bool>(j, "restore_volume", "settings");
+  for (const SettingField& f : setting_fields()) {
+    const bool top = !*f.group;
+    if (!top && !j.contains(f.group)) invalid(std::string("settings.") + f.group + " is missing");
+    f.read(s, top ? j : j.at(f.group), top ? std::string("settings") : std::string("settings.") + f.group);
+  }
   if (s.laplacian.iterations < 0 || s.laplacian.iterations > 1000 || s.vertex_update.iterations < 0 ||
       s.vertex_update.iterations > 1000 || s.descriptor.iterations < 1 || s.descriptor.iterations > 1000 ||
       s.descriptor.thresholds.size() > 64 || s.detection.normal_filter.iterations < 0 ||
