@@ -924,7 +924,7 @@ components:
               type: number
     Model:
       type: object
-      required: [name, default, description, checksum, stages, mask_start, provenance, card]
+      required: [name, default, description, checksum, stages, mask_start, settings, provenance, card]
       properties:
         name:
           type: string
@@ -938,6 +938,11 @@ components:
           type: integer
         mask_start:
           enum: [marching-cubes, shape-interpolation]
+        settings:
+          type: object
+          description: >-
+            The model's cascade settings as its file stores them (detection, laplacian, descriptor,
+            vertex_update, mask_start, restore_volume); see proto/cascade-model.schema.json.
         provenance:
           type: object
           description: Training data, seed, command, validation metrics.

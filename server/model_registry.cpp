@@ -88,8 +88,8 @@ nlohmann::json ModelRegistry::describe() const {
     j["description"] = m->model.description;
     j["checksum"] = m->model.checksum;
     j["stages"] = m->model.stages.size();
-    j["mask_start"] =
-        m->model.settings.mask_start == cascade::MaskStart::MarchingCubes ? "marching-cubes" : "shape-interpolation";
+    j["settings"] = cascade::settings_to_json(m->model.settings);
+    j["mask_start"] = j["settings"]["mask_start"];
     j["provenance"] = m->model.provenance;
     j["card"] = m->card.empty() ? nlohmann::json(nullptr) : nlohmann::json(m->card);
     list.push_back(std::move(j));

@@ -146,12 +146,6 @@ const std::vector<SettingField>& setting_fields() {
   return fields;
 }
 
-json settings_to_json(const CascadeSettings& s) {
-  json out = json::object();
-  for (const SettingField& f : setting_fields()) (*f.group ? out[f.group] : out)[f.key] = f.write(s);
-  return out;
-}
-
 CascadeSettings settings_from_json(const json& j) {
   CascadeSettings s;
   for (const SettingField& f : setting_fields()) {
@@ -218,6 +212,12 @@ json model_body(const CascadeModel& model) {
 }
 
 }  // namespace
+
+json settings_to_json(const CascadeSettings& s) {
+  json out = json::object();
+  for (const SettingField& f : setting_fields()) (*f.group ? out[f.group] : out)[f.key] = f.write(s);
+  return out;
+}
 
 std::string serialize_model(CascadeModel& model) {
   json body = model_body(model);

@@ -43,6 +43,10 @@ struct CascadeModel {
   std::string checksum;  // "sha256:<hex>" of the canonical body; filled by serialize/parse
 };
 
+// The settings as the model file writes them (group → key → value, enums by name): also what
+// GET /v1/models shows, so the file, the reader and the service agree on every name.
+nlohmann::json settings_to_json(const CascadeSettings& settings);
+
 // Canonical JSON text with format_version and checksum.
 std::string serialize_model(CascadeModel& model);
 // Throws InvalidInput (malformed, checksum mismatch, inconsistent shapes) or UnsupportedFormat
