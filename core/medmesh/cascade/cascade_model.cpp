@@ -114,8 +114,7 @@ SettingField enum_field(const char* group, const char* key, Access access,
 
 const std::vector<SettingField>& setting_fields() {
   using staircase::StaircaseFalloff;
-#define MEDMESH_SETTING(member) \
-  [](auto& s) -> auto& { return s.member; }
+#define MEDMESH_SETTING(member) ([](auto& s) -> auto& { return s.member; })
   static const std::vector<SettingField> fields = {
       value_field<double>("detection", "normal_filter_threshold", MEDMESH_SETTING(detection.normal_filter.threshold)),
       value_field<int>("detection", "normal_filter_iterations", MEDMESH_SETTING(detection.normal_filter.iterations)),

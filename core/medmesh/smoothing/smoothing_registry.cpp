@@ -91,8 +91,7 @@ Entry entry(std::string name, std::string description, const P& defaults, std::v
           }};
 }
 
-#define MEDMESH_FIELD_ACCESS(member) \
-  [](auto& q) -> auto& { return q.member; }
+#define MEDMESH_FIELD_ACCESS(member) ([](auto& q) -> auto& { return q.member; })
 
 Entry laplacian_entry(bool cot) {
   LaplacianParams d;
