@@ -48,12 +48,7 @@ CascadeModel sample_model() {
 }
 
 ErrorKind parse_error_kind(const std::string& text) {
-  try {
-    parse_model(text);
-  } catch (const Error& e) {
-    return e.kind();
-  }
-  return ErrorKind::Internal;  // parsed: never what these tests expect
+  return test::thrown_kind([&] { parse_model(text); });
 }
 
 TEST(CascadeModel, RoundTripKeepsEverySettingAndWeight) {

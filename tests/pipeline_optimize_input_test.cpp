@@ -138,30 +138,24 @@ TEST(PipelineOptimizeInput, DecimationIsSharedByTheSurfacesAndFramesConvert) {
 }
 
 TEST(PipelineOptimizeInput, BadInputsAreTypedErrors) {
-  const auto kind_of = [](auto&& f) {
-    try {
-      f();
-    } catch (const Error& e) {
-      return e.kind();
-    }
-    return ErrorKind::Internal;  // not thrown
-  };
   volume::LabelLayers empty = two_balls();
   std::fill(empty.layers.front().labels.begin(), empty.layers.front().labels.end(), 0);
-  EXPECT_EQ(kind_of([&] { pipeline::optimize_input(empty, job(), {}); }), ErrorKind::Unusable);
+  EXPECT_EQ(test::thrown_kind([&] { pipeline::optimize_input(empty, job(), {}); }), ErrorKind::Unusable);
   InputLimits tight;
   tight.max_voxels = 1000;
-  EXPECT_EQ(kind_of([&] { pipeline::optimize_input(two_balls(), job(), tight); }), ErrorKind::TooLarge);
+  EXPECT_EQ(test::thrown_kind([&] { pipeline::optimize_input(two_balls(), job(), tight); }), ErrorKind::TooLarge);
   tight = {};
   tight.max_faces = 100;
-  EXPECT_EQ(kind_of([&] { pipeline::optimize_input(two_balls(), job(), tight); }), ErrorKind::TooLarge);
+  EXPECT_EQ(test::thrown_kind([&] { pipeline::optimize_input(two_balls(), job(), tight); }), ErrorKind::TooLarge);
   pipeline::OptimizeJob labelled = job();
   labelled.labels.label = 1;
-  EXPECT_EQ(kind_of([&] { pipeline::optimize_input(icosphere(5, 2), labelled, {}); }), ErrorKind::InvalidArgument);
+  EXPECT_EQ(test::thrown_kind([&] { pipeline::optimize_input(icosphere(5, 2), labelled, {}); }),
+            ErrorKind::InvalidArgument);
   pipeline::OptimizeJob framed = job();
   framed.frame = WorldFrame::RAS;
-  EXPECT_EQ(kind_of([&] { pipeline::optimize_input(icosphere(5, 2), framed, {}); }), ErrorKind::InvalidArgument);
-  EXPECT_EQ(kind_of([&] { pipeline::optimize_input(Mesh{}, job(), {}); }), ErrorKind::Unusable);
+  EXPECT_EQ(test::thrown_kind([&] { pipeline::optimize_input(icosphere(5, 2), framed, {}); }),
+            ErrorKind::InvalidArgument);
+  EXPECT_EQ(test::thrown_kind([&] { pipeline::optimize_input(Mesh{}, job(), {}); }), ErrorKind::Unusable);
 }
 
 // A Marching Cubes mesh of a mask is a mask upload in disguise: its grid comes back, it takes the

@@ -31,16 +31,6 @@ std::optional<ServerConfig> parse(std::vector<std::string> args) {
   return parse_config(static_cast<int>(argv.size()), argv.data());
 }
 
-ErrorKind error_kind_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.kind();
-  }
-  ADD_FAILURE() << "no Error thrown";
-  return ErrorKind::Internal;
-}
-
 TEST(ServerConfig, FlagsWinOverEnvironmentWhichWinsOverDefaults) {
   const auto defaults = parse({"--cores", "4"});
   ASSERT_TRUE(defaults);
@@ -63,10 +53,10 @@ TEST(ServerConfig, FlagsWinOverEnvironmentWhichWinsOverDefaults) {
 }
 
 TEST(ServerConfig, BadValuesAndOversubscriptionAreClearErrors) {
-  EXPECT_EQ(error_kind_of([] { parse({"--port", "70000"}); }), ErrorKind::InvalidArgument);
-  EXPECT_EQ(error_kind_of([] { parse({"--log-level", "loud"}); }), ErrorKind::InvalidArgument);
-  EXPECT_EQ(error_kind_of([] { parse({"--no-such-flag"}); }), ErrorKind::InvalidArgument);
-  EXPECT_EQ(error_kind_of([] {
+  EXPECT_EQ(test::thrown_kind([] { parse({"--port", "70000"}); }), ErrorKind::InvalidArgument);
+  EXPECT_EQ(test::thrown_kind([] { parse({"--log-level", "loud"}); }), ErrorKind::InvalidArgument);
+  EXPECT_EQ(test::thrown_kind([] { parse({"--no-such-flag"}); }), ErrorKind::InvalidArgument);
+  EXPECT_EQ(test::thrown_kind([] {
               parse({"--web-api-origin", "http://a.example; script-src *"});
             }),
             ErrorKind::InvalidArgument);
@@ -76,7 +66,7 @@ TEST(ServerConfig, BadValuesAndOversubscriptionAreClearErrors) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("exceed the 2 cores"), std::string::npos) << e.what();
   }
-  EXPECT_EQ(error_kind_of([] {
+  EXPECT_EQ(test::thrown_kind([] {
               parse({"--cores", "2", "--queue", "10", "--http-threads", "5"});
             }),
             ErrorKind::InvalidArgument);  // waiting requests would starve /healthz
@@ -96,8 +86,14 @@ TEST(ServerConfig, TokenFileFirstLineTrimmedAndNeverQuotedInErrors) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("empty first line"), std::string::npos);
   }
-  EXPECT_EQ(error_kind_of([&] { parse({"--token-file", (dir / "missing").string()}); }), ErrorKind::InvalidArgument);
-  EXPECT_EQ(error_kind_of([&] { parse({"--token", "a", "--token-file", good.string()}); }), ErrorKind::InvalidArgument);
+  EXPECT_EQ(test::thrown_kind([&] {
+              parse({"--token-file", (dir / "missing").string()});
+            }),
+            ErrorKind::InvalidArgument);
+  EXPECT_EQ(test::thrown_kind([&] {
+              parse({"--token", "a", "--token-file", good.string()});
+            }),
+            ErrorKind::InvalidArgument);
 }
 
 Upload upload(std::string bytes, std::string content_type = "") {
@@ -123,11 +119,12 @@ TEST(RequestParsing, UploadsAreSniffedAndTheDeclaredTypeMustAgree) {
   const InputType nii = classify_upload(upload(nifti_header_bytes(), "application/octet-stream"));
   EXPECT_TRUE(nii.volume);
   EXPECT_EQ(nii.volume_format, volume::VolumeFormat::Nifti);
-  EXPECT_EQ(error_kind_of([&] { classify_upload(upload(kPly, "application/x-draco")); }), ErrorKind::UnsupportedFormat);
-  EXPECT_EQ(error_kind_of([&] { classify_upload(upload(kPly, "image/png")); }), ErrorKind::UnsupportedFormat);
-  EXPECT_EQ(error_kind_of([&] { classify_upload(upload("hello", "application/x-www-form-urlencoded")); }),
+  EXPECT_EQ(test::thrown_kind([&] { classify_upload(upload(kPly, "application/x-draco")); }),
             ErrorKind::UnsupportedFormat);
-  EXPECT_EQ(error_kind_of([&] { classify_upload(upload("not a mesh at all")); }), ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(test::thrown_kind([&] { classify_upload(upload(kPly, "image/png")); }), ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(test::thrown_kind([&] { classify_upload(upload("hello", "application/x-www-form-urlencoded")); }),
+            ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(test::thrown_kind([&] { classify_upload(upload("not a mesh at all")); }), ErrorKind::UnsupportedFormat);
 }
 
 class QueryParsing : public ::testing::Test {
@@ -188,7 +185,7 @@ TEST_F(QueryParsing, EachBadParameterIsNamedInItsError) {
   EXPECT_NE(message_of({{"label", "1"}}).find("apply to mask volumes"), std::string::npos);
   EXPECT_NE(message_of({{"frame", "ras"}}).find("frame needs a mask volume"), std::string::npos);
   EXPECT_NE(message_of({{"decimate_error", "0.1"}}).find("decimate_error needs decimate"), std::string::npos);
-  EXPECT_EQ(error_kind_of([&] { parse_query({}, ""); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(test::thrown_kind([&] { parse_query({}, ""); }), ErrorKind::InvalidInput);
 }
 
 TEST(Jobs, RunRecordsTheResultAndItsProgress) {

@@ -12,16 +12,6 @@
 namespace medmesh::smoothing {
 namespace {
 
-ErrorKind kind_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.kind();
-  }
-  ADD_FAILURE() << "no medmesh::Error thrown";
-  return ErrorKind::Internal;
-}
-
 const FilterInfo& info(const std::string& name) {
   for (const auto& f : available_filters())
     if (f.name == name) return f;
@@ -108,10 +98,13 @@ TEST(FilterRegistry, UnknownNamesAndAbsurdValuesAreInvalidArguments) {
       {"hc-cot", {{"fix_boundary", 2}}},
   };
   for (const auto& [name, overrides] : bad)
-    EXPECT_EQ(kind_of([&] { apply_filter(m, name, overrides); }), ErrorKind::InvalidArgument)
+    EXPECT_EQ(test::thrown_kind([&] { apply_filter(m, name, overrides); }), ErrorKind::InvalidArgument)
         << name << " " << overrides.begin()->first << " = " << overrides.begin()->second;
-  EXPECT_EQ(kind_of([&] { apply_filter(m, "no-such-filter"); }), ErrorKind::InvalidArgument);
-  EXPECT_EQ(kind_of([&] { apply_filter(m, "staircase-laplacian", {{"local_floor", 2}}); }), ErrorKind::InvalidArgument);
+  EXPECT_EQ(test::thrown_kind([&] { apply_filter(m, "no-such-filter"); }), ErrorKind::InvalidArgument);
+  EXPECT_EQ(test::thrown_kind([&] {
+              apply_filter(m, "staircase-laplacian", {{"local_floor", 2}});
+            }),
+            ErrorKind::InvalidArgument);
   // Edge values inside the ranges are accepted.
   apply_filter(m, "unilateral", {{"threshold", -0.99}, {"iterations", 1}});
   apply_filter(m, "windowed-sinc", {{"pass_band", 1.99}, {"iterations", 2}});
@@ -129,7 +122,7 @@ TEST(FilterRegistry, StaircaseLaplacianSmoothsAThickSliceVoxelSphere) {
 
 TEST(FilterRegistry, EmptyMeshIsUnusable) {
   Mesh empty;
-  EXPECT_EQ(kind_of([&] { apply_filter(empty, "taubin"); }), ErrorKind::Unusable);
+  EXPECT_EQ(test::thrown_kind([&] { apply_filter(empty, "taubin"); }), ErrorKind::Unusable);
 }
 
 TEST(FilterRegistry, ProgressCallbackCancels) {
@@ -137,7 +130,8 @@ TEST(FilterRegistry, ProgressCallbackCancels) {
     Mesh m = test::icosphere(1.0, 2);
     int calls = 0;
     const Progress cancel_after_two([&](std::string_view, double) { return ++calls <= 2; });
-    EXPECT_EQ(kind_of([&] { apply_filter(m, f.name, {}, cancel_after_two); }), ErrorKind::Cancelled) << f.name;
+    EXPECT_EQ(test::thrown_kind([&] { apply_filter(m, f.name, {}, cancel_after_two); }), ErrorKind::Cancelled)
+        << f.name;
     EXPECT_EQ(calls, 3) << f.name;
   }
 }

@@ -6,6 +6,16 @@
 
 namespace medmesh::test {
 
+ErrorKind thrown_kind(const std::function<void()>& f, std::string* message) {
+  try {
+    f();
+  } catch (const Error& e) {
+    if (message) *message = e.what();
+    return e.kind();
+  }
+  return ErrorKind::Internal;  // no test expects Internal, so "nothing thrown" fails the comparison
+}
+
 Mesh icosphere(double radius, int subdivisions, const Vec3& centre) {
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
   std::vector<Vec3> v = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},

@@ -1,11 +1,18 @@
 #pragma once
 // Shared helpers for the test suite: analytic meshes with known answers and data locations.
 #include <filesystem>
+#include <functional>
 #include <optional>
+#include <string>
 
+#include "medmesh/error.hpp"
 #include "medmesh/mesh.hpp"
 
 namespace medmesh::test {
+
+// The kind of the medmesh::Error that `f` throws; Internal when it throws none.
+// `message`, when given, receives the error's text.
+ErrorKind thrown_kind(const std::function<void()>& f, std::string* message = nullptr);
 
 // Icosphere of the given radius and subdivision level, centred at `centre`, outward CCW.
 Mesh icosphere(double radius, int subdivisions, const Vec3& centre = Vec3::Zero());

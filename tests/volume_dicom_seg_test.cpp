@@ -12,6 +12,7 @@
 #include "medmesh/volume/label_surfaces.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/volume_io.hpp"
+#include "test_support.hpp"
 
 namespace medmesh {
 namespace {
@@ -33,14 +34,8 @@ std::function<std::uint8_t(int, int, int)> ball(const SegFixture& fx, const Vec3
 Vec3 grid_centre(const SegFixture& fx, int slices) { return fx.world(fx.columns / 2, fx.rows / 2, slices / 2); }
 
 ErrorKind kind_of(const std::string& bytes, const InputLimits& limits = {}, std::string* message = nullptr) {
-  try {
-    volume::read_volume_layers(bytes_of(bytes), volume::VolumeFormat::DicomSeg, limits);
-  } catch (const Error& e) {
-    if (message) *message = e.what();
-    return e.kind();
-  }
-  ADD_FAILURE() << "no error";
-  return ErrorKind::Internal;
+  return test::thrown_kind([&] { volume::read_volume_layers(bytes_of(bytes), volume::VolumeFormat::DicomSeg, limits); },
+                           message);
 }
 
 TEST(DicomSeg, ObliqueAnisotropicMaskIsVoxelExactInLps) {

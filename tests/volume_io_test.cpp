@@ -37,16 +37,6 @@ std::vector<std::uint8_t> gzip(std::span<const std::uint8_t> data) {
   return out;
 }
 
-template <class F>
-ErrorKind kind_of(F&& f) {
-  try {
-    f();
-  } catch (const medmesh::Error& e) {
-    return e.kind();
-  }
-  return ErrorKind::Internal;  // "no error" shows up as an unexpected kind
-}
-
 Eigen::Matrix4d oblique_affine() {
   Eigen::Matrix4d a = Eigen::Matrix4d::Identity();
   a.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix() *
@@ -165,9 +155,11 @@ TEST(NiftiIo, RefusesLyingTruncatedOversizedAndGarbageInput) {
   std::vector<std::uint8_t> huge = good;
   const std::int16_t d = 10000;
   for (int a = 1; a <= 3; ++a) std::memcpy(huge.data() + 40 + 2 * a, &d, 2);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(huge, medmesh::volume::VolumeFormat::Nifti); }),
-            ErrorKind::TooLarge);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gzip(huge), medmesh::volume::VolumeFormat::NiftiGz); }),
+  EXPECT_EQ(
+      medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(huge, medmesh::volume::VolumeFormat::Nifti); }),
+      ErrorKind::TooLarge);
+  EXPECT_EQ(medmesh::test::thrown_kind(
+                [&] { medmesh::volume::read_volume(gzip(huge), medmesh::volume::VolumeFormat::NiftiGz); }),
             ErrorKind::TooLarge);
 
   // A 4-D image with two volumes.
@@ -175,31 +167,38 @@ TEST(NiftiIo, RefusesLyingTruncatedOversizedAndGarbageInput) {
   const std::int16_t four_d[2] = {4, 2};
   std::memcpy(four.data() + 40, &four_d[0], 2);
   std::memcpy(four.data() + 48, &four_d[1], 2);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(four, medmesh::volume::VolumeFormat::Nifti); }),
-            ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(
+      medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(four, medmesh::volume::VolumeFormat::Nifti); }),
+      ErrorKind::UnsupportedFormat);
 
   const std::vector<std::uint8_t> truncated(good.begin(), good.end() - 10);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(truncated, medmesh::volume::VolumeFormat::Nifti); }),
+  EXPECT_EQ(medmesh::test::thrown_kind(
+                [&] { medmesh::volume::read_volume(truncated, medmesh::volume::VolumeFormat::Nifti); }),
             ErrorKind::InvalidInput);
   std::vector<std::uint8_t> gz_cut = gzip(good);
   gz_cut.resize(gz_cut.size() / 2);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gz_cut, medmesh::volume::VolumeFormat::NiftiGz); }),
-            ErrorKind::InvalidInput);
+  EXPECT_EQ(
+      medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(gz_cut, medmesh::volume::VolumeFormat::NiftiGz); }),
+      ErrorKind::InvalidInput);
   const std::vector<std::uint8_t> header_only(good.begin(), good.begin() + 200);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(header_only, medmesh::volume::VolumeFormat::Nifti); }),
+  EXPECT_EQ(medmesh::test::thrown_kind(
+                [&] { medmesh::volume::read_volume(header_only, medmesh::volume::VolumeFormat::Nifti); }),
             ErrorKind::InvalidInput);
 
   std::mt19937 rng(7);
   std::vector<std::uint8_t> garbage(4096);
   for (auto& b : garbage) b = static_cast<std::uint8_t>(rng());
-  EXPECT_NE(kind_of([&] { medmesh::volume::read_volume(garbage, medmesh::volume::VolumeFormat::Nifti); }),
-            ErrorKind::Internal);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(garbage, std::nullopt); }), ErrorKind::UnsupportedFormat);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume({}, medmesh::volume::VolumeFormat::Nifti); }),
+  EXPECT_NE(
+      medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(garbage, medmesh::volume::VolumeFormat::Nifti); }),
+      ErrorKind::Internal);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(garbage, std::nullopt); }),
+            ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume({}, medmesh::volume::VolumeFormat::Nifti); }),
             ErrorKind::InvalidInput);
   medmesh::InputLimits tiny;
   tiny.max_input_bytes = 100;
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(good, medmesh::volume::VolumeFormat::Nifti, tiny); }),
+  EXPECT_EQ(medmesh::test::thrown_kind(
+                [&] { medmesh::volume::read_volume(good, medmesh::volume::VolumeFormat::Nifti, tiny); }),
             ErrorKind::TooLarge);
 }
 
@@ -216,7 +215,8 @@ TEST(NiftiIo, GzipBombIsRefusedBeforeInflating) {
   EXPECT_LT(bomb.size(), 200000u);
   medmesh::InputLimits limits;
   limits.max_decompressed_bytes = 1u << 20;
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(bomb, std::nullopt, limits); }), ErrorKind::TooLarge);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(bomb, std::nullopt, limits); }),
+            ErrorKind::TooLarge);
 
   MaskVolume small = test_volume(1);
   const auto small_path = medmesh::test::temp_dir() / "small.nii";
@@ -225,7 +225,7 @@ TEST(NiftiIo, GzipBombIsRefusedBeforeInflating) {
   EXPECT_EQ(medmesh::volume::read_volume(gzip(padded), std::nullopt, limits).labels, small.labels);
   padded.resize(padded.size() + (64u << 20), 0);  // 64 MiB of trailing zeros after the data
   // Refused at the first inflated byte past the image (finding: junk after any input was accepted).
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(gzip(padded), std::nullopt, limits); }),
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(gzip(padded), std::nullopt, limits); }),
             ErrorKind::InvalidInput);
 }
 
@@ -298,8 +298,9 @@ TEST(NrrdIo, SegNrrdLayersAreMergedOrRefusedWhenOverlapping) {
   EXPECT_EQ(v.dims, (std::array<std::int64_t, 3>{2, 2, 1}));
   EXPECT_EQ(v.labels, (std::vector<std::int32_t>{1, 2, 0, 1}));  // layer 1 shifted above layer 0
   const std::uint8_t overlap[8] = {1, 1, 0, 0, 0, 0, 0, 0};
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(nrrd_bytes(header, overlap), std::nullopt); }),
-            ErrorKind::Unusable);
+  EXPECT_EQ(
+      medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(nrrd_bytes(header, overlap), std::nullopt); }),
+      ErrorKind::Unusable);
 }
 
 TEST(NrrdIo, RefusesLyingTruncatedDetachedAndUnknownSpaces) {
@@ -311,19 +312,21 @@ TEST(NrrdIo, RefusesLyingTruncatedDetachedAndUnknownSpaces) {
       "NRRD0004\ntype: unsigned char\ndimension: 3\nspace: left-posterior-superior\n"
       "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\n";
   EXPECT_NO_THROW(read(base + "sizes: 4 4 4\n\n", 64));
-  EXPECT_EQ(kind_of([&] { read(base + "sizes: 4 4 4\n\n", 63); }), ErrorKind::InvalidInput);
-  EXPECT_EQ(kind_of([&] { read(base + "sizes: 10000 10000 10000\n\n", 64); }), ErrorKind::TooLarge);
-  EXPECT_EQ(kind_of([&] { read(base + "sizes: 4 4 4\ndata file: /etc/passwd\n\n", 0); }), ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { read(base + "sizes: 4 4 4\n\n", 63); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { read(base + "sizes: 10000 10000 10000\n\n", 64); }), ErrorKind::TooLarge);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { read(base + "sizes: 4 4 4\ndata file: /etc/passwd\n\n", 0); }),
+            ErrorKind::UnsupportedFormat);
   const std::string scanner =
       "NRRD0004\ntype: unsigned char\ndimension: 3\nspace: scanner-xyz\n"
       "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\nsizes: 2 2 2\n\n";
-  EXPECT_EQ(kind_of([&] { read(scanner, 8); }), ErrorKind::UnsupportedFormat);
-  EXPECT_EQ(kind_of([&] { read("NRRD0004\nthis is not a header\n\n", 8); }), ErrorKind::InvalidInput);
-  EXPECT_EQ(kind_of([&] { read("NRRD0004\ntype: unsigned char\n", 0); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { read(scanner, 8); }), ErrorKind::UnsupportedFormat);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { read("NRRD0004\nthis is not a header\n\n", 8); }),
+            ErrorKind::InvalidInput);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { read("NRRD0004\ntype: unsigned char\n", 0); }), ErrorKind::InvalidInput);
   const std::string gz = base + "sizes: 4 4 4\n\n";
   std::vector<std::uint8_t> bad(gz.begin(), gz.end());
   bad[bad.size() - 20] = 'Z';  // corrupt the header keys
-  EXPECT_NE(kind_of([&] { medmesh::volume::read_volume(bad, std::nullopt); }), ErrorKind::Internal);
+  EXPECT_NE(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(bad, std::nullopt); }), ErrorKind::Internal);
 }
 
 }  // namespace
@@ -350,7 +353,7 @@ TEST(VolumeHardening, NrrdAsciiEncodingIsRefusedBeforeTeemScansIt) {
     SCOPED_TRACE(encoding);
     const std::string header = "NRRD0004\n" + kNrrdFields + "encoding: " + encoding + "\n\n";
     const std::vector<std::uint8_t> data(token.begin(), token.end());
-    EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(nrrd_bytes(header, data), std::nullopt); }),
+    EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(nrrd_bytes(header, data), std::nullopt); }),
               ErrorKind::UnsupportedFormat);
   }
 }
@@ -365,7 +368,7 @@ TEST(VolumeHardening, NrrdDataFileIsRefusedWhateverTheLineEnds) {
                                     "byte skip: 12", "line skip: 1"}) {
       SCOPED_TRACE(field);
       const std::string header = with_line_ends("NRRD0004\n" + kNrrdFields + field + "\nencoding: raw\n\n", eol);
-      EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(nrrd_bytes(header, {}), std::nullopt); }),
+      EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(nrrd_bytes(header, {}), std::nullopt); }),
                 ErrorKind::UnsupportedFormat);
     }
   }
@@ -386,11 +389,11 @@ TEST(VolumeHardening, CorruptGzipAndTrailingBytesAreRefused) {
   std::vector<std::uint8_t> junk = z;
   junk.push_back('x');
   for (const std::vector<std::uint8_t>* bad : {&crc, &flipped, &dropped, &junk})
-    EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(nrrd_bytes(header, *bad), std::nullopt); }),
+    EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(nrrd_bytes(header, *bad), std::nullopt); }),
               ErrorKind::InvalidInput);
   std::vector<std::uint8_t> raw_junk = voxels;
   raw_junk.push_back(0);
-  EXPECT_EQ(kind_of([&] {
+  EXPECT_EQ(medmesh::test::thrown_kind([&] {
               medmesh::volume::read_volume(nrrd_bytes("NRRD0004\n" + kNrrdFields + "encoding: raw\n\n", raw_junk),
                                            std::nullopt);
             }),
@@ -401,11 +404,13 @@ TEST(VolumeHardening, CorruptGzipAndTrailingBytesAreRefused) {
   medmesh::volume::write_nifti_file(v, path);
   std::vector<std::uint8_t> nii = file_bytes(path);
   nii.push_back(7);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(nii, std::nullopt); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(nii, std::nullopt); }),
+            ErrorKind::InvalidInput);
   nii.pop_back();
   std::vector<std::uint8_t> niigz = gzip(nii);
   niigz[niigz.size() - 6] ^= 0x01;
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(niigz, std::nullopt); }), ErrorKind::InvalidInput);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(niigz, std::nullopt); }),
+            ErrorKind::InvalidInput);
 }
 
 TEST(VolumeHardening, NiftiMagicMustBeASingleFileImage) {
@@ -419,7 +424,9 @@ TEST(VolumeHardening, NiftiMagicMustBeASingleFileImage) {
     const ErrorKind want = std::string(magic) == "n+1"   ? ErrorKind::Internal  // no error: it reads
                            : std::string(magic) == "ni1" ? ErrorKind::UnsupportedFormat
                                                          : ErrorKind::InvalidInput;
-    EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(bytes, medmesh::volume::VolumeFormat::Nifti); }), want)
+    EXPECT_EQ(
+        medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(bytes, medmesh::volume::VolumeFormat::Nifti); }),
+        want)
         << magic;
   }
 }
@@ -500,8 +507,9 @@ TEST(VolumeHardening, SandboxedAndInProcessDecodesAgree) {
   // A decoder error crosses the sandbox with its kind.
   std::vector<std::uint8_t> bad = bytes;
   std::memcpy(bad.data() + 344, "XXXX", 4);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::read_volume(bad, medmesh::volume::VolumeFormat::Nifti); }),
-            ErrorKind::InvalidInput);
+  EXPECT_EQ(
+      medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(bad, medmesh::volume::VolumeFormat::Nifti); }),
+      ErrorKind::InvalidInput);
 }
 
 }  // namespace

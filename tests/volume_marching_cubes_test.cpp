@@ -297,22 +297,16 @@ TEST(MarchingCubes, EmptyMaskAndAbsentLabelAreUnusable) {
   MaskVolume v;
   v.dims = {4, 4, 4};
   v.labels.assign(64, 0);
-  const auto kind_of = [](auto&& f) {
-    try {
-      f();
-    } catch (const medmesh::Error& e) {
-      return e.kind();
-    }
-    return medmesh::ErrorKind::Internal;
-  };
-  EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes(v); }), medmesh::ErrorKind::Unusable);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::marching_cubes(v); }), medmesh::ErrorKind::Unusable);
   v.labels[5] = 3;
-  EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes(v, params_for(4, std::nullopt)); }),
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::marching_cubes(v, params_for(4, std::nullopt)); }),
             medmesh::ErrorKind::Unusable);
-  EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes_field(std::vector<float>(64, -1.f), v, 0.0); }),
-            medmesh::ErrorKind::Unusable);
+  EXPECT_EQ(
+      medmesh::test::thrown_kind([&] { medmesh::volume::marching_cubes_field(std::vector<float>(64, -1.f), v, 0.0); }),
+      medmesh::ErrorKind::Unusable);
   v.labels.pop_back();
-  EXPECT_EQ(kind_of([&] { medmesh::volume::marching_cubes(v); }), medmesh::ErrorKind::InvalidArgument);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::marching_cubes(v); }),
+            medmesh::ErrorKind::InvalidArgument);
 }
 
 TEST(MarchingCubes, OutputIsDeterministic) {

@@ -10,6 +10,7 @@
 #include "medmesh/volume/distance_transform.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
+#include "test_support.hpp"
 
 namespace {
 using medmesh::MaskVolume;
@@ -137,20 +138,14 @@ TEST(ShapeInterpolation, FineGridAndErrors) {
   EXPECT_EQ(stored.faces, narrow.faces);
   EXPECT_EQ(stored.vertices, narrow.vertices);
 
-  const auto kind = [](auto&& fn) {
-    try {
-      fn();
-    } catch (const medmesh::Error& e) {
-      return e.kind();
-    }
-    return medmesh::ErrorKind::Internal;
-  };
   medmesh::volume::ShapeInterpolationParams absent;
   absent.label = 9;
-  EXPECT_EQ(kind([&] { medmesh::volume::shape_interpolated_surface(v, absent); }), medmesh::ErrorKind::Unusable);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::shape_interpolated_surface(v, absent); }),
+            medmesh::ErrorKind::Unusable);
   medmesh::volume::ShapeInterpolationParams tiny;
   tiny.max_field_voxels = 1000;
-  EXPECT_EQ(kind([&] { medmesh::volume::shape_interpolated_surface(v, tiny); }), medmesh::ErrorKind::TooLarge);
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::shape_interpolated_surface(v, tiny); }),
+            medmesh::ErrorKind::TooLarge);
 }
 
 }  // namespace
