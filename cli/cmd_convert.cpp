@@ -14,7 +14,7 @@ struct ConvertArgs {
   bool ascii = false;
 };
 
-const medmesh::cli::CommandRegistration registration{
+const medmesh::cli::CommandRegistration convert_command{
     "convert", "Convert a mesh between PLY, OBJ, STL, OFF and Draco (by file extension)", [](CLI::App& app) {
       auto args = std::make_shared<ConvertArgs>();
       app.add_option("IN", args->input, "input mesh (.ply .obj .stl .off .drc; sniffed otherwise)")

@@ -92,7 +92,7 @@ void print_bins(const medmesh::metrics::SliceErrorBins& b) {
                 SliceErrorBins::kOrientationEdges[i + 1], b.orientation_mean[i], b.orientation_count[i]);
 }
 
-const medmesh::cli::CommandRegistration registration{
+const medmesh::cli::CommandRegistration eval_command{
     "eval", "Quality metrics of a result mesh against a reference mesh (mm, degrees)", [](CLI::App& app) {
       auto options = std::make_shared<EvalOptions>();
       app.add_option("RESULT", options->result, "mesh to evaluate")->required()->check(CLI::ExistingFile);

@@ -4,7 +4,7 @@
 #include "commands.hpp"
 
 namespace {
-const medmesh::cli::CommandRegistration registration{
+const medmesh::cli::CommandRegistration info_command{
     "info", "Print version and build information",
     [](CLI::App&) { return [] { std::cout << "medmesh " << MEDMESH_VERSION << "\n"; }; }};
 }  // namespace

@@ -52,7 +52,7 @@ void print_text(const nlohmann::json& j) {
   for (const auto& [key, value] : j["cleaning"].items()) std::cout << "  " << key << " " << value << "\n";
 }
 
-const medmesh::cli::CommandRegistration registration{
+const medmesh::cli::CommandRegistration inspect_command{
     "inspect", "Print counts, bounding box, area, volume and topology defects of a mesh", [](CLI::App& app) {
       auto path = std::make_shared<std::string>();
       auto json = std::make_shared<bool>(false);

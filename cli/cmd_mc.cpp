@@ -151,7 +151,7 @@ void run(const McArgs& args) {
   }
 }
 
-const medmesh::cli::CommandRegistration registration{
+const medmesh::cli::CommandRegistration mc_command{
     "mc", "Mask volume (NIfTI/NRRD/DICOM SEG) to a closed surface mesh by Marching Cubes", [](CLI::App& app) {
       auto args = std::make_shared<McArgs>();
       app.add_option("MASK", args->input,

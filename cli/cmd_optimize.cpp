@@ -56,7 +56,7 @@ void run(const OptimizeArgs& args) {
   cli::print_optimize_summary(args.output, out.summary, total);
 }
 
-const medmesh::cli::CommandRegistration registration{
+const medmesh::cli::CommandRegistration optimize_command{
     "optimize", "Optimise a staircase MC mesh or a mask volume with the learned cascade", [](CLI::App& app) {
       auto args = std::make_shared<OptimizeArgs>();
       app.add_option("IN", args->input,

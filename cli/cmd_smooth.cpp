@@ -92,7 +92,7 @@ void run(const SmoothOptions& o) {
             << "\n";
 }
 
-const medmesh::cli::CommandRegistration registration{
+const medmesh::cli::CommandRegistration smooth_command{
     "smooth", "Smooth a mesh file with one comparison filter (--list shows them)", [](CLI::App& app) {
       auto options = std::make_shared<SmoothOptions>();
       app.add_option("IN", options->input, "input mesh (ply, obj, stl, off, drc)");

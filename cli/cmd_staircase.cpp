@@ -88,7 +88,7 @@ void run(const StaircaseArgs& args) {
   if (!args.out.empty()) std::cout << "labelled PLY      " << args.out << " (red staircase, blue real feature)\n";
 }
 
-const medmesh::cli::CommandRegistration registration{
+const medmesh::cli::CommandRegistration staircase_command{
     "staircase", "Detect staircase vertices and the slice direction of a mesh or mask (the paper, section 4.1)",
     [](CLI::App& app) {
       auto args = std::make_shared<StaircaseArgs>();

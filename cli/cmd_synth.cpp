@@ -174,7 +174,7 @@ void run(const Options& o) {
               << " s  -> " << p["path"].get<std::string>() << "\n";
 }
 
-const cli::CommandRegistration registration{
+const cli::CommandRegistration synth_command{
     "synth", "Generate coarse/reference training pairs from phantoms or real HR masks", [](CLI::App& app) {
       auto options = std::make_shared<Options>();
       app.add_option("outdir", options->outdir, "Output folder; one sub-folder per pair")->required();

@@ -104,7 +104,7 @@ void run(const TrainArgs& args) {
   std::cerr << " mm, " << report.seconds << " s\n";
 }
 
-const medmesh::cli::CommandRegistration registration{
+const medmesh::cli::CommandRegistration train_command{
     "train", "Train a cascade model on `medmesh synth` pair folders", [](CLI::App& app) {
       auto args = std::make_shared<TrainArgs>();
       app.add_option("--data", args->data, "pair folder or a folder of pair folders; repeatable")->required();

@@ -15,7 +15,10 @@ function(medmesh_module name dir)
   add_library(medmesh_${name} STATIC ${sources})
   target_include_directories(medmesh_${name} PUBLIC ${MEDMESH_CORE_DIR})
   target_link_libraries(medmesh_${name} ${ARGN})
-  set_target_properties(medmesh_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # Unity batches of up to 6 files: Eigen, OpenMesh and CGAL headers are parsed and their templates
+  # instantiated once per batch instead of once per file.
+  set_target_properties(medmesh_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON UNITY_BUILD ON
+    UNITY_BUILD_BATCH_SIZE 6)
 endfunction()
 
 medmesh_module(base "." PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json Threads::Threads PRIVATE OpenSSL::Crypto)

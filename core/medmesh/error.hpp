@@ -27,4 +27,9 @@ class Error : public std::runtime_error {
 
 const char* to_string(ErrorKind kind) noexcept;
 
+// Throws Error(ErrorKind::InvalidArgument, message) unless `condition` holds.
+inline void require_argument(bool condition, const std::string& message) {
+  if (!condition) throw Error(ErrorKind::InvalidArgument, message);
+}
+
 }  // namespace medmesh

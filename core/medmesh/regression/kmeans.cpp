@@ -162,4 +162,12 @@ std::vector<std::int32_t> nearest_centroid(const Eigen::MatrixXd& centroids, con
   return std::move(a.label);
 }
 
+Samples gather_rows(const Samples& rows, const std::vector<std::size_t>& index) {
+  Samples out(static_cast<Eigen::Index>(index.size()), rows.cols());
+  parallel_for(index.size(), [&](std::size_t i) {
+    out.row(static_cast<Eigen::Index>(i)) = rows.row(static_cast<Eigen::Index>(index[i]));
+  });
+  return out;
+}
+
 }  // namespace medmesh::regression

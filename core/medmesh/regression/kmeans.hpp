@@ -13,6 +13,9 @@ namespace medmesh::regression {
 // Rows are samples (row-major so a descriptor is contiguous).
 using Samples = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+// The rows of `rows` listed in `index`, in that order (a cluster's or a split's samples).
+Samples gather_rows(const Samples& rows, const std::vector<std::size_t>& index);
+
 struct KMeansParams {
   int clusters = 4;          // K [paper]
   int restarts = 4;          // best inertia wins [proposal]

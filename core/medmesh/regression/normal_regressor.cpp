@@ -13,13 +13,6 @@ namespace {
 // Fewer rows than this cannot be split into training and validation sensibly.
 constexpr std::size_t kMinClusterSamples = 10;
 
-Samples gather(const Samples& rows, const std::vector<std::size_t>& index) {
-  Samples out(static_cast<Eigen::Index>(index.size()), rows.cols());
-  for (std::size_t i = 0; i < index.size(); ++i)
-    out.row(static_cast<Eigen::Index>(i)) = rows.row(static_cast<Eigen::Index>(index[i]));
-  return out;
-}
-
 std::vector<std::vector<std::size_t>> members(const std::vector<std::int32_t>& assignment, std::size_t clusters) {
   std::vector<std::vector<std::size_t>> rows(clusters);
   for (std::size_t i = 0; i < assignment.size(); ++i) rows[static_cast<std::size_t>(assignment[i])].push_back(i);
@@ -69,7 +62,7 @@ NormalRegressor train_normal_regressor(const Samples& descriptors, const Samples
       RbfTrainingParams network_params = params.network;
       network_params.seed += c;  // distinct initialisations and splits per cluster
       regressor.networks.push_back(
-          train_rbf_network(gather(descriptors, rows[c]), gather(targets, rows[c]), network_params, &r, stage));
+          train_rbf_network(gather_rows(descriptors, rows[c]), gather_rows(targets, rows[c]), network_params, &r, stage));
     }
     weighted_angle += r.validation_angle_deg * static_cast<double>(rows[c].size());
     summary.clusters.push_back(r);
@@ -88,7 +81,7 @@ Samples predict(const NormalRegressor& regressor, const Samples& descriptors) {
   Samples result(descriptors.rows(), 3);
   for (std::size_t c = 0; c < rows.size(); ++c) {
     if (rows[c].empty()) continue;
-    const Samples out = evaluate(regressor.networks[c], gather(descriptors, rows[c]));
+    const Samples out = evaluate(regressor.networks[c], gather_rows(descriptors, rows[c]));
     for (std::size_t i = 0; i < rows[c].size(); ++i)
       result.row(static_cast<Eigen::Index>(rows[c][i])) = out.row(static_cast<Eigen::Index>(i));
   }

@@ -27,27 +27,23 @@ using RowMatrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMaj
 template <class S>
 using RowVector = Eigen::Matrix<S, 1, Eigen::Dynamic>;
 
-void require(bool condition, const std::string& message) {
-  if (!condition) throw Error(ErrorKind::InvalidArgument, message);
-}
-
 void check_shape(const RbfNetwork& network) {
-  require(network.hidden() > 0 && network.dims() > 0, "RBF network: no hidden nodes or no input dimensions");
-  require(network.bias.size() == network.hidden(), "RBF network: bias size differs from the hidden count");
-  require(network.output.rows() == network.hidden() && network.output.cols() == 3,
+  require_argument(network.hidden() > 0 && network.dims() > 0, "RBF network: no hidden nodes or no input dimensions");
+  require_argument(network.bias.size() == network.hidden(), "RBF network: bias size differs from the hidden count");
+  require_argument(network.output.rows() == network.hidden() && network.output.cols() == 3,
           "RBF network: output layer must be hidden × 3");
 }
 
 void check_standardisation(const RbfNetwork& network) {
-  require(network.mean.size() == network.dims() && network.scale.size() == network.dims(),
+  require_argument(network.mean.size() == network.dims() && network.scale.size() == network.dims(),
           "RBF network: mean/scale size differs from the input dimension");
 }
 
 void check_rows(const RbfNetwork& network, const Samples& rows, const Samples* targets) {
-  require(rows.cols() == network.dims(), "RBF network: descriptor has " + std::to_string(rows.cols()) +
+  require_argument(rows.cols() == network.dims(), "RBF network: descriptor has " + std::to_string(rows.cols()) +
                                              " dimensions, network expects " + std::to_string(network.dims()));
   if (targets)
-    require(targets->rows() == rows.rows() && targets->cols() == 3,
+    require_argument(targets->rows() == rows.rows() && targets->cols() == 3,
             "RBF network: targets must be one 3-vector per descriptor row");
 }
 
@@ -142,7 +138,7 @@ double loss_in(const RbfNetwork& network, const Samples& x_all, const Samples& t
 
 Samples standardise(const RbfNetwork& network, const Samples& descriptors) {
   // Training standardises before W exists, so only mean/scale are checked here.
-  require(network.scale.size() == network.mean.size() && descriptors.cols() == network.mean.size(),
+  require_argument(network.scale.size() == network.mean.size() && descriptors.cols() == network.mean.size(),
           "RBF network: descriptor dimension differs from the mean/scale size");
   const RowVector<float> mean = network.mean.cast<float>().transpose();
   const RowVector<float> scale = network.scale.cast<float>().transpose();
@@ -188,7 +184,7 @@ double rbf_loss(const RbfNetwork& network, const Samples& standardised, const Sa
                 Eigen::VectorXd* gradient, LossPrecision precision) {
   check_shape(network);
   check_rows(network, standardised, &targets);
-  require(standardised.rows() > 0, "RBF loss: no samples");
+  require_argument(standardised.rows() > 0, "RBF loss: no samples");
   return precision == LossPrecision::Float ? loss_in<float>(network, standardised, targets, lambda, gradient)
                                            : loss_in<double>(network, standardised, targets, lambda, gradient);
 }
@@ -201,8 +197,8 @@ double rbf_loss(const RbfNetwork& network, const Samples& standardised, const Sa
 void fit_output_weights(RbfNetwork& network, const Samples& standardised, const Samples& targets, double ridge) {
   check_shape(network);
   check_rows(network, standardised, &targets);
-  require(standardised.rows() > 0, "RBF output fit: no samples");
-  require(ridge > 0.0, "RBF output fit: the ridge term must be positive");
+  require_argument(standardised.rows() > 0, "RBF output fit: no samples");
+  require_argument(ridge > 0.0, "RBF output fit: the ridge term must be positive");
   const Layers<float> layers(network);
   const Eigen::Index n = standardised.rows(), hidden = network.hidden();
   const std::size_t blocks = block_count(n);
@@ -242,7 +238,7 @@ Eigen::VectorXd pack_parameters(const RbfNetwork& network) {
 
 void unpack_parameters(const Eigen::VectorXd& parameters, RbfNetwork& network) {
   const Eigen::Index hidden = network.hidden(), dims = network.dims();
-  require(parameters.size() == hidden * dims + hidden + 3 * hidden,
+  require_argument(parameters.size() == hidden * dims + hidden + 3 * hidden,
           "RBF network: parameter vector size differs from hidden·(dims + 4)");
   network.weights = Eigen::Map<const RowMatrix<double>>(parameters.data(), hidden, dims);
   network.bias = parameters.segment(hidden * dims, hidden);

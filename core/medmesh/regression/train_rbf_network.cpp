@@ -20,18 +20,6 @@ namespace {
 // Ends the run once ‖g‖ ≤ ε·max(1, ‖θ‖): the loss is evaluated in float, so smaller is noise.
 constexpr double kGradientTolerance = 1e-6;
 
-void require(bool condition, const std::string& message) {
-  if (!condition) throw Error(ErrorKind::InvalidArgument, message);
-}
-
-Samples gather(const Samples& rows, const std::vector<std::size_t>& index) {
-  Samples out(static_cast<Eigen::Index>(index.size()), rows.cols());
-  parallel_for(index.size(), [&](std::size_t i) {
-    out.row(static_cast<Eigen::Index>(i)) = rows.row(static_cast<Eigen::Index>(index[i]));
-  });
-  return out;
-}
-
 // Per-dimension mean and 1 / max(σ, 1e-8) of the training rows (the S̄ of eq. 11), two passes in double.
 void fit_standardisation(const Samples& rows, RbfNetwork& network) {
   const double n = static_cast<double>(rows.rows());
@@ -56,8 +44,8 @@ double mean_angle_deg(const Samples& predicted, const Samples& targets) {
 }  // namespace
 
 TrainValidationSplit split_train_validation(std::size_t samples, double validation_fraction, std::uint64_t seed) {
-  require(validation_fraction > 0.0 && validation_fraction < 1.0, "validation fraction must lie in (0, 1)");
-  require(samples >= 2, "a train/validation split needs at least 2 samples");
+  require_argument(validation_fraction > 0.0 && validation_fraction < 1.0, "validation fraction must lie in (0, 1)");
+  require_argument(samples >= 2, "a train/validation split needs at least 2 samples");
   const auto held_out = std::clamp<std::size_t>(
       static_cast<std::size_t>(std::llround(validation_fraction * static_cast<double>(samples))), 1, samples - 1);
   std::vector<std::size_t> order(samples);
@@ -76,23 +64,23 @@ TrainValidationSplit split_train_validation(std::size_t samples, double validati
 
 RbfNetwork train_rbf_network(const Samples& descriptors, const Samples& targets, const RbfTrainingParams& params,
                              RbfTrainingReport* report, const Progress& progress) {
-  require(descriptors.rows() == targets.rows(), "RBF training: " + std::to_string(descriptors.rows()) +
+  require_argument(descriptors.rows() == targets.rows(), "RBF training: " + std::to_string(descriptors.rows()) +
                                                     " descriptors but " + std::to_string(targets.rows()) + " targets");
-  require(targets.cols() == 3, "RBF training: targets must be 3-vectors");
-  require(descriptors.cols() >= 1, "RBF training: descriptors have no dimensions");
-  require(descriptors.rows() >= 10,
+  require_argument(targets.cols() == 3, "RBF training: targets must be 3-vectors");
+  require_argument(descriptors.cols() >= 1, "RBF training: descriptors have no dimensions");
+  require_argument(descriptors.rows() >= 10,
           "RBF training: needs at least 10 samples, got " + std::to_string(descriptors.rows()));
-  require(params.hidden >= 1 && params.max_iterations >= 0 && params.patience >= 1 && params.lbfgs_memory >= 1,
+  require_argument(params.hidden >= 1 && params.max_iterations >= 0 && params.patience >= 1 && params.lbfgs_memory >= 1,
           "RBF training: hidden, patience and L-BFGS memory must be positive");
-  require(params.lambda >= 0.0, "RBF training: λ must be non-negative");
-  require(descriptors.allFinite() && targets.allFinite(), "RBF training: samples contain NaN or infinity");
+  require_argument(params.lambda >= 0.0, "RBF training: λ must be non-negative");
+  require_argument(descriptors.allFinite() && targets.allFinite(), "RBF training: samples contain NaN or infinity");
 
   const TrainValidationSplit split =
       split_train_validation(static_cast<std::size_t>(descriptors.rows()), params.validation_fraction, params.seed);
-  const Samples train_raw = gather(descriptors, split.train);
-  const Samples train_targets = gather(targets, split.train);
-  const Samples validation_raw = gather(descriptors, split.validation);
-  const Samples validation_targets = gather(targets, split.validation);
+  const Samples train_raw = gather_rows(descriptors, split.train);
+  const Samples train_targets = gather_rows(targets, split.train);
+  const Samples validation_raw = gather_rows(descriptors, split.validation);
+  const Samples validation_targets = gather_rows(targets, split.validation);
 
   RbfNetwork network;
   fit_standardisation(train_raw, network);

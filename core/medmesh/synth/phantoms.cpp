@@ -15,7 +15,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-nlohmann::json vec_json(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 nlohmann::json mat_json(const Eigen::Matrix3d& m) {
   return {vec_json(m.row(0).transpose()), vec_json(m.row(1).transpose()), vec_json(m.row(2).transpose())};
 }
@@ -530,6 +529,8 @@ constexpr std::array<std::pair<PhantomKind, const char*>, 6> kKindNames{{{Phanto
                                                                          {PhantomKind::Sphere, "sphere"}}};
 
 }  // namespace
+
+nlohmann::json vec_json(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
 const char* to_string(PhantomKind kind) noexcept {
   for (const auto& [k, name] : kKindNames)

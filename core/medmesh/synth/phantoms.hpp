@@ -55,6 +55,9 @@ std::unique_ptr<Phantom> make_phantom(PhantomKind kind, std::uint64_t seed);
 // becomes oblique to the anatomy); bounds grow to the rotated box.
 std::unique_ptr<Phantom> rotate_phantom(std::unique_ptr<Phantom> phantom, const Eigen::Matrix3d& rotation);
 
+// [x, y, z], the form points and directions take in phantom and pair descriptions.
+nlohmann::json vec_json(const Vec3& v);
+
 // Gradient of f by central differences (step h mm); points outward on the surface.
 Vec3 phantom_gradient(const Phantom& phantom, const Vec3& p, double h = 1e-3);
 

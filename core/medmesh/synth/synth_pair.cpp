@@ -18,8 +18,6 @@
 namespace medmesh::synth {
 namespace {
 
-nlohmann::json vec_json(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
-
 void check_common(const PairParams& params) {
   if (params.k < 1 || params.k > 16)
     throw Error(ErrorKind::InvalidArgument, "slice step k must be in 1..16, got " + std::to_string(params.k));
