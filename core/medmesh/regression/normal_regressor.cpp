@@ -61,8 +61,8 @@ NormalRegressor train_normal_regressor(const Samples& descriptors, const Samples
     } else {
       RbfTrainingParams network_params = params.network;
       network_params.seed += c;  // distinct initialisations and splits per cluster
-      regressor.networks.push_back(
-          train_rbf_network(gather_rows(descriptors, rows[c]), gather_rows(targets, rows[c]), network_params, &r, stage));
+      regressor.networks.push_back(train_rbf_network(gather_rows(descriptors, rows[c]), gather_rows(targets, rows[c]),
+                                                     network_params, &r, stage));
     }
     weighted_angle += r.validation_angle_deg * static_cast<double>(rows[c].size());
     summary.clusters.push_back(r);

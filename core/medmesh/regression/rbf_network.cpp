@@ -31,20 +31,20 @@ void check_shape(const RbfNetwork& network) {
   require_argument(network.hidden() > 0 && network.dims() > 0, "RBF network: no hidden nodes or no input dimensions");
   require_argument(network.bias.size() == network.hidden(), "RBF network: bias size differs from the hidden count");
   require_argument(network.output.rows() == network.hidden() && network.output.cols() == 3,
-          "RBF network: output layer must be hidden × 3");
+                   "RBF network: output layer must be hidden × 3");
 }
 
 void check_standardisation(const RbfNetwork& network) {
   require_argument(network.mean.size() == network.dims() && network.scale.size() == network.dims(),
-          "RBF network: mean/scale size differs from the input dimension");
+                   "RBF network: mean/scale size differs from the input dimension");
 }
 
 void check_rows(const RbfNetwork& network, const Samples& rows, const Samples* targets) {
   require_argument(rows.cols() == network.dims(), "RBF network: descriptor has " + std::to_string(rows.cols()) +
-                                             " dimensions, network expects " + std::to_string(network.dims()));
+                                                      " dimensions, network expects " + std::to_string(network.dims()));
   if (targets)
     require_argument(targets->rows() == rows.rows() && targets->cols() == 3,
-            "RBF network: targets must be one 3-vector per descriptor row");
+                     "RBF network: targets must be one 3-vector per descriptor row");
 }
 
 std::size_t block_count(Eigen::Index rows) { return static_cast<std::size_t>((rows + kBlockRows - 1) / kBlockRows); }
@@ -139,7 +139,7 @@ double loss_in(const RbfNetwork& network, const Samples& x_all, const Samples& t
 Samples standardise(const RbfNetwork& network, const Samples& descriptors) {
   // Training standardises before W exists, so only mean/scale are checked here.
   require_argument(network.scale.size() == network.mean.size() && descriptors.cols() == network.mean.size(),
-          "RBF network: descriptor dimension differs from the mean/scale size");
+                   "RBF network: descriptor dimension differs from the mean/scale size");
   const RowVector<float> mean = network.mean.cast<float>().transpose();
   const RowVector<float> scale = network.scale.cast<float>().transpose();
   Samples out(descriptors.rows(), descriptors.cols());
@@ -239,7 +239,7 @@ Eigen::VectorXd pack_parameters(const RbfNetwork& network) {
 void unpack_parameters(const Eigen::VectorXd& parameters, RbfNetwork& network) {
   const Eigen::Index hidden = network.hidden(), dims = network.dims();
   require_argument(parameters.size() == hidden * dims + hidden + 3 * hidden,
-          "RBF network: parameter vector size differs from hidden·(dims + 4)");
+                   "RBF network: parameter vector size differs from hidden·(dims + 4)");
   network.weights = Eigen::Map<const RowMatrix<double>>(parameters.data(), hidden, dims);
   network.bias = parameters.segment(hidden * dims, hidden);
   network.output = Eigen::Map<const RowMatrix<double>>(parameters.data() + hidden * dims + hidden, hidden, 3);

@@ -65,13 +65,14 @@ TrainValidationSplit split_train_validation(std::size_t samples, double validati
 RbfNetwork train_rbf_network(const Samples& descriptors, const Samples& targets, const RbfTrainingParams& params,
                              RbfTrainingReport* report, const Progress& progress) {
   require_argument(descriptors.rows() == targets.rows(), "RBF training: " + std::to_string(descriptors.rows()) +
-                                                    " descriptors but " + std::to_string(targets.rows()) + " targets");
+                                                             " descriptors but " + std::to_string(targets.rows()) +
+                                                             " targets");
   require_argument(targets.cols() == 3, "RBF training: targets must be 3-vectors");
   require_argument(descriptors.cols() >= 1, "RBF training: descriptors have no dimensions");
   require_argument(descriptors.rows() >= 10,
-          "RBF training: needs at least 10 samples, got " + std::to_string(descriptors.rows()));
+                   "RBF training: needs at least 10 samples, got " + std::to_string(descriptors.rows()));
   require_argument(params.hidden >= 1 && params.max_iterations >= 0 && params.patience >= 1 && params.lbfgs_memory >= 1,
-          "RBF training: hidden, patience and L-BFGS memory must be positive");
+                   "RBF training: hidden, patience and L-BFGS memory must be positive");
   require_argument(params.lambda >= 0.0, "RBF training: λ must be non-negative");
   require_argument(descriptors.allFinite() && targets.allFinite(), "RBF training: samples contain NaN or infinity");
 
