@@ -9,6 +9,7 @@
 #include "commands.hpp"
 #include "medmesh/error.hpp"
 #include "medmesh/io/mesh_io.hpp"
+#include "medmesh/parameter_text.hpp"
 #include "medmesh/smoothing/smoothing_registry.hpp"
 
 namespace {
@@ -28,16 +29,10 @@ medmesh::smoothing::FilterOverrides parse_overrides(const SmoothOptions& o) {
     if (eq == std::string::npos || eq == 0)
       throw medmesh::Error(medmesh::ErrorKind::InvalidArgument, "--param expects key=value, got '" + text + "'");
     const std::string key = text.substr(0, eq), value = text.substr(eq + 1);
-    std::size_t used = 0;
-    double number = 0.0;
-    try {
-      number = std::stod(value, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != value.size())
+    const auto number = medmesh::parse_number(value);
+    if (!number)
       throw medmesh::Error(medmesh::ErrorKind::InvalidArgument, "--param " + key + ": '" + value + "' is not a number");
-    overrides[key] = number;
+    overrides[key] = *number;
   }
   if (o.iterations) overrides["iterations"] = *o.iterations;
   return overrides;

@@ -1,6 +1,7 @@
 // `medmesh synth`: training and test pairs (coarse stair-stepped MC mesh + staircase-free
 // reference) from seeded analytic phantoms or from real high-resolution masks (--from-mask).
 #include <chrono>
+#include <cmath>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -9,6 +10,7 @@
 
 #include "commands.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/parameter_text.hpp"
 #include "medmesh/synth/random.hpp"
 #include "medmesh/synth/synth_pair.hpp"
 #include "medmesh/volume/volume_io.hpp"
@@ -25,17 +27,11 @@ struct SliceSteps {
   static SliceSteps parse(const std::string& text) {
     SliceSteps steps;
     auto to_int = [&](const std::string& part) {
-      std::size_t used = 0;
-      int value = 0;
-      try {
-        value = std::stoi(part, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used == 0 || used != part.size() || value < 1 || value > 16)
+      const auto value = parse_number(part);
+      if (!value || *value != std::floor(*value) || *value < 1 || *value > 16)
         throw Error(ErrorKind::InvalidArgument,
                     "--k expects 1..16, a range like 2..6 or a list like 2,4; got '" + text + "'");
-      return value;
+      return static_cast<int>(*value);
     };
     if (const auto dots = text.find(".."); dots != std::string::npos) {
       steps.range = true;

@@ -5,8 +5,8 @@
 #include <memory>
 
 #include "commands.hpp"
-#include "medmesh/direction_text.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/parameter_text.hpp"
 
 namespace medmesh::cli {
 

@@ -7,8 +7,8 @@
 #include <set>
 #include <span>
 
-#include "medmesh/direction_text.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/parameter_text.hpp"
 
 namespace medmesh::server {
 namespace {
@@ -72,21 +72,13 @@ int family(volume::VolumeFormat f) {
   return f == volume::VolumeFormat::Nrrd ? 1 : f == volume::VolumeFormat::DicomSeg ? 2 : 0;
 }
 
-double parse_number(const std::string& name, const std::string& text) {
-  std::size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size() || !std::isfinite(v))
-    throw Error(ErrorKind::InvalidArgument, "query parameter " + name + "='" + text + "' is not a number");
-  return v;
+double query_number(const std::string& name, const std::string& text) {
+  if (const auto v = parse_number(text)) return *v;
+  throw Error(ErrorKind::InvalidArgument, "query parameter " + name + "='" + text + "' is not a number");
 }
 
-long long parse_integer(const std::string& name, const std::string& text, long long lo, long long hi) {
-  const double v = parse_number(name, text);
+long long query_integer(const std::string& name, const std::string& text, long long lo, long long hi) {
+  const double v = query_number(name, text);
   if (v != std::floor(v) || v < static_cast<double>(lo) || v > static_cast<double>(hi))
     throw Error(ErrorKind::InvalidArgument, "query parameter " + name + "='" + text + "' must be an integer in [" +
                                                 std::to_string(lo) + ", " + std::to_string(hi) + "]");
@@ -167,7 +159,7 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
 
   if (const auto s = request.query_value("stages")) {
     const auto total = static_cast<long long>(model->model.stages.size());
-    job.params.stages = static_cast<int>(parse_integer("stages", *s, 0, total));
+    job.params.stages = static_cast<int>(query_integer("stages", *s, 0, total));
   }
   if (const auto p = request.query_value("pipeline")) {
     const auto pipeline = cascade::parse_mask_pipeline(*p);
@@ -179,7 +171,7 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
   if (label && labels) throw Error(ErrorKind::InvalidArgument, "give either label or labels=all, not both");
   if ((label || labels) && !r.input.volume)
     throw Error(ErrorKind::InvalidArgument, "label and labels apply to mask volumes, not to meshes");
-  if (label) job.labels.label = static_cast<std::int32_t>(parse_integer("label", *label, 1, 2147483647LL));
+  if (label) job.labels.label = static_cast<std::int32_t>(query_integer("label", *label, 1, 2147483647LL));
   if (labels) {
     if (*labels != "all") throw Error(ErrorKind::InvalidArgument, "labels accepts only 'all'");
     job.labels.all_labels = true;
@@ -201,7 +193,7 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
   if (const auto q = request.query_value("quantization")) {
     if (r.output != io::MeshFormat::Draco)
       throw Error(ErrorKind::InvalidArgument, "quantization applies to format=drc");
-    r.quantization_bits = static_cast<int>(parse_integer("quantization", *q, 8, 30));
+    r.quantization_bits = static_cast<int>(query_integer("quantization", *q, 8, 30));
   }
   // A SEG's segments are separate surfaces whatever the format (its default); only Draco keeps
   // the labels, other formats hold the surfaces side by side in one file. A label map asked for
@@ -222,7 +214,7 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
   if (dec_err && !dec) throw Error(ErrorKind::InvalidArgument, "decimate_error needs decimate");
   if (dec) {
     pipeline::DecimateTarget d;
-    const double v = parse_number("decimate", *dec);
+    const double v = query_number("decimate", *dec);
     if (v > 0 && v < 1)
       d.fraction = v;
     else if (v >= 4 && v == std::floor(v) && v <= 1e12)
@@ -231,7 +223,7 @@ OptimizeRequest parse_optimize_request(const HttpRequest& request, const ModelRe
       throw Error(ErrorKind::InvalidArgument,
                   "decimate must be a fraction in (0, 1) or a face count ≥ 4, got '" + *dec + "'");
     if (dec_err) {
-      d.max_error_mm = parse_number("decimate_error", *dec_err);
+      d.max_error_mm = query_number("decimate_error", *dec_err);
       if (d.max_error_mm <= 0) throw Error(ErrorKind::InvalidArgument, "decimate_error must be positive (mm)");
     }
     job.decimate = d;

@@ -176,6 +176,8 @@ TEST_F(QueryParsing, EachBadParameterIsNamedInItsError) {
   EXPECT_NE(message_of({{"stages", "1"}, {"stages", "2"}}).find("given more than once"), std::string::npos);
   EXPECT_NE(message_of({{"stages", "99"}}).find("[0, " + total + "]"), std::string::npos);
   EXPECT_NE(message_of({{"stages", "1.5"}}).find("stages"), std::string::npos);
+  EXPECT_NE(message_of({{"decimate", "0.5x"}}).find("query parameter decimate='0.5x' is not a number"),
+            std::string::npos);
   EXPECT_NE(message_of({{"model", "nope"}}).find("unknown model 'nope'"), std::string::npos);
   EXPECT_NE(message_of({{"pipeline", "magic"}}).find("pipeline must be"), std::string::npos);
   EXPECT_NE(message_of({{"slice_direction", "0,0,0"}}).find("slice_direction"), std::string::npos);

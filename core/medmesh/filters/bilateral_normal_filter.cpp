@@ -4,8 +4,7 @@
 
 #include <tbb/parallel_reduce.h>
 
-#include "medmesh/filters/filter_progress.hpp"
-#include "medmesh/parallel.hpp"
+#include "medmesh/filters/face_normal_iteration.hpp"
 
 namespace medmesh::filters {
 
@@ -35,34 +34,27 @@ Positions bilateral_normal_filter(const Positions& normals, const Positions& cen
   // A mesh without edge-adjacent faces has no spatial scale; its normals have no neighbours anyway.
   const double inv_2sc2 = sigma_c > 0.0 ? 1.0 / (2.0 * sigma_c * sigma_c) : 0.0;
   const double inv_2ss2 = 1.0 / (2.0 * params.sigma_s * params.sigma_s);
-  Positions current = normals, next(normals.rows(), 3);
-  for (int it = 0; it < params.iterations; ++it) {
-    parallel_for(static_cast<std::size_t>(current.rows()), [&](std::size_t i) {
-      const Vec3 ni = current.row(i);
-      const Vec3 ci = centroids.row(i);
-      Vec3 sum = Vec3::Zero();
-      for (const auto j : topo.face_faces.row(i)) {
-        const Vec3 nj = current.row(j);
-        const double dc2 = (ci - Vec3(centroids.row(j))).squaredNorm();
-        const double dn2 = (ni - nj).squaredNorm();
-        sum += areas(j) * std::exp(-dc2 * inv_2sc2 - dn2 * inv_2ss2) * nj;
-      }
-      const double len = sum.norm();
-      next.row(i) = len > 0.0 ? Vec3(sum / len) : ni;
-    });
-    current.swap(next);
-    progress.report(stage, static_cast<double>(it + 1) / params.iterations);
-  }
-  return current;
+  return iterate_face_normals(normals, params.iterations, progress, stage, [&](std::size_t i, const Positions& n) {
+    const Vec3 ni = n.row(i);
+    const Vec3 ci = centroids.row(i);
+    Vec3 sum = Vec3::Zero();
+    for (const auto j : topo.face_faces.row(i)) {
+      const Vec3 nj = n.row(j);
+      const double dc2 = (ci - Vec3(centroids.row(j))).squaredNorm();
+      const double dn2 = (ni - nj).squaredNorm();
+      sum += areas(j) * std::exp(-dc2 * inv_2sc2 - dn2 * inv_2ss2) * nj;
+    }
+    return sum;
+  });
 }
 
 VertexUpdateReport bilateral_denoising(Mesh& mesh, const MeshTopology& topo, const BilateralDenoisingParams& params,
                                        const Progress& progress, std::string_view stage) {
-  const double total = params.normal.iterations + params.vertex.iterations;
-  const double split = total > 0 ? params.normal.iterations / total : 0.0;
-  const Positions filtered = bilateral_normal_filter(face_normals(mesh), face_centroids(mesh), face_areas(mesh), topo,
-                                                     params.normal, sub_progress(progress, 0.0, split), stage);
-  return vertex_update(mesh, topo, filtered, params.vertex, sub_progress(progress, split, 1.0), stage);
+  return denoise_in_two_stages(
+      mesh, topo, params.normal.iterations, params.vertex, progress, stage, [&](const Progress& normal_progress) {
+        return bilateral_normal_filter(face_normals(mesh), face_centroids(mesh), face_areas(mesh), topo, params.normal,
+                                       normal_progress, stage);
+      });
 }
 
 }  // namespace medmesh::filters

@@ -1,11 +1,19 @@
-// The direction grammar shared by the CLI and the service: axis letters, three finite numbers
-// normalised, everything else refused.
+// The parameter grammar shared by the CLI and the service: a number is the whole text as one finite
+// decimal; a direction is an axis letter or three such numbers, normalised; everything else refused.
 #include <gtest/gtest.h>
 
-#include "medmesh/direction_text.hpp"
+#include "medmesh/parameter_text.hpp"
 
 namespace medmesh {
 namespace {
+
+TEST(NumberText, WholeFiniteDecimalsOnly) {
+  EXPECT_EQ(*parse_number("0.5"), 0.5);
+  EXPECT_EQ(*parse_number("-12"), -12.0);
+  EXPECT_EQ(*parse_number("2.5e-3"), 0.0025);
+  for (const char* text : {"", " 1", "1 ", "+1", "1x", "0x10", "1,5", "nan", "inf", "-inf", "1e999", "."})
+    EXPECT_FALSE(parse_number(text)) << "'" << text << "'";
+}
 
 TEST(DirectionText, AxesAndTripletsAreUnitVectors) {
   EXPECT_EQ(*parse_direction("x"), Vec3::UnitX());

@@ -1,9 +1,16 @@
-#include "medmesh/direction_text.hpp"
+#include "medmesh/parameter_text.hpp"
 
 #include <charconv>
 #include <cmath>
 
 namespace medmesh {
+
+std::optional<double> parse_number(std::string_view text) {
+  double value = 0.0;
+  const auto [next, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (ec != std::errc() || next != text.data() + text.size() || !std::isfinite(value)) return std::nullopt;
+  return value;
+}
 
 std::optional<Vec3> parse_direction(std::string_view text) {
   if (text == "x") return Vec3::UnitX();
