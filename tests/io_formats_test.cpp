@@ -2,6 +2,9 @@
 // sniffing, writer sanitizing, and OpenMesh IO under concurrent callers.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
+#include <cstring>
 #include <thread>
 
 #include "medmesh/error.hpp"
@@ -72,6 +75,55 @@ INSTANTIATE_TEST_SUITE_P(
     [](const auto& info) {
       return std::string(to_string(info.param.format)) + (info.param.binary ? "_binary" : "_ascii");
     });
+
+// Coordinates on a 1/8 mm grid are exact in float32 and in ascii, so the binary STL reader can be
+// compared bit for bit with OpenMesh's ascii STL reader: same welding, same vertex order.
+TEST(IoStl, BinaryReaderWeldsLikeOpenMesh) {
+  Mesh mesh = test::icosphere(40.0, 2, Vec3(100.0, -60.0, 250.0));
+  mesh.vertices = (mesh.vertices * 8.0).array().round() / 8.0;
+  MeshWriteOptions ascii;
+  ascii.binary = false;
+  const Mesh from_binary = read_mesh(write_mesh(mesh, MeshFormat::Stl), MeshFormat::Stl);
+  const Mesh from_ascii = read_mesh(write_mesh(mesh, MeshFormat::Stl, ascii), MeshFormat::Stl);
+  EXPECT_EQ(from_binary.num_vertices(), mesh.num_vertices());
+  EXPECT_EQ(from_binary.vertices, from_ascii.vertices);
+  EXPECT_EQ(from_binary.faces, from_ascii.faces);
+}
+
+// Hand-written records: -0 and +0 weld, a facet degenerate after welding is dropped, NaN is refused.
+TEST(IoStl, BinaryReaderDropsDegenerateFacetsAndRefusesNaN) {
+  const auto stl = [](const std::vector<std::array<float, 9>>& facets) {
+    std::vector<std::uint8_t> b(84 + 50 * facets.size(), 0);
+    const auto n = static_cast<std::uint32_t>(facets.size());
+    std::memcpy(b.data() + 80, &n, 4);
+    for (std::size_t f = 0; f < facets.size(); ++f) std::memcpy(b.data() + 84 + 50 * f + 12, facets[f].data(), 36);
+    return b;
+  };
+  const Mesh m =
+      read_mesh(stl({{0, 0, 0, 1, 0, 0, 0, 1, 0}, {-0.0f, 0, 0, 0, 1, 0, 0, 0, 1}, {1, 0, 0, 1, 0, 0, 5, 5, 5}}),
+                MeshFormat::Stl);
+  EXPECT_EQ(m.num_vertices(), 5);  // (0,0,0) once, (1,0,0), (0,1,0), (0,0,1), (5,5,5)
+  ASSERT_EQ(m.num_faces(), 2);
+  EXPECT_EQ(m.faces.row(1), Eigen::RowVector3i(0, 2, 3));
+  EXPECT_EQ(test::thrown_kind([&] {
+              read_mesh(stl({{0, 0, 0, 1, 0, 0, 0, std::nanf(""), 0}}), MeshFormat::Stl);
+            }),
+            ErrorKind::InvalidInput);
+}
+
+// What OpenMesh's TriMesh made of polygons (checked against it when read_obj replaced it): a fan from
+// the first corner; negative indices count back from the last vertex so far; vt/vn slots ignored.
+TEST(IoObj, PolygonsFanFromTheirFirstCorner) {
+  const std::string obj =
+      "mtllib none.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0.5 0\nvt 0 0\nvn 0 0 1\n"
+      "f 1/1 2/1 3/1 4/1\nf -4//1 5//1 -3//1\ng part\nf 1 2 3 4 5\n";
+  const Mesh m = read_mesh(std::vector<std::uint8_t>(obj.begin(), obj.end()), MeshFormat::Obj);
+  EXPECT_EQ(m.num_vertices(), 5);
+  Triangles expected(6, 3);
+  expected << 0, 1, 2, 0, 2, 3, 1, 4, 2, 0, 1, 2, 0, 2, 3, 0, 3, 4;
+  EXPECT_EQ(m.faces, expected);
+  EXPECT_EQ(m.vertices.row(4), Eigen::RowVector3d(2, 0.5, 0));
+}
 
 TEST(IoDraco, DefaultBitsMeetTheTolerance) {
   const Mesh mesh = sphere300();

@@ -21,6 +21,8 @@ std::mutex& openmesh_io_mutex();
 Mesh decode_openmesh(std::span<const std::uint8_t> bytes, MeshFormat format, const InputLimits& limits,
                      bool lock_openmesh);
 Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+// A binary STL that check_stl accepted (stl_codec.cpp); STL given to decode_openmesh is ascii.
+Mesh decode_binary_stl(std::span<const std::uint8_t> bytes);
 std::vector<std::uint8_t> encode_openmesh(const Mesh& mesh, MeshFormat format, const MeshWriteOptions& options);
 std::vector<std::uint8_t> encode_draco(const Mesh& mesh, const MeshWriteOptions& options);
 
@@ -30,9 +32,9 @@ std::vector<std::uint8_t> encode_draco(const Mesh& mesh, const MeshWriteOptions&
 std::string check_ply(std::span<const std::uint8_t> bytes, const InputLimits& limits);
 // Returns true for binary STL (size == 84 + 50 n), false for ascii.
 bool check_stl(std::span<const std::uint8_t> bytes, const InputLimits& limits);
-// Validates counts and face indices; returns the text with `mtllib` lines blanked so the reader
-// never opens files named by untrusted input.
-std::string check_obj(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+// Validates and reads positions and faces (polygons fanned from their first corner, as OpenMesh's
+// TriMesh does; texture coordinates, normals and materials ignored, so no file it names is opened).
+Mesh read_obj(std::span<const std::uint8_t> bytes, const InputLimits& limits);
 void check_off(std::span<const std::uint8_t> bytes, const InputLimits& limits);
 
 // Throws unless the result respects the limits and has faces; a decoder's last step.

@@ -1,6 +1,7 @@
 // Header pre-parsers for the OpenMesh formats: OpenMesh allocates what a header claims (a PLY
 // header claiming 4e9 vertices throws bad_alloc), so counts are checked against the payload size
-// and InputLimits first (docs/architecture.md, "Untrusted input").
+// and InputLimits first (docs/architecture.md, "Untrusted input"). OBJ is read here outright:
+// the checker already parsed every number, and OpenMesh's reader took 4.6 s per 1M faces.
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -28,8 +29,9 @@ std::string_view next_line(std::string_view& text) {
   return line;
 }
 
-std::vector<std::string_view> tokens(std::string_view line) {
-  std::vector<std::string_view> out;
+// The whitespace-separated tokens of a line, into `out` (reused across lines: no allocation per line).
+void tokens(std::string_view line, std::vector<std::string_view>& out) {
+  out.clear();
   std::size_t i = 0;
   while (i < line.size()) {
     const std::size_t b = line.find_first_not_of(" \t\r", i);
@@ -38,6 +40,11 @@ std::vector<std::string_view> tokens(std::string_view line) {
     out.push_back(line.substr(b, e - b));
     i = e;
   }
+}
+
+std::vector<std::string_view> tokens(std::string_view line) {
+  std::vector<std::string_view> out;
+  tokens(line, out);
   return out;
 }
 
@@ -335,34 +342,35 @@ bool check_stl(Bytes bytes, const InputLimits& limits) {
                                            std::to_string(bytes.size()) + " bytes");
 }
 
-std::string check_obj(Bytes bytes, const InputLimits& limits) {
-  std::string out(as_text(bytes));
-  std::string_view text(out);
-  std::uint64_t v = 0, vt = 0, vn = 0, triangles = 0;
+Mesh read_obj(Bytes bytes, const InputLimits& limits) {
+  std::string_view text = as_text(bytes);
+  std::vector<double> xyz;
+  std::vector<std::int32_t> corners;  // three per triangle
+  std::vector<std::int32_t> polygon;
+  std::vector<std::string_view> t;
+  std::uint64_t vt = 0, vn = 0;
   std::size_t line_no = 0;
-  const char* base = out.data();
   while (!text.empty()) {
-    const char* line_start = text.data();
     const std::string_view line = next_line(text);
     ++line_no;
-    const auto t = tokens(line);
+    tokens(line, t);
     if (t.empty()) continue;
+    const std::uint64_t v = xyz.size() / 3;
     if (t[0] == "v") {
-      double x = 0;
-      if (t.size() < 4 || !parse_number(t[1], x) || !parse_number(t[2], x) || !parse_number(t[3], x))
+      double p[3];
+      if (t.size() < 4 || !parse_number(t[1], p[0]) || !parse_number(t[2], p[1]) || !parse_number(t[3], p[2]))
         throw Error(ErrorKind::InvalidInput,
                     "OBJ line " + std::to_string(line_no) + ": a vertex needs three finite coordinates");
-      ++v;
-    } else if (t[0] == "vt")
+      xyz.insert(xyz.end(), p, p + 3);
+    } else if (t[0] == "vt") {
       ++vt;
-    else if (t[0] == "vn")
+    } else if (t[0] == "vn") {
       ++vn;
-    else if (t[0] == "mtllib" || t[0] == "usemtl") {
-      out[static_cast<std::size_t>(line_start - base)] = '#';
     } else if (t[0] == "f") {
       if (t.size() < 4)
         throw Error(ErrorKind::InvalidInput,
                     "OBJ line " + std::to_string(line_no) + ": face with fewer than 3 vertices");
+      polygon.clear();
       for (std::size_t k = 1; k < t.size(); ++k) {
         std::string_view corner = t[k];
         const std::uint64_t counts[3] = {v, vt, vn};
@@ -375,17 +383,23 @@ std::string check_obj(Bytes bytes, const InputLimits& limits) {
           if (!parse_number(index, i) || i == 0 || static_cast<std::uint64_t>(i < 0 ? -i : i) > counts[slot])
             throw Error(ErrorKind::InvalidInput, "OBJ line " + std::to_string(line_no) + ": face index '" +
                                                      std::string(t[k]) + "' refers to no defined element");
+          // 1-based, or negative: counted back from the last vertex defined so far.
+          if (slot == 0) polygon.push_back(static_cast<std::int32_t>(i > 0 ? i - 1 : static_cast<std::int64_t>(v) + i));
         }
       }
-      triangles += t.size() - 3;
-    } else if (t[0].front() != '#' && !is_obj_statement(t[0])) {
+      for (std::size_t k = 1; k + 1 < polygon.size(); ++k)
+        corners.insert(corners.end(), {polygon[0], polygon[k], polygon[k + 1]});
+    } else if (t[0].front() != '#' && t[0] != "mtllib" && t[0] != "usemtl" && !is_obj_statement(t[0])) {
       throw Error(ErrorKind::InvalidInput,
                   "OBJ line " + std::to_string(line_no) + " is no OBJ statement (junk, or another format)");
     }
-    check_counts(v, triangles, limits, "OBJ");
+    check_counts(xyz.size() / 3, corners.size() / 3, limits, "OBJ");
   }
-  if (triangles == 0) throw Error(ErrorKind::Unusable, "OBJ file has no faces");
-  return out;
+  if (corners.empty()) throw Error(ErrorKind::Unusable, "OBJ file has no faces");
+  Mesh mesh;
+  mesh.vertices = Eigen::Map<const Positions>(xyz.data(), static_cast<Eigen::Index>(xyz.size() / 3), 3);
+  mesh.faces = Eigen::Map<const Triangles>(corners.data(), static_cast<Eigen::Index>(corners.size() / 3), 3);
+  return mesh;
 }
 
 void check_off(Bytes bytes, const InputLimits& limits) {

@@ -14,8 +14,18 @@ namespace detail {
 
 Mesh decode_in_process(std::span<const std::uint8_t> bytes, MeshFormat format, const InputLimits& limits,
                        bool lock_openmesh) {
-  return format == MeshFormat::Draco ? decode_draco(bytes, limits)
-                                     : decode_openmesh(bytes, format, limits, lock_openmesh);
+  if (format == MeshFormat::Draco) return decode_draco(bytes, limits);
+  if (format == MeshFormat::Obj) {
+    Mesh mesh = read_obj(bytes, limits);
+    check_decoded(mesh, limits, "OBJ");
+    return mesh;
+  }
+  if (format == MeshFormat::Stl && check_stl(bytes, limits)) {
+    Mesh mesh = decode_binary_stl(bytes);
+    check_decoded(mesh, limits, "binary STL");
+    return mesh;
+  }
+  return decode_openmesh(bytes, format, limits, lock_openmesh);
 }
 
 }  // namespace detail

@@ -1,5 +1,6 @@
-// PLY/OBJ/STL/OFF through OpenMesh 9 streams. OpenMesh's readers and writers are singletons with per-call
-// state (docs/architecture.md, "Third-party libraries"), so every call holds one global mutex.
+// Reads PLY, ascii STL and OFF, and writes every OpenMesh format, through OpenMesh 9 streams (binary STL
+// and OBJ are read by stl_codec.cpp and read_obj). OpenMesh's readers and writers are singletons with
+// per-call state (docs/architecture.md, "Third-party libraries"), so every call holds one global mutex.
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 
@@ -95,12 +96,10 @@ Mesh decode_openmesh(std::span<const std::uint8_t> bytes, MeshFormat format, con
   std::string text;
   switch (format) {
     case MeshFormat::Ply: text = check_ply(bytes, limits); break;
-    case MeshFormat::Stl:
-      if (check_stl(bytes, limits)) options += OpenMesh::IO::Options::Binary;
-      break;
-    case MeshFormat::Obj: text = check_obj(bytes, limits); break;
+    case MeshFormat::Stl: break;  // ascii: decode_in_process checked it and read binary STL itself
     case MeshFormat::Off: check_off(bytes, limits); break;
-    case MeshFormat::Draco: throw Error(ErrorKind::Internal, "OpenMesh codec asked for Draco");
+    case MeshFormat::Obj:
+    case MeshFormat::Draco: throw Error(ErrorKind::Internal, "OBJ and Draco are read by their own codecs");
   }
   if (text.empty()) text.assign(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   std::istringstream in(std::move(text), std::ios::binary);
