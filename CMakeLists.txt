@@ -14,6 +14,9 @@ option(MEDMESH_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(MEDMESH_BUILD_SERVER "Build medmeshd (server/)" ON)
 option(MEDMESH_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(MEDMESH_WERROR "Treat warnings as errors" OFF)
+# Unity batches for core/, cli/ and server/ (docs/architecture.md, "Build"); scripts/tidy.sh turns
+# them off so that its compile database lists every source file.
+option(MEDMESH_UNITY_BUILD "Compile core, CLI and server sources in unity batches" ON)
 set(MEDMESH_SANITIZE "" CACHE STRING "Sanitizers to enable, e.g. address,undefined")
 
 add_compile_options(-Wall -Wextra)

@@ -1,6 +1,7 @@
 // medmesh: command-line front end over core/. Exit code 0 on success, 1 with one clear line on
 // stderr on any error, 2 for bad usage.
 #include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <memory>
 
@@ -22,8 +23,8 @@ Vec3 parse_direction(const std::string& text) {
 }
 
 void print_progress(std::string_view stage, double fraction) {
-  std::cerr << "\r[" << stage << "] " << static_cast<int>(fraction * 100.0 + 0.5) << "%   "
-            << (fraction >= 1.0 ? "\n" : "") << std::flush;
+  std::cerr << "\r[" << stage << "] " << std::lround(fraction * 100.0) << "%   " << (fraction >= 1.0 ? "\n" : "")
+            << std::flush;
 }
 
 }  // namespace medmesh::cli

@@ -17,7 +17,7 @@ function(medmesh_module name dir)
   target_link_libraries(medmesh_${name} ${ARGN})
   # Unity batches of up to 6 files: Eigen, OpenMesh and CGAL headers are parsed and their templates
   # instantiated once per batch instead of once per file.
-  set_target_properties(medmesh_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON UNITY_BUILD ON
+  set_target_properties(medmesh_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON UNITY_BUILD ${MEDMESH_UNITY_BUILD}
     UNITY_BUILD_BATCH_SIZE 6)
 endfunction()
 

@@ -25,7 +25,7 @@ add_library(medmesh_server_lib STATIC ${MEDMESH_SERVER_SOURCES} ${CMAKE_CURRENT_
 target_include_directories(medmesh_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # Two unity batches instead of 18 translation units that each parsed Eigen, nlohmann-json and spdlog
 # (~13 s apiece); http_server.cpp stays alone because of httplib.h's <resolv.h>.
-set_target_properties(medmesh_server_lib PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 9)
+set_target_properties(medmesh_server_lib PROPERTIES UNITY_BUILD ${MEDMESH_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 9)
 set_source_files_properties(http_server.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_link_libraries(medmesh_server_lib PUBLIC medmesh::runtime CLI11::CLI11 nlohmann_json::nlohmann_json
   spdlog::spdlog TBB::tbb Threads::Threads PRIVATE PkgConfig::HTTPLIB OpenSSL::Crypto)

@@ -31,9 +31,7 @@ bool before(const Corner& a, const Corner& b) {
   return a.index < b.index;
 }
 
-bool same_point(const Corner& a, const Corner& b) {
-  return a.p[0] == b.p[0] && a.p[1] == b.p[1] && a.p[2] == b.p[2];
-}
+bool same_point(const Corner& a, const Corner& b) { return a.p[0] == b.p[0] && a.p[1] == b.p[1] && a.p[2] == b.p[2]; }
 
 }  // namespace
 
