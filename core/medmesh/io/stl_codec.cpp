@@ -4,7 +4,8 @@
 // appearance, facets degenerate after welding dropped.
 #include <cmath>
 #include <cstring>
-#include <numeric>
+#include <limits>
+#include <string>
 #include <vector>
 
 #include <tbb/parallel_sort.h>
@@ -38,6 +39,10 @@ bool same_point(const Corner& a, const Corner& b) { return a.p[0] == b.p[0] && a
 Mesh decode_binary_stl(std::span<const std::uint8_t> bytes) {
   const std::size_t facets = (bytes.size() - kHeaderBytes) / kFacetBytes;
   const std::size_t corners = 3 * facets;
+  // Corner and vertex numbers are 32-bit; only a limit raised far past its default gets here.
+  if (corners > static_cast<std::size_t>(std::numeric_limits<std::int32_t>::max()))
+    throw Error(ErrorKind::TooLarge,
+                "binary STL of " + std::to_string(facets) + " facets exceeds 32-bit vertex indices");
   std::vector<Corner> sorted(corners);
   parallel_for(facets, [&](std::size_t f) {
     const std::uint8_t* record = bytes.data() + kHeaderBytes + f * kFacetBytes + 12;  // skip the normal
