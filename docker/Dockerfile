@@ -25,7 +25,7 @@ FROM ${BASE} AS runtime
 RUN apt-get update -qq \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
       libcpp-httplib0.11 libdraco7 libopenmesh1 libnifti2-2 libznz3 libteem2 libtbb12 libspdlog1.10 libfmt9 \
-      libssl3 libbrotli1 zlib1g libpng16-16 libdcmtk17 curl ca-certificates \
+      libssl3 libbrotli1 zlib1g libpng16-16 libdcmtk17 libhiredis0.14 curl ca-certificates \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --no-create-home medmesh
 COPY --from=build /opt/medmesh /opt/medmesh

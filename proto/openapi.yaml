@@ -188,6 +188,8 @@ paths:
           $ref: '#/components/responses/Problem'
         '404':
           $ref: '#/components/responses/Problem'
+        '503':
+          $ref: '#/components/responses/Unavailable'
     delete:
       operationId: deleteJob
       tags: [optimize]
@@ -211,6 +213,8 @@ paths:
           $ref: '#/components/responses/Problem'
         '404':
           $ref: '#/components/responses/Problem'
+        '503':
+          $ref: '#/components/responses/Unavailable'
   /v1/jobs/{id}/result:
     parameters:
       - $ref: '#/components/parameters/jobId'
@@ -240,6 +244,8 @@ paths:
           $ref: '#/components/responses/Problem'
         '500':
           $ref: '#/components/responses/Problem'
+        '503':
+          $ref: '#/components/responses/Unavailable'
         '504':
           $ref: '#/components/responses/Problem'
   /v1/models:
@@ -735,7 +741,9 @@ components:
           schema:
             $ref: '#/components/schemas/Problem'
     Unavailable:
-      description: The queue is full or the service is shutting down.
+      description: >-
+        The queue is full, the service is shutting down, or (`--redis`) the shared job store is
+        unreachable; the detail says which.
       headers:
         Retry-After:
           description: Seconds to wait before retrying.
@@ -776,7 +784,7 @@ components:
             type: string
     Job:
       type: object
-      required: [id, state, progress, cancel_requested, age_s, stats, error, expires_in_s, links]
+      required: [id, state, progress, cancel_requested, attempts, age_s, stats, error, expires_in_s, links]
       properties:
         id:
           type: string
@@ -796,6 +804,12 @@ components:
               maximum: 1
         cancel_requested:
           type: boolean
+        attempts:
+          type: integer
+          minimum: 0
+          description: >-
+            Runs started so far. Above 1 when the replica running the job died and another one took
+            it over (`--redis`); a job that ends `--redis-max-attempts` runs that way fails.
         age_s:
           type: number
         stats:
@@ -967,3 +981,6 @@ components:
           type: integer
         models:
           type: integer
+        job_store:
+          enum: [memory, redis]
+          description: Where asynchronous jobs live (`--redis`); a reason names an unreachable store.

@@ -9,7 +9,7 @@ PACKAGES=(
   libnifti2-dev libteem-dev zlib1g-dev libssl-dev
   libcgal-dev libnanoflann-dev libtbb-dev
   libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev liblbfgspp-dev
-  libcpp-httplib-dev libyaml-dev wrk
+  libcpp-httplib-dev libyaml-dev wrk libhiredis-dev redis-server
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev clang-format clang-tidy
   libdcmtk-dev dcmtk python3-pydicom python3-numpy

@@ -5,6 +5,8 @@
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 # libyaml: the integration tests read proto/openapi.yaml to check responses against it.
 pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
+# hiredis: the shared job store (--redis, docs/scaling.md).
+pkg_check_modules(HIREDIS REQUIRED IMPORTED_TARGET hiredis)
 
 # The OpenAPI contract is compiled into the binary so GET /openapi.yaml serves exactly the file
 # CI lints; CMAKE_CONFIGURE_DEPENDS re-runs the embedding when the file changes.
@@ -28,7 +30,7 @@ target_include_directories(medmesh_server_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 set_target_properties(medmesh_server_lib PROPERTIES UNITY_BUILD ${MEDMESH_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE 9)
 set_source_files_properties(http_server.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 target_link_libraries(medmesh_server_lib PUBLIC medmesh::runtime CLI11::CLI11 nlohmann_json::nlohmann_json
-  spdlog::spdlog TBB::tbb Threads::Threads PRIVATE PkgConfig::HTTPLIB OpenSSL::Crypto)
+  spdlog::spdlog TBB::tbb Threads::Threads PRIVATE PkgConfig::HTTPLIB PkgConfig::HIREDIS OpenSSL::Crypto)
 # The viewer's files in the source tree: the last place default_web_root() looks.
 target_compile_definitions(medmesh_server_lib PRIVATE MEDMESH_SOURCE_WEB_DIR="${CMAKE_SOURCE_DIR}/web")
 

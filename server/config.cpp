@@ -20,18 +20,23 @@ namespace medmesh::server {
 
 namespace {
 
-// The token's first line, trailing CR/whitespace trimmed; the message never quotes the contents.
-std::string read_token_file(const std::string& path) {
+// A secret file's first line, trailing CR/whitespace trimmed; the message never quotes the contents.
+std::string read_secret_file(const std::string& flag, const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
-  if (!in || !std::getline(in, line))
-    throw Error(ErrorKind::InvalidArgument, "--token-file " + path + " cannot be read");
+  if (!in || !std::getline(in, line)) throw Error(ErrorKind::InvalidArgument, flag + " " + path + " cannot be read");
   while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
-  if (line.empty()) throw Error(ErrorKind::InvalidArgument, "--token-file " + path + " has an empty first line");
+  if (line.empty()) throw Error(ErrorKind::InvalidArgument, flag + " " + path + " has an empty first line");
   return line;
 }
 
 }  // namespace
+
+RedisEndpoint redis_endpoint(const ServerConfig& config) {
+  RedisEndpoint e = parse_redis_url(config.redis_url);
+  if (!config.redis_password.empty()) e.password = config.redis_password;
+  return e;
+}
 
 InputLimits ServerConfig::input_limits() const {
   InputLimits limits;
@@ -163,6 +168,21 @@ std::optional<ServerConfig> parse_config(int argc, char** argv) {
       ->excludes("--token");
   opt("log-level", c.log_level, "trace|debug|info|warn|error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  opt("redis", c.redis_url,
+      "share jobs with other replicas through Redis at redis://host[:port][/db] (empty: in memory)");
+  std::string redis_password_file;
+  opt("redis-password-file", redis_password_file,
+      "read the Redis password from this file's first line (or set MEDMESHD_REDIS_PASSWORD)");
+  opt("redis-prefix", c.redis_prefix, "namespace of medmesh's Redis keys")->check([](const std::string& p) {
+    return p.empty() || p.find_first_of(" {}") != std::string::npos
+               ? std::string("the prefix must be non-empty, without spaces or braces")
+               : std::string();
+  });
+  opt("redis-visibility-s", c.redis_visibility_s, "seconds before a job claimed by a silent replica is taken over")
+      ->check(CLI::Range(1.0, 3600.0));
+  opt("redis-max-attempts", c.redis_max_attempts, "runs a job may start without finishing before it fails")
+      ->check(CLI::Range(1, 100));
+  opt("max-result-mb", c.max_result_mb, "largest result in MiB kept in Redis")->check(CLI::PositiveNumber);
   try {
     app.parse(argc, argv);
   } catch (const CLI::Success& e) {
@@ -177,7 +197,12 @@ std::optional<ServerConfig> parse_config(int argc, char** argv) {
   }
   if (!models_dir.empty()) c.models_dir = models_dir;
   if (!port_file.empty()) c.port_file = port_file;
-  if (!token_file.empty()) c.token = read_token_file(token_file);
+  if (!token_file.empty()) c.token = read_secret_file("--token-file", token_file);
+  if (!redis_password_file.empty())
+    c.redis_password = read_secret_file("--redis-password-file", redis_password_file);
+  else if (const char* pw = std::getenv("MEDMESHD_REDIS_PASSWORD"))
+    c.redis_password = pw;
+  if (!c.redis_url.empty()) parse_redis_url(c.redis_url);  // a bad URL fails at start, not at first use
   c.web_root = web_root.empty() ? default_web_root() : std::optional<std::filesystem::path>(web_root);
   resolve_compute_budget(c);
   return c;

@@ -9,6 +9,7 @@
 
 #include "connection_gate.hpp"
 #include "medmesh/limits.hpp"
+#include "redis_client.hpp"
 
 namespace medmesh::server {
 
@@ -42,12 +43,23 @@ struct ServerConfig {
   std::string token;                              // non-empty: /v1/* need "Authorization: Bearer <token>"
                                                   // (--token, or --token-file: the file's first line)
   std::string log_level = "info";
+  // Jobs shared by replicas (docs/scaling.md); an empty URL keeps them in this process.
+  std::string redis_url;                 // redis://host[:port][/db]
+  std::string redis_password;            // --redis-password-file or MEDMESHD_REDIS_PASSWORD; overrides the URL's
+  std::string redis_prefix = "medmesh";  // key namespace, so that several deployments may share a Redis
+  double redis_visibility_s = 30;        // a claimed job not renewed for this long is taken over by another replica
+  int redis_max_attempts = 3;            // runs a job may start without finishing before it fails
+  double max_result_mb = 256;            // largest encoded result written to Redis
 
   std::uint64_t max_body_bytes() const { return static_cast<std::uint64_t>(max_body_mb * 1024 * 1024); }
+  std::uint64_t max_result_bytes() const { return static_cast<std::uint64_t>(max_result_mb * 1024 * 1024); }
   // Limits handed to core's decoders (decode timeout shortened per request to its deadline).
   InputLimits input_limits() const;
   ConnectionGateLimits gate_limits() const;
 };
+
+// --redis with --redis-password-file / MEDMESHD_REDIS_PASSWORD applied.
+RedisEndpoint redis_endpoint(const ServerConfig& config);
 
 // Parses argv and the environment; throws Error(InvalidArgument) with a clear message for bad
 // values or a compute budget (workers × threads_per_job) above the cores. Returns nullopt when

@@ -16,13 +16,15 @@ void register_ops_routes(Router& router, Service& service) {
                 if (service.draining) reasons.push_back("shutting down");
                 if (service.models.size() == 0) reasons.push_back("no model loaded");
                 if (service.saturated()) reasons.push_back("work queue full");
+                if (const auto why = service.jobs->unavailable_reason()) reasons.push_back(*why);
                 response.status = reasons.empty() ? 200 : 503;
                 response.body = nlohmann::json{{"status", reasons.empty() ? "ready" : "not ready"},
                                                {"reasons", reasons},
                                                {"queue_depth", service.pool.queue_depth()},
                                                {"queue_capacity", service.pool.queue_capacity()},
                                                {"workers_busy", service.pool.busy()},
-                                               {"models", service.models.size()}}
+                                               {"models", service.models.size()},
+                                               {"job_store", service.jobs->name()}}
                                     .dump();
               },
               false, false});

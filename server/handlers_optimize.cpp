@@ -11,7 +11,7 @@ void register_optimize_routes(Router& router, Service& service) {
   router.add({"POST", "/v1/optimize",
               [&service](const HttpRequest& request, HttpResponse& response) {
                 const std::shared_ptr<Job> job = make_optimize_job(request, service, random_id());
-                if (!admit(service, job, request, response)) return;
+                admit(service, job);
                 if (!job->wait_until(job->deadline())) {
                   job->cancel();
                   write_problem(
@@ -23,7 +23,7 @@ void register_optimize_routes(Router& router, Service& service) {
                 }
                 const Job::Snapshot s = job->snapshot();
                 if (s.state == JobState::Succeeded)
-                  write_result(response, *job->result());
+                  write_result(response, stored_result(job->result()));
                 else
                   write_problem(response, *s.error, request.request_id, request.path);
               },

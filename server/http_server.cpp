@@ -353,6 +353,9 @@ struct HttpServer::Impl {
     HttpResponse out;
     try {
       m.route->handler(request, out);
+    } catch (const ProblemError& e) {
+      out = HttpResponse{};
+      write_problem(out, e.problem(), request.request_id, request.path);
     } catch (const Error& e) {
       out = HttpResponse{};
       write_problem(out, problem_from_error(e), request.request_id, request.path);

@@ -79,7 +79,7 @@ void Job::finish(JobState state, std::shared_ptr<const JobResult> result, std::o
     if (state == JobState::Succeeded) fraction_ = 1.0;
     work_ = nullptr;  // releases the upload
   }
-  if (on_finish_) on_finish_(state, std::chrono::duration<double>(Clock::now() - created_).count());
+  if (on_finish_) on_finish_(*this, std::chrono::duration<double>(Clock::now() - created_).count());
   done_.notify_all();
 }
 

@@ -38,7 +38,8 @@ struct JobResult {
 class Job {
  public:
   using Work = std::function<JobResult(const Progress&)>;
-  using OnFinish = std::function<void(JobState, double seconds)>;  // metrics; called once
+  // Called once, on the thread that finished the job, after its state is final.
+  using OnFinish = std::function<void(const Job& job, double seconds)>;
   Job(std::string id, std::string request_id, Clock::time_point deadline, Work work, OnFinish on_finish = {});
 
   const std::string& id() const { return id_; }

@@ -105,6 +105,7 @@ int main(int argc, char** argv) {
       {"threads_per_job", config->threads_per_job},
       {"http_threads", config->http_threads},
       {"queue", config->queue},
+      {"job_store", config->redis_url.empty() ? std::string("memory") : "redis " + redis_endpoint(*config).describe()},
       {"default_model", service.models.default_name()},
       {"models", service.models.size()},
       {"web_root", config->web_root ? nlohmann::json(config->web_root->string()) : nlohmann::json(nullptr)}};
@@ -116,8 +117,7 @@ int main(int argc, char** argv) {
     sigwait(&signals, &sig);
     log_event("info",
               {{"msg", "draining"}, {"signal", sig == SIGTERM ? "SIGTERM" : "SIGINT"}, {"grace_s", config->grace_s}});
-    service.draining = true;
-    service.pool.drain(std::chrono::duration<double>(config->grace_s));
+    service.drain();
     server.stop();
   });
   server.serve();

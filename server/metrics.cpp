@@ -64,6 +64,10 @@ Metrics::Metrics() {
   declare("medmesh_workers", "gauge", "Workers in the pool");
   declare("medmesh_threads_per_job", "gauge", "TBB threads each job may use");
   declare("medmesh_jobs_stored", "gauge", "Jobs held in memory (queued, running or finished within the TTL)");
+  declare("medmesh_shared_queue_depth", "gauge",
+          "Jobs queued or running across all replicas (--redis); scale replicas on this");
+  declare("medmesh_job_store_up", "gauge", "1 while the shared job store (--redis) answers");
+  declare("medmesh_jobs_held", "gauge", "Shared jobs this replica has claimed and not yet finished (--redis)");
   declare("medmesh_models_loaded", "gauge", "Models loaded at start");
   declare("medmesh_draining", "gauge", "1 while shutting down");
 }

@@ -29,7 +29,7 @@ constexpr StatusInfo kStatuses[] = {
     {429, "too-many-connections", "Too many connections from this client", "Too Many Requests"},
     {431, "headers-too-large", "Request headers too large", "Request Header Fields Too Large"},
     {500, "internal", "Internal error", "Internal Server Error"},
-    {503, "unavailable", "Service saturated or shutting down", "Service Unavailable"},
+    {503, "unavailable", "Service saturated, shutting down or without its job store", "Service Unavailable"},
     {504, "deadline-exceeded", "Deadline exceeded", "Gateway Timeout"},
 };
 

@@ -1,5 +1,6 @@
 #pragma once
 // RFC 9457 problem details (application/problem+json): every error the service answers.
+#include <stdexcept>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -16,6 +17,17 @@ struct Problem {
   std::string detail;
   nlohmann::json extra = nlohmann::json::object();  // extension members (limit_bytes, allowed …)
   int retry_after_s = 0;                            // > 0: a Retry-After header (503 backpressure)
+};
+
+// Thrown by service code that already knows the exact answer (a 503 naming the job store); the
+// HTTP adapter writes it as is.
+class ProblemError : public std::runtime_error {
+ public:
+  explicit ProblemError(Problem problem) : std::runtime_error(problem.detail), problem_(std::move(problem)) {}
+  const Problem& problem() const noexcept { return problem_; }
+
+ private:
+  Problem problem_;
 };
 
 // core's error kinds on HTTP (Cancelled is the deadline: 504).

@@ -25,38 +25,49 @@ std::string direction_text(const Vec3& v) {
 
 // Cache-Control: private, no-store comes with every /v1/ response (http_server.cpp); the ETag lets a
 // client tell two results apart without comparing bodies.
-void write_result(HttpResponse& response, const JobResult& result) {
-  const pipeline::OptimizeSummary& s = result.summary;
+StoredResult stored_result(const std::shared_ptr<const JobResult>& result) {
+  const pipeline::OptimizeSummary& s = result->summary;
   const cascade::OptimizeReport& first = s.first();
-  response.status = 200;
-  response.body = result.body;
-  response.content_type = result.content_type;
-  response.set_header("X-Medmesh-Version", MEDMESH_VERSION);
-  response.set_header("X-Medmesh-Model", s.model_name);
-  response.set_header("X-Medmesh-Model-Checksum", s.model_checksum);
-  response.set_header("X-Medmesh-Pipeline", cascade::to_string(s.pipeline));
-  if (s.mesh_grid) response.set_header("X-Medmesh-Mesh-Grid", pipeline::to_string(*s.mesh_grid));
-  response.set_header("X-Medmesh-Frame", to_string(s.frame));
-  response.set_header("X-Medmesh-Faces", std::to_string(s.faces));
-  response.set_header("X-Medmesh-Vertices", std::to_string(s.vertices));
-  response.set_header("X-Medmesh-Volume-Before", number_text(s.volume_before));
-  response.set_header("X-Medmesh-Volume-After", number_text(s.volume_after));
-  response.set_header("X-Medmesh-Slice-Direction", direction_text(first.slice_direction));
-  response.set_header("X-Medmesh-Slice-Direction-Estimated", first.slice_direction_estimated ? "true" : "false");
+  StoredResult out;
+  out.body = std::shared_ptr<const std::string>(result, &result->body);
+  out.content_type = result->content_type;
+  const auto header = [&out](std::string name, std::string value) {
+    out.headers.emplace_back(std::move(name), std::move(value));
+  };
+  header("X-Medmesh-Version", MEDMESH_VERSION);
+  header("X-Medmesh-Model", s.model_name);
+  header("X-Medmesh-Model-Checksum", s.model_checksum);
+  header("X-Medmesh-Pipeline", cascade::to_string(s.pipeline));
+  if (s.mesh_grid) header("X-Medmesh-Mesh-Grid", pipeline::to_string(*s.mesh_grid));
+  header("X-Medmesh-Frame", to_string(s.frame));
+  header("X-Medmesh-Faces", std::to_string(s.faces));
+  header("X-Medmesh-Vertices", std::to_string(s.vertices));
+  header("X-Medmesh-Volume-Before", number_text(s.volume_before));
+  header("X-Medmesh-Volume-After", number_text(s.volume_after));
+  header("X-Medmesh-Slice-Direction", direction_text(first.slice_direction));
+  header("X-Medmesh-Slice-Direction-Estimated", first.slice_direction_estimated ? "true" : "false");
   if (s.labels_chosen) {
     std::string list;
     for (const auto& surface : s.surfaces) {
       if (!list.empty()) list += ',';
       list += std::to_string(surface.label);
     }
-    response.set_header("X-Medmesh-Labels", list);
+    header("X-Medmesh-Labels", list);
   }
   std::string timing;
-  for (const auto& [stage, seconds] : result.stage_seconds)
+  for (const auto& [stage, seconds] : result->stage_seconds)
     timing += stage + ";dur=" + number_text(seconds * 1000.0) + ", ";
-  response.set_header("Server-Timing", timing + "work;dur=" + number_text(result.seconds * 1000.0));
-  response.set_header("Content-Disposition", "attachment; filename=\"" + result.filename + "\"");
-  response.set_header("ETag", etag(result.body));
+  header("Server-Timing", timing + "work;dur=" + number_text(result->seconds * 1000.0));
+  header("Content-Disposition", "attachment; filename=\"" + result->filename + "\"");
+  header("ETag", etag(result->body));
+  return out;
+}
+
+void write_result(HttpResponse& response, const StoredResult& result) {
+  response.status = 200;
+  response.body = *result.body;
+  response.content_type = result.content_type;
+  for (const auto& [name, value] : result.headers) response.set_header(name, value);
 }
 
 nlohmann::json result_stats(const JobResult& result) {

@@ -4,11 +4,13 @@
 #include <nlohmann/json.hpp>
 
 #include "http.hpp"
+#include "job_backend.hpp"
 #include "job_queue.hpp"
 
 namespace medmesh::server {
 
-void write_result(HttpResponse& response, const JobResult& result);
+StoredResult stored_result(const std::shared_ptr<const JobResult>& result);  // shares the body
+void write_result(HttpResponse& response, const StoredResult& result);
 nlohmann::json result_stats(const JobResult& result);
 
 }  // namespace medmesh::server

@@ -31,6 +31,11 @@ std::size_t WorkerPool::queue_depth() const {
   return queue_.size();
 }
 
+int WorkerPool::idle_workers() const {
+  std::lock_guard lock(mutex_);
+  return static_cast<int>(threads_.size()) - busy_.load() - static_cast<int>(queue_.size());
+}
+
 void WorkerPool::loop() {
   // One arena per worker, reused for each of its jobs: threads_per_job slots, the worker itself
   // taking one of them, so a job never runs on more threads than its share.

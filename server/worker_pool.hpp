@@ -27,6 +27,7 @@ class WorkerPool {
   std::size_t queue_depth() const;
   std::size_t queue_capacity() const { return capacity_; }
   int busy() const { return busy_.load(); }
+  int idle_workers() const;  // workers neither running nor about to run a queued job
   int workers() const { return static_cast<int>(threads_.size()); }
   int threads_per_job() const { return threads_per_job_; }
   bool draining() const { return draining_.load(); }

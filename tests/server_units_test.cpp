@@ -212,7 +212,7 @@ TEST(Jobs, CancelDeadlineAndErrorsEndInTheRightStateWithAProblem) {
   int finished_calls = 0;
   auto cancelled = std::make_shared<Job>(
       "c", "r", Clock::now() + 10s, [](const Progress&) { return JobResult{}; },
-      [&](JobState, double) { ++finished_calls; });
+      [&](const Job&, double) { ++finished_calls; });
   cancelled->cancel();
   EXPECT_FALSE(cancelled->start());
   EXPECT_EQ(cancelled->snapshot().state, JobState::Cancelled);

@@ -1,0 +1,292 @@
+// Replicas on one Redis (--redis): a real redis-server on a free loopback port, started by the tests,
+// and real medmeshd processes. Any replica answers for any job, a replica killed with SIGKILL loses
+// no job, a job that keeps killing its replica fails, and an outage of Redis is a 503 that heals.
+#include "redis_client.hpp"
+#include "server_support.hpp"
+
+namespace medmesh::test {
+namespace {
+
+using server::RedisPool;
+using server::RedisReply;
+
+constexpr const char* kPassword = "correct horse battery staple";
+
+int free_loopback_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+  socklen_t len = sizeof addr;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  ::close(fd);
+  return ntohs(addr.sin_port);
+}
+
+std::string redis_server_path() {
+  for (const char* p : {"/usr/bin/redis-server", "/usr/local/bin/redis-server"})
+    if (std::filesystem::exists(p)) return p;
+  return {};
+}
+
+// redis-server as a child process on loopback with a password, no persistence; stop() and start()
+// again on the same port model an outage.
+class RedisServer {
+ public:
+  RedisServer() : port_(free_loopback_port()) { start(); }
+  ~RedisServer() { stop(); }
+  RedisServer(const RedisServer&) = delete;
+  RedisServer& operator=(const RedisServer&) = delete;
+
+  void start() {
+    const std::string port = std::to_string(port_);
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+      const int null = ::open("/dev/null", O_WRONLY);
+      ::dup2(null, 1);
+      ::execl(redis_server_path().c_str(), "redis-server", "--port", port.c_str(), "--bind", "127.0.0.1", "--save", "",
+              "--appendonly", "no", "--requirepass", kPassword, "--dir", "/tmp", static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (std::chrono::steady_clock::now() < until) {
+      try {
+        if (client()->command({"PING"}).text == "PONG") return;
+      } catch (const server::RedisUnavailable&) {
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ADD_FAILURE() << "redis-server did not answer on port " << port_;
+  }
+
+  void stop() {
+    if (pid_ <= 0) return;
+    ::kill(pid_, SIGKILL);
+    ::waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+  }
+
+  std::string url() const { return "redis://:" + std::string(kPassword) + "@127.0.0.1:" + std::to_string(port_); }
+  std::unique_ptr<RedisPool> client() const {
+    return std::make_unique<RedisPool>(server::parse_redis_url(url()), std::chrono::milliseconds(500),
+                                       std::chrono::milliseconds(2000));
+  }
+
+ private:
+  int port_;
+  pid_t pid_ = -1;
+};
+
+// ~60k faces: about a second on one thread with the tiny model, long enough to kill its replica.
+const std::string& big_input() {
+  static const std::string ply = as_string(io::write_mesh(staircase_sphere(45.0), io::MeshFormat::Ply));
+  return ply;
+}
+
+class ServerRedis : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (redis_server_path().empty()) GTEST_SKIP() << "redis-server is not installed (apt-get install redis-server)";
+    redis_ = std::make_unique<RedisServer>();
+    prefix_ = "t" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  }
+
+  // A replica: one worker of one thread, claims renewed every 0.25 s and stale after 1 s.
+  std::unique_ptr<Medmeshd> replica(std::vector<std::string> extra = {}) const {
+    std::vector<std::string> args{"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1",
+                                  "--redis", redis_->url(), "--redis-prefix", prefix_, "--redis-visibility-s", "1"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return std::make_unique<Medmeshd>(args);
+  }
+
+  static std::string submit(Medmeshd& server, const std::string& body) {
+    const auto r = server.client().Post("/v1/jobs", body, "application/x-ply");
+    if (!r || r->status != 202) {
+      ADD_FAILURE() << "submit: " << (r ? r->body : httplib::to_string(r.error()));
+      return {};
+    }
+    return json::parse(r->body)["id"];
+  }
+
+  // The replica process that holds job `id` (from the owner field: host-pid-random), 0 when none.
+  pid_t owner_pid(const std::string& id) const {
+    const RedisReply r = redis_->client()->command({"HGET", prefix_ + ":job:" + id, "owner"});
+    const std::string owner = r.text;
+    const auto end = owner.rfind('-');
+    const auto start = end == std::string::npos ? end : owner.rfind('-', end - 1);
+    if (start == std::string::npos) return 0;
+    return static_cast<pid_t>(std::atoi(owner.substr(start + 1, end - start - 1).c_str()));
+  }
+
+  pid_t wait_for_owner(const std::string& id, pid_t not_this = 0) const {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (std::chrono::steady_clock::now() < until) {
+      const pid_t p = owner_pid(id);
+      if (p > 0 && p != not_this) return p;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    return 0;
+  }
+
+  std::vector<std::string> keys() const {
+    const RedisReply r = redis_->client()->command({"KEYS", prefix_ + ":*"});
+    std::vector<std::string> out;
+    for (const auto& e : r.elements) out.push_back(e.text);
+    return out;
+  }
+
+  std::unique_ptr<RedisServer> redis_;
+  std::string prefix_;
+  Contract contract_;
+};
+
+TEST_F(ServerRedis, AnyReplicaAnswersForAnyJobWithTheSingleProcessBytes) {
+  const auto a = replica(), b = replica();
+  const std::string id = submit(*a, big_input());
+  const json done = poll(*b, id, finished);
+  ASSERT_EQ(done["state"], "succeeded") << done.dump();
+  EXPECT_EQ(done["attempts"], 1);
+  EXPECT_EQ(done["stats"]["model"], "tiny");
+  contract_.check("GET", "/v1/jobs/{id}", b->client().Get(("/v1/jobs/" + id).c_str()));
+
+  const auto from_b = b->client().Get(("/v1/jobs/" + id + "/result").c_str());
+  const auto from_a = a->client().Get(("/v1/jobs/" + id + "/result").c_str());
+  ASSERT_EQ(from_b->status, 200);
+  contract_.check("GET", "/v1/jobs/{id}/result", from_b);
+  EXPECT_EQ(from_a->body, from_b->body);
+  EXPECT_EQ(from_a->get_header_value("ETag"), from_b->get_header_value("ETag"));
+
+  // The same request answered synchronously by one process (no Redis involved): the same bytes.
+  Medmeshd alone({"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1"});
+  const auto sync = alone.client().Post("/v1/optimize", big_input(), "application/x-ply");
+  ASSERT_EQ(sync->status, 200);
+  EXPECT_EQ(from_b->body, sync->body);
+  EXPECT_EQ(from_b->get_header_value("X-Medmesh-Faces"), sync->get_header_value("X-Medmesh-Faces"));
+
+  // Forgotten on A: gone everywhere, with its keys.
+  const auto forget = a->client().Delete(("/v1/jobs/" + id).c_str());
+  ASSERT_EQ(forget->status, 204);
+  EXPECT_EQ(b->client().Get(("/v1/jobs/" + id).c_str())->status, 404);
+  EXPECT_EQ(keys(), std::vector<std::string>{prefix_ + ":queue"});
+}
+
+TEST_F(ServerRedis, DeleteCancelsWhereverTheJobRuns) {
+  const auto a = replica(), b = replica();
+  const std::string running = submit(*a, big_input());
+  const pid_t holder = wait_for_owner(running);
+  ASSERT_GT(holder, 0);
+  Medmeshd& other = holder == a->pid() ? *b : *a;
+  const auto cancel = other.client().Delete(("/v1/jobs/" + running).c_str());
+  ASSERT_EQ(cancel->status, 202) << cancel->body;
+  contract_.check("DELETE", "/v1/jobs/{id}", cancel);
+  EXPECT_TRUE(json::parse(cancel->body)["cancel_requested"].get<bool>());
+  const json stopped = poll(other, running, finished, 10);
+  EXPECT_EQ(stopped["state"], "cancelled") << stopped.dump();
+  EXPECT_EQ(other.client().Get(("/v1/jobs/" + running + "/result").c_str())->status, 410);
+}
+
+TEST_F(ServerRedis, AKilledReplicasJobIsFinishedByAnother) {
+  const auto a = replica(), b = replica();
+  const std::string id = submit(*a, big_input());
+  const pid_t holder = wait_for_owner(id);
+  ASSERT_GT(holder, 0);
+  Medmeshd& victim = holder == a->pid() ? *a : *b;
+  Medmeshd& survivor = holder == a->pid() ? *b : *a;
+  victim.signal(SIGKILL);
+  EXPECT_EQ(victim.wait_exit(10), 128 + SIGKILL);
+
+  const json done = poll(survivor, id, finished, 60);
+  ASSERT_EQ(done["state"], "succeeded") << done.dump();
+  EXPECT_EQ(done["attempts"], 2);  // the killed run and the one that finished
+  const auto result = survivor.client().Get(("/v1/jobs/" + id + "/result").c_str());
+  const auto sync = survivor.client().Post("/v1/optimize", big_input(), "application/x-ply");
+  ASSERT_EQ(result->status, 200);
+  EXPECT_EQ(result->body, sync->body);
+  // Nothing left queued or claimed.
+  EXPECT_EQ(redis_->client()->command({"XLEN", prefix_ + ":queue"}).integer, 0);
+}
+
+TEST_F(ServerRedis, AJobThatKeepsKillingItsReplicaFails) {
+  // Each replica that claims the job is killed, as an input that crashes or exhausts its worker would.
+  const std::vector<std::string> two_attempts{"--redis-max-attempts", "2"};
+  auto first = replica(two_attempts);
+  const std::string id = submit(*first, big_input());
+  pid_t seen = 0;
+  for (int attempt = 1; attempt <= 2; ++attempt) {
+    const pid_t holder = wait_for_owner(id, seen);
+    ASSERT_EQ(holder, first->pid()) << "attempt " << attempt;
+    first->signal(SIGKILL);
+    first->wait_exit(10);
+    seen = holder;
+    first = replica(two_attempts);
+  }
+  const json done = poll(*first, id, finished, 60);
+  ASSERT_EQ(done["state"], "failed") << done.dump();
+  EXPECT_EQ(done["attempts"], 2);
+  EXPECT_EQ(done["error"]["status"], 500);
+  EXPECT_NE(done["error"]["detail"].get<std::string>().find("started 2 times"), std::string::npos);
+  const auto result = first->client().Get(("/v1/jobs/" + id + "/result").c_str());
+  expect_problem(contract_, result, 500, "/v1/jobs/{id}/result", "GET");
+  // The replica keeps working.
+  const std::string next = submit(*first, as_string(io::write_mesh(staircase_sphere(6.0), io::MeshFormat::Ply)));
+  EXPECT_EQ(poll(*first, next, finished)["state"], "succeeded");
+}
+
+TEST_F(ServerRedis, AnOutageIs503AndHealsWithoutARestart) {
+  const auto a = replica();
+  redis_->stop();
+  int status = 0;
+  json ready;
+  for (int i = 0; i < 200 && status != 503; ++i) {
+    ready = get_json(*a, "/readyz", &status);
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  ASSERT_EQ(status, 503) << ready.dump();
+  EXPECT_NE(ready["reasons"].dump().find("job store unreachable"), std::string::npos) << ready.dump();
+  EXPECT_EQ(ready["reasons"].dump().find(kPassword), std::string::npos);  // the password is never shown
+
+  const auto refused = a->client().Post("/v1/jobs", big_input(), "application/x-ply");
+  expect_problem(contract_, refused, 503, "/v1/jobs", "POST");
+  EXPECT_NE(refused->body.find("job store (Redis"), std::string::npos) << refused->body;
+  EXPECT_EQ(refused->body.find(kPassword), std::string::npos);
+  EXPECT_FALSE(refused->get_header_value("Retry-After").empty());
+  expect_problem(contract_, a->client().Get("/v1/jobs/0123456789abcdef0123456789abcdef"), 503, "/v1/jobs/{id}",
+                 "GET");
+  // Synchronous work needs no store.
+  const auto sync = a->client().Post("/v1/optimize", big_input(), "application/x-ply");
+  EXPECT_EQ(sync->status, 200);
+
+  redis_->start();  // empty: the stream and its group are created again
+  for (int i = 0; i < 200 && status != 200; ++i) {
+    get_json(*a, "/readyz", &status);
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  }
+  ASSERT_EQ(status, 200);
+  const std::string id = submit(*a, big_input());
+  EXPECT_EQ(poll(*a, id, finished)["state"], "succeeded");
+  EXPECT_EQ(a->log().find(kPassword), std::string::npos);
+}
+
+TEST_F(ServerRedis, TheSharedQueueIsBoundedAndKeysExpireWithTheirJobs) {
+  // Capacity 2 across both replicas: two jobs in the system, the third is refused by either.
+  const std::vector<std::string> small{"--queue", "2", "--job-ttl-s", "1"};
+  const auto a = replica(small), b = replica(small);
+  const std::string first = submit(*a, big_input());
+  const std::string second = submit(*b, big_input());
+  const auto third = b->client().Post("/v1/jobs", big_input(), "application/x-ply");
+  expect_problem(contract_, third, 503, "/v1/jobs", "POST");
+  EXPECT_NE(third->body.find("across all replicas"), std::string::npos) << third->body;
+  const auto metrics = a->client().Get("/metrics");
+  EXPECT_NE(metrics->body.find("medmesh_shared_queue_depth 2"), std::string::npos);
+  EXPECT_NE(metrics->body.find("medmesh_job_store_up 1"), std::string::npos);
+
+  for (const auto& id : {first, second}) ASSERT_EQ(poll(*a, id, finished)["state"], "succeeded");
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // --job-ttl-s 1 (+1 s of rounding up)
+  EXPECT_EQ(b->client().Get(("/v1/jobs/" + first).c_str())->status, 404);
+  EXPECT_EQ(keys(), std::vector<std::string>{prefix_ + ":queue"});
+}
+
+}  // namespace
+}  // namespace medmesh::test
