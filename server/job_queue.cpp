@@ -79,7 +79,10 @@ void Job::finish(JobState state, std::shared_ptr<const JobResult> result, std::o
     if (state == JobState::Succeeded) fraction_ = 1.0;
     work_ = nullptr;  // releases the upload
   }
-  if (on_finish_) on_finish_(*this, std::chrono::duration<double>(Clock::now() - created_).count());
+  // Waiters are woken even if the observer throws (it runs on a worker, inside run()'s handlers).
+  try {
+    if (on_finish_) on_finish_(*this, std::chrono::duration<double>(Clock::now() - created_).count());
+  } catch (const std::exception&) {}
   done_.notify_all();
 }
 

@@ -47,6 +47,9 @@ void raise_descriptor_limit() {
 int main(int argc, char** argv) {
   using namespace medmesh::server;
   raise_descriptor_limit();
+  // A peer that closes a socket (a client, Redis) must give EPIPE, not kill the process; set before
+  // any thread starts, not left to the HTTP library's constructor.
+  ::signal(SIGPIPE, SIG_IGN);
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);

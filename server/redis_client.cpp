@@ -77,7 +77,12 @@ RedisEndpoint parse_redis_url(std::string_view url) {
   if (const auto at = rest.rfind('@'); at != std::string_view::npos) {
     const std::string_view userinfo = rest.substr(0, at);
     const auto colon = userinfo.find(':');
-    e.password = std::string(colon == std::string_view::npos ? userinfo : userinfo.substr(colon + 1));
+    if (colon == std::string_view::npos) {
+      e.password = std::string(userinfo);
+    } else {
+      e.username = std::string(userinfo.substr(0, colon));
+      e.password = std::string(userinfo.substr(colon + 1));
+    }
     rest = rest.substr(at + 1);
   }
   if (const auto slash = rest.find('/'); slash != std::string_view::npos) {
@@ -114,9 +119,29 @@ RedisPool::Context RedisPool::connect() const {
     freeReplyObject(r);
     if (failed) throw RedisUnavailable(std::string("Redis refused ") + what + ": " + message);
   };
-  if (!endpoint_.password.empty()) run({"AUTH", endpoint_.password}, "AUTH");
+  if (!endpoint_.password.empty()) {
+    if (endpoint_.username.empty())
+      run({"AUTH", endpoint_.password}, "AUTH");
+    else
+      run({"AUTH", endpoint_.username, endpoint_.password}, "AUTH");
+  }
   if (endpoint_.db != 0) run({"SELECT", std::to_string(endpoint_.db)}, "SELECT");
   return c;
+}
+
+RedisReply RedisPool::send(Context& c, const std::vector<std::string_view>& args,
+                           std::chrono::milliseconds extra_timeout) {
+  if (extra_timeout.count() > 0) redisSetTimeout(c.get(), to_timeval(command_timeout_ + extra_timeout));
+  redisReply* raw = send_command(c.get(), args);
+  if (!raw) {
+    const std::string why = c->errstr;
+    c.reset();  // a context that failed is never reused
+    throw RedisUnavailable("Redis at " + endpoint_.describe() + " failed: " + why);
+  }
+  RedisReply reply = copy_reply(*raw);
+  freeReplyObject(raw);
+  if (extra_timeout.count() > 0) redisSetTimeout(c.get(), to_timeval(command_timeout_));
+  return reply;
 }
 
 RedisReply RedisPool::command(const std::vector<std::string_view>& args, std::chrono::milliseconds extra_timeout) {
@@ -128,13 +153,19 @@ RedisReply RedisPool::command(const std::vector<std::string_view>& args, std::ch
       idle_.pop_back();
     }
   }
-  if (!c) c = connect();
-  if (extra_timeout.count() > 0) redisSetTimeout(c.get(), to_timeval(command_timeout_ + extra_timeout));
-  redisReply* raw = send_command(c.get(), args);
-  if (!raw) throw RedisUnavailable("Redis at " + endpoint_.describe() + " failed: " + c->errstr);  // c closes
-  RedisReply reply = copy_reply(*raw);
-  freeReplyObject(raw);
-  if (extra_timeout.count() > 0) redisSetTimeout(c.get(), to_timeval(command_timeout_));
+  RedisReply reply;
+  if (c) {
+    try {
+      reply = send(c, args, extra_timeout);
+    } catch (const RedisUnavailable&) {
+      std::lock_guard lock(mutex_);
+      idle_.clear();  // they were opened before the same failure
+    }
+  }
+  if (!c) {
+    c = connect();
+    reply = send(c, args, extra_timeout);
+  }
   std::lock_guard lock(mutex_);
   idle_.push_back(std::move(c));
   return reply;
@@ -142,7 +173,8 @@ RedisReply RedisPool::command(const std::vector<std::string_view>& args, std::ch
 
 RedisReply RedisPool::checked(const std::vector<std::string_view>& args) {
   RedisReply r = command(args);
-  if (r.is_error()) throw RedisUnavailable("Redis error on " + std::string(args.empty() ? "" : args[0]) + ": " + r.text);
+  if (r.is_error())
+    throw RedisUnavailable("Redis refused " + std::string(args.empty() ? "" : args[0]) + ": " + r.text, true);
   return r;
 }
 

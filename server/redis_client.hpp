@@ -23,16 +23,23 @@ struct RedisEndpoint {
   std::string host = "127.0.0.1";
   int port = 6379;
   int db = 0;
+  std::string username;  // an ACL user (Redis 6+); empty: the default user
   std::string password;  // empty: no AUTH
   std::string describe() const;
 };
 // Throws Error(InvalidArgument) for anything but redis://host[:port][/db] with an optional password.
 RedisEndpoint parse_redis_url(std::string_view url);
 
-// Redis is unreachable or answered with an I/O failure (not a command error).
+// A command did not succeed: Redis is unreachable (connection or I/O failure), or it answered and
+// refused (an error reply such as OOM under maxmemory: answered() is true, the store is up).
 class RedisUnavailable : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit RedisUnavailable(const std::string& message, bool answered = false)
+      : std::runtime_error(message), answered_(answered) {}
+  bool answered() const noexcept { return answered_; }
+
+ private:
+  bool answered_;
 };
 
 // One reply, copied out of hiredis's tree.
@@ -56,12 +63,14 @@ class RedisPool {
   RedisPool(const RedisPool&) = delete;
   RedisPool& operator=(const RedisPool&) = delete;
 
-  // Sends one command (binary-safe arguments) on a pooled connection. Throws RedisUnavailable on
-  // connection or I/O failure (the connection is dropped; the next call reconnects); a Redis error
-  // reply is returned as Type::Error. `extra_timeout` is added to the reply timeout (XREADGROUP BLOCK).
+  // Sends one command (binary-safe arguments) on a pooled connection. A pooled connection that fails
+  // (Redis restarted, an idle connection closed) is dropped with every other idle one and the
+  // command sent once more on a new connection; callers make their scripts safe to repeat. Throws
+  // RedisUnavailable when that fails too; a Redis error reply is returned as Type::Error.
+  // `extra_timeout` is added to the reply timeout (XREADGROUP BLOCK).
   RedisReply command(const std::vector<std::string_view>& args,
                      std::chrono::milliseconds extra_timeout = std::chrono::milliseconds(0));
-  // As command(), but a Redis error reply throws RedisUnavailable too (scripts we wrote must not fail).
+  // As command(), but an error reply throws RedisUnavailable(answered) too.
   RedisReply checked(const std::vector<std::string_view>& args);
 
   const RedisEndpoint& endpoint() const { return endpoint_; }
@@ -72,6 +81,7 @@ class RedisPool {
   };
   using Context = std::unique_ptr<redisContext, ContextDeleter>;
   Context connect() const;
+  RedisReply send(Context& c, const std::vector<std::string_view>& args, std::chrono::milliseconds extra_timeout);
 
   const RedisEndpoint endpoint_;
   const std::chrono::milliseconds connect_timeout_;

@@ -38,8 +38,10 @@ class RedisJobBackend final : public JobBackend {
   struct Held {
     std::string entry;  // stream entry id
     std::shared_ptr<Job> job;
-    bool cancel_seen = false;    // a DELETE reached us through the store
+    Clock::time_point renewed;    // the claim's last successful renewal
+    bool cancel_seen = false;     // a DELETE reached us through the store
     bool ownership_lost = false;  // another replica took the job over: write nothing
+    bool finishing = false;       // the outcome is being written
   };
 
   void claim_loop();  // takes entries when a worker is idle
@@ -52,6 +54,7 @@ class RedisJobBackend final : public JobBackend {
   void ensure_group();
   [[noreturn]] void throw_unavailable(const RedisUnavailable& e, const char* doing);
   void note_reachable(bool reachable, const std::string& why = {});
+  void note_failure(const RedisUnavailable& e);
 
   std::string job_key(const std::string& id) const { return prefix_ + ":job:" + id; }
   std::string upload_key(const std::string& id) const { return job_key(id) + ":upload"; }
@@ -66,8 +69,9 @@ class RedisJobBackend final : public JobBackend {
 
   std::mutex mutex_;
   std::condition_variable wake_;
-  std::map<std::string, Held> held_;  // by job id
-  std::string unreachable_why_;       // empty while Redis answers
+  std::map<std::string, Held> held_;      // by job id
+  std::string unreachable_why_;           // empty while Redis answers
+  std::string autoclaim_cursor_ = "0-0";  // claimer thread only
   bool stop_ = false;
   std::atomic<bool> claiming_{true};
   std::atomic<bool> reachable_{false};

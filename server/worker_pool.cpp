@@ -9,8 +9,10 @@
 namespace medmesh::server {
 
 WorkerPool::WorkerPool(int workers, int threads_per_job, std::size_t queue_capacity)
-    : threads_per_job_(std::max(1, threads_per_job)), capacity_(std::max<std::size_t>(1, queue_capacity)) {
-  for (int i = 0; i < std::max(1, workers); ++i) threads_.emplace_back([this] { loop(); });
+    : workers_(std::max(1, workers)),
+      threads_per_job_(std::max(1, threads_per_job)),
+      capacity_(std::max<std::size_t>(1, queue_capacity)) {
+  for (int i = 0; i < workers_; ++i) threads_.emplace_back([this] { loop(); });
 }
 
 WorkerPool::~WorkerPool() { drain(std::chrono::seconds(0)); }
@@ -33,7 +35,7 @@ std::size_t WorkerPool::queue_depth() const {
 
 int WorkerPool::idle_workers() const {
   std::lock_guard lock(mutex_);
-  return static_cast<int>(threads_.size()) - busy_.load() - static_cast<int>(queue_.size());
+  return workers_ - busy_.load() - static_cast<int>(queue_.size());
 }
 
 void WorkerPool::loop() {

@@ -28,7 +28,7 @@ class WorkerPool {
   std::size_t queue_capacity() const { return capacity_; }
   int busy() const { return busy_.load(); }
   int idle_workers() const;  // workers neither running nor about to run a queued job
-  int workers() const { return static_cast<int>(threads_.size()); }
+  int workers() const { return workers_; }
   int threads_per_job() const { return threads_per_job_; }
   bool draining() const { return draining_.load(); }
 
@@ -39,6 +39,7 @@ class WorkerPool {
  private:
   void loop();
 
+  const int workers_;
   const int threads_per_job_;
   const std::size_t capacity_;
   mutable std::mutex mutex_;

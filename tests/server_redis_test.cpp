@@ -40,22 +40,23 @@ class RedisServer {
   RedisServer& operator=(const RedisServer&) = delete;
 
   void start() {
-    const std::string port = std::to_string(port_);
+    const std::string port = std::to_string(port_), path = redis_server_path();
     pid_ = ::fork();
-    if (pid_ == 0) {
+    if (pid_ == 0) {  // async-signal-safe calls only until exec
       ::prctl(PR_SET_PDEATHSIG, SIGKILL);
       const int null = ::open("/dev/null", O_WRONLY);
       ::dup2(null, 1);
-      ::execl(redis_server_path().c_str(), "redis-server", "--port", port.c_str(), "--bind", "127.0.0.1", "--save", "",
-              "--appendonly", "no", "--requirepass", kPassword, "--dir", "/tmp", static_cast<char*>(nullptr));
+      ::execl(path.c_str(), "redis-server", "--port", port.c_str(), "--bind", "127.0.0.1", "--save", "", "--appendonly",
+              "no", "--requirepass", kPassword, "--dir", "/tmp", static_cast<char*>(nullptr));
       ::_exit(127);
     }
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    client_ = std::make_unique<RedisPool>(server::parse_redis_url(url()), std::chrono::milliseconds(500),
+                                          std::chrono::milliseconds(2000));
     while (std::chrono::steady_clock::now() < until) {
       try {
-        if (client()->command({"PING"}).text == "PONG") return;
-      } catch (const server::RedisUnavailable&) {
-      }
+        if (client_->command({"PING"}).text == "PONG") return;
+      } catch (const server::RedisUnavailable&) {}
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     ADD_FAILURE() << "redis-server did not answer on port " << port_;
@@ -69,14 +70,12 @@ class RedisServer {
   }
 
   std::string url() const { return "redis://:" + std::string(kPassword) + "@127.0.0.1:" + std::to_string(port_); }
-  std::unique_ptr<RedisPool> client() const {
-    return std::make_unique<RedisPool>(server::parse_redis_url(url()), std::chrono::milliseconds(500),
-                                       std::chrono::milliseconds(2000));
-  }
+  RedisReply command(const std::vector<std::string_view>& args) const { return client_->command(args); }
 
  private:
   int port_;
   pid_t pid_ = -1;
+  std::unique_ptr<RedisPool> client_;
 };
 
 // ~60k faces: about a second on one thread with the tiny model, long enough to kill its replica.
@@ -93,10 +92,21 @@ class ServerRedis : public ::testing::Test {
     prefix_ = "t" + std::to_string(::getpid()) + "-" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
   }
 
-  // A replica: one worker of one thread, claims renewed every 0.25 s and stale after 1 s.
-  std::unique_ptr<Medmeshd> replica(std::vector<std::string> extra = {}) const {
-    std::vector<std::string> args{"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1",
-                                  "--redis", redis_->url(), "--redis-prefix", prefix_, "--redis-visibility-s", "1"};
+  // A replica: one worker of one thread. Claims go stale after 5 s (after 2 s where a takeover is the
+  // point: renewed every 0.5 s, so a loaded machine never loses a live claim).
+  std::unique_ptr<Medmeshd> replica(std::vector<std::string> extra = {}, const std::string& visibility_s = "5") const {
+    std::vector<std::string> args{"--models",
+                                  tiny_models_dir().string(),
+                                  "--workers",
+                                  "1",
+                                  "--threads-per-job",
+                                  "1",
+                                  "--redis",
+                                  redis_->url(),
+                                  "--redis-prefix",
+                                  prefix_,
+                                  "--redis-visibility-s",
+                                  visibility_s};
     args.insert(args.end(), extra.begin(), extra.end());
     return std::make_unique<Medmeshd>(args);
   }
@@ -112,7 +122,7 @@ class ServerRedis : public ::testing::Test {
 
   // The replica process that holds job `id` (from the owner field: host-pid-random), 0 when none.
   pid_t owner_pid(const std::string& id) const {
-    const RedisReply r = redis_->client()->command({"HGET", prefix_ + ":job:" + id, "owner"});
+    const RedisReply r = redis_->command({"HGET", prefix_ + ":job:" + id, "owner"});
     const std::string owner = r.text;
     const auto end = owner.rfind('-');
     const auto start = end == std::string::npos ? end : owner.rfind('-', end - 1);
@@ -125,13 +135,13 @@ class ServerRedis : public ::testing::Test {
     while (std::chrono::steady_clock::now() < until) {
       const pid_t p = owner_pid(id);
       if (p > 0 && p != not_this) return p;
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     return 0;
   }
 
   std::vector<std::string> keys() const {
-    const RedisReply r = redis_->client()->command({"KEYS", prefix_ + ":*"});
+    const RedisReply r = redis_->command({"KEYS", prefix_ + ":*"});
     std::vector<std::string> out;
     for (const auto& e : r.elements) out.push_back(e.text);
     return out;
@@ -153,6 +163,7 @@ TEST_F(ServerRedis, AnyReplicaAnswersForAnyJobWithTheSingleProcessBytes) {
 
   const auto from_b = b->client().Get(("/v1/jobs/" + id + "/result").c_str());
   const auto from_a = a->client().Get(("/v1/jobs/" + id + "/result").c_str());
+  ASSERT_TRUE(from_a && from_b);
   ASSERT_EQ(from_b->status, 200);
   contract_.check("GET", "/v1/jobs/{id}/result", from_b);
   EXPECT_EQ(from_a->body, from_b->body);
@@ -161,12 +172,14 @@ TEST_F(ServerRedis, AnyReplicaAnswersForAnyJobWithTheSingleProcessBytes) {
   // The same request answered synchronously by one process (no Redis involved): the same bytes.
   Medmeshd alone({"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1"});
   const auto sync = alone.client().Post("/v1/optimize", big_input(), "application/x-ply");
+  ASSERT_TRUE(sync);
   ASSERT_EQ(sync->status, 200);
   EXPECT_EQ(from_b->body, sync->body);
   EXPECT_EQ(from_b->get_header_value("X-Medmesh-Faces"), sync->get_header_value("X-Medmesh-Faces"));
 
   // Forgotten on A: gone everywhere, with its keys.
   const auto forget = a->client().Delete(("/v1/jobs/" + id).c_str());
+  ASSERT_TRUE(forget);
   ASSERT_EQ(forget->status, 204);
   EXPECT_EQ(b->client().Get(("/v1/jobs/" + id).c_str())->status, 404);
   EXPECT_EQ(keys(), std::vector<std::string>{prefix_ + ":queue"});
@@ -178,7 +191,12 @@ TEST_F(ServerRedis, DeleteCancelsWhereverTheJobRuns) {
   const pid_t holder = wait_for_owner(running);
   ASSERT_GT(holder, 0);
   Medmeshd& other = holder == a->pid() ? *b : *a;
+  // Cancelled mid-run: the owner has reported a stage (it renews and reports every 0.25 s).
+  const json seen =
+      poll(other, running, [](const json& j) { return !j["progress"]["stage"].get<std::string>().empty(); });
+  ASSERT_EQ(seen["state"], "running") << seen.dump();
   const auto cancel = other.client().Delete(("/v1/jobs/" + running).c_str());
+  ASSERT_TRUE(cancel);
   ASSERT_EQ(cancel->status, 202) << cancel->body;
   contract_.check("DELETE", "/v1/jobs/{id}", cancel);
   EXPECT_TRUE(json::parse(cancel->body)["cancel_requested"].get<bool>());
@@ -188,7 +206,7 @@ TEST_F(ServerRedis, DeleteCancelsWhereverTheJobRuns) {
 }
 
 TEST_F(ServerRedis, AKilledReplicasJobIsFinishedByAnother) {
-  const auto a = replica(), b = replica();
+  const auto a = replica({}, "2"), b = replica({}, "2");
   const std::string id = submit(*a, big_input());
   const pid_t holder = wait_for_owner(id);
   ASSERT_GT(holder, 0);
@@ -202,16 +220,17 @@ TEST_F(ServerRedis, AKilledReplicasJobIsFinishedByAnother) {
   EXPECT_EQ(done["attempts"], 2);  // the killed run and the one that finished
   const auto result = survivor.client().Get(("/v1/jobs/" + id + "/result").c_str());
   const auto sync = survivor.client().Post("/v1/optimize", big_input(), "application/x-ply");
+  ASSERT_TRUE(result && sync);
   ASSERT_EQ(result->status, 200);
   EXPECT_EQ(result->body, sync->body);
   // Nothing left queued or claimed.
-  EXPECT_EQ(redis_->client()->command({"XLEN", prefix_ + ":queue"}).integer, 0);
+  EXPECT_EQ(redis_->command({"XLEN", prefix_ + ":queue"}).integer, 0);
 }
 
 TEST_F(ServerRedis, AJobThatKeepsKillingItsReplicaFails) {
   // Each replica that claims the job is killed, as an input that crashes or exhausts its worker would.
   const std::vector<std::string> two_attempts{"--redis-max-attempts", "2"};
-  auto first = replica(two_attempts);
+  auto first = replica(two_attempts, "2");
   const std::string id = submit(*first, big_input());
   pid_t seen = 0;
   for (int attempt = 1; attempt <= 2; ++attempt) {
@@ -220,7 +239,7 @@ TEST_F(ServerRedis, AJobThatKeepsKillingItsReplicaFails) {
     first->signal(SIGKILL);
     first->wait_exit(10);
     seen = holder;
-    first = replica(two_attempts);
+    first = replica(two_attempts, "2");
   }
   const json done = poll(*first, id, finished, 60);
   ASSERT_EQ(done["state"], "failed") << done.dump();
@@ -232,6 +251,24 @@ TEST_F(ServerRedis, AJobThatKeepsKillingItsReplicaFails) {
   // The replica keeps working.
   const std::string next = submit(*first, as_string(io::write_mesh(staircase_sphere(6.0), io::MeshFormat::Ply)));
   EXPECT_EQ(poll(*first, next, finished)["state"], "succeeded");
+}
+
+TEST_F(ServerRedis, AFailureQuotingBytesThatAreNotUtf8IsStoredAndTheReplicaStaysUp) {
+  // The PLY reader's error quotes the unknown format token: bytes 0xff 0xfe must reach the stored
+  // problem (replaced), not abort the replica that writes it.
+  const auto a = replica(), b = replica();
+  const std::string ply =
+      "ply\nformat \xff\xfe 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string id = submit(*a, ply);
+  ASSERT_FALSE(id.empty());
+  const json done = poll(*b, id, finished);
+  ASSERT_EQ(done["state"], "failed") << done.dump();
+  EXPECT_EQ(done["error"]["status"], 400);
+  EXPECT_EQ(done["attempts"], 1);
+  EXPECT_TRUE(a->running() && b->running());
+  const std::string next = submit(*b, as_string(io::write_mesh(staircase_sphere(6.0), io::MeshFormat::Ply)));
+  EXPECT_EQ(poll(*a, next, finished)["state"], "succeeded");
 }
 
 TEST_F(ServerRedis, AnOutageIs503AndHealsWithoutARestart) {
@@ -252,10 +289,10 @@ TEST_F(ServerRedis, AnOutageIs503AndHealsWithoutARestart) {
   EXPECT_NE(refused->body.find("job store (Redis"), std::string::npos) << refused->body;
   EXPECT_EQ(refused->body.find(kPassword), std::string::npos);
   EXPECT_FALSE(refused->get_header_value("Retry-After").empty());
-  expect_problem(contract_, a->client().Get("/v1/jobs/0123456789abcdef0123456789abcdef"), 503, "/v1/jobs/{id}",
-                 "GET");
+  expect_problem(contract_, a->client().Get("/v1/jobs/0123456789abcdef0123456789abcdef"), 503, "/v1/jobs/{id}", "GET");
   // Synchronous work needs no store.
   const auto sync = a->client().Post("/v1/optimize", big_input(), "application/x-ply");
+  ASSERT_TRUE(sync);
   EXPECT_EQ(sync->status, 200);
 
   redis_->start();  // empty: the stream and its group are created again
@@ -279,12 +316,15 @@ TEST_F(ServerRedis, TheSharedQueueIsBoundedAndKeysExpireWithTheirJobs) {
   expect_problem(contract_, third, 503, "/v1/jobs", "POST");
   EXPECT_NE(third->body.find("across all replicas"), std::string::npos) << third->body;
   const auto metrics = a->client().Get("/metrics");
+  ASSERT_TRUE(metrics);
   EXPECT_NE(metrics->body.find("medmesh_shared_queue_depth 2"), std::string::npos);
   EXPECT_NE(metrics->body.find("medmesh_job_store_up 1"), std::string::npos);
 
   for (const auto& id : {first, second}) ASSERT_EQ(poll(*a, id, finished)["state"], "succeeded");
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // --job-ttl-s 1 (+1 s of rounding up)
-  EXPECT_EQ(b->client().Get(("/v1/jobs/" + first).c_str())->status, 404);
+  const auto expired = b->client().Get(("/v1/jobs/" + first).c_str());
+  ASSERT_TRUE(expired);
+  EXPECT_EQ(expired->status, 404);
   EXPECT_EQ(keys(), std::vector<std::string>{prefix_ + ":queue"});
 }
 

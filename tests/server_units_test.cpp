@@ -96,6 +96,32 @@ TEST(ServerConfig, TokenFileFirstLineTrimmedAndNeverQuotedInErrors) {
             ErrorKind::InvalidArgument);
 }
 
+TEST(ServerConfig, RedisUrlPasswordAndItsRedaction) {
+  const RedisEndpoint e = parse_redis_url("redis://:p%40ss@cache.internal:6380/2");
+  EXPECT_EQ(e.host, "cache.internal");
+  EXPECT_EQ(e.port, 6380);
+  EXPECT_EQ(e.db, 2);
+  EXPECT_EQ(e.password, "p%40ss");
+  EXPECT_EQ(e.describe(), "redis://***@cache.internal:6380/2");  // what logs and problems show
+  const RedisEndpoint plain = parse_redis_url("redis://10.0.0.5");
+  EXPECT_EQ(plain.port, 6379);
+  EXPECT_EQ(plain.db, 0);
+  EXPECT_TRUE(plain.password.empty());
+  EXPECT_EQ(parse_redis_url("redis://user:pw@h:1").password, "pw");
+  for (const char* bad : {"rediss://h:6379", "http://h", "redis://", "redis://h:0", "redis://h:99999", "redis://h:x",
+                          "redis://h/-1", "redis://h/db"})
+    EXPECT_EQ(test::thrown_kind([&] { parse_redis_url(bad); }), ErrorKind::InvalidArgument) << bad;
+
+  // The password file wins over the URL's; an unparsable URL fails at start.
+  const auto file = test::temp_dir() / "redis-password";
+  std::ofstream(file) << "from-file\n";
+  const auto c = parse({"--cores", "2", "--redis", "redis://:in-url@h", "--redis-password-file", file.string()});
+  ASSERT_TRUE(c);
+  EXPECT_EQ(redis_endpoint(*c).password, "from-file");
+  EXPECT_EQ(test::thrown_kind([] { parse({"--cores", "2", "--redis", "redis//h"}); }), ErrorKind::InvalidArgument);
+  EXPECT_EQ(test::thrown_kind([] { parse({"--cores", "2", "--redis-prefix", "a b"}); }), ErrorKind::InvalidArgument);
+}
+
 Upload upload(std::string bytes, std::string content_type = "") {
   return Upload{std::make_shared<const std::string>(std::move(bytes)), std::move(content_type), "", false};
 }

@@ -16,3 +16,8 @@ data:
   MEDMESHD_DEADLINE_S: "120"
   MEDMESHD_JOB_TTL_S: "3600"
   MEDMESHD_GRACE_S: "30"
+  # Jobs shared by every replica (docs/scaling.md): any pod answers for any job, and a job of a pod
+  # that dies is finished by another. The password comes from the Secret (deployment.yaml).
+  MEDMESHD_REDIS: "redis://medmesh-redis:6379"
+  MEDMESHD_REDIS_VISIBILITY_S: "30"
+  MEDMESHD_REDIS_MAX_ATTEMPTS: "3"

@@ -32,6 +32,9 @@ spec:
             - name: MEDMESHD_TOKEN
               valueFrom:
                 secretKeyRef: {name: medmeshd, key: token, optional: true}
+            - name: MEDMESHD_REDIS_PASSWORD
+              valueFrom:
+                secretKeyRef: {name: medmeshd, key: redis-password}
           # Guaranteed QoS: requests = limits, CPU-bound work sized to the quota.
           resources:
             requests: {cpu: "2", memory: 4Gi}

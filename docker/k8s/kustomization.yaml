@@ -1,3 +1,3 @@
 apiVersion: kustomize.config.k8s.io/v1beta1
 kind: Kustomization
-resources: [configmap.yaml, deployment.yaml, service.yaml, hpa.yaml, pdb.yaml]
+resources: [configmap.yaml, deployment.yaml, service.yaml, hpa.yaml, pdb.yaml, redis.yaml]
