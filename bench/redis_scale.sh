@@ -46,6 +46,7 @@ for _ in $(seq 100); do [[ $(rcli ping 2>/dev/null) == PONG ]] && break; sleep 0
 start_replica() {
   local name=$1 cpu=$2 prefix=$3
   shift 3
+  rm -f "$work/port.$name"
   MEDMESHD_REDIS_PASSWORD="$password" taskset -c "$cpu" "$server" --port 0 --port-file "$work/port.$name" \
     --workers 1 --threads-per-job 1 --queue 64 --log-level warn --redis "redis://127.0.0.1:$redis_port" \
     --redis-prefix "$prefix" "$@" 2>"$work/log.$name" &
@@ -95,20 +96,28 @@ run_batch() {
 }
 
 if [[ $mode == throughput || $mode == both ]]; then
-  prefix=one
+  # Rounds alternate the two set-ups so that both see the same background load; the median of the
+  # per-round speed-ups is the result.
   start_replica one 0 one
-  run_batch "$port_one" >/dev/null  # warm-up: page cache, models
-  t_one=$(run_batch "$port_one")
-  stop_replica "$pid_one"
-  prefix=two
   start_replica a 0 two
   start_replica b 1 two
-  run_batch "$port_a" "$port_b" >/dev/null
-  t_two=$(run_batch "$port_a" "$port_b")
-  stop_replica "$pid_a"
-  stop_replica "$pid_b"
-  printf 'throughput: %d jobs, 1 replica on 1 core %.2f s, 2 replicas on 1 core each %.2f s, speed-up %.2f (target >= 1.8)\n' \
-    "$jobs" "$t_one" "$t_two" "$(echo "$t_one / $t_two" | bc -l)"
+  prefix=one && run_batch "$port_one" >/dev/null  # warm-up: page cache, models
+  prefix=two && run_batch "$port_a" "$port_b" >/dev/null
+  ratios=()
+  for ((round = 1; round <= ${ROUNDS:-3}; round++)); do
+    stop_replica "$pid_a" && stop_replica "$pid_b"  # idle replicas cost nothing, but keep one set at a time
+    prefix=one && t_one=$(run_batch "$port_one")
+    stop_replica "$pid_one"
+    start_replica a 0 two && start_replica b 1 two
+    prefix=two && t_two=$(run_batch "$port_a" "$port_b")
+    start_replica one 0 one
+    ratios+=("$(echo "$t_one / $t_two" | bc -l)")
+    printf 'throughput round %d: %d jobs, 1 replica on 1 core %.2f s, 2 replicas on 1 core each %.2f s, speed-up %.2f\n' \
+      "$round" "$jobs" "$t_one" "$t_two" "${ratios[-1]}"
+  done
+  stop_replica "$pid_one" && stop_replica "$pid_a" && stop_replica "$pid_b"
+  printf 'throughput: median speed-up %.2f over %d rounds (target >= 1.8)\n' \
+    "$(printf '%s\n' "${ratios[@]}" | sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}')" "${#ratios[@]}"
 fi
 
 if [[ $mode == soak || $mode == both ]]; then
@@ -118,7 +127,11 @@ if [[ $mode == soak || $mode == both ]]; then
   start_replica b 1 soak --job-ttl-s "$ttl"
   rss() { awk '/VmRSS/ {print $2}' "/proc/$1/status"; }
   redis_mem() { rcli info memory | awk -F: '/^used_memory:/ {print $2}' | tr -d '\r'; }
-  idle_before=$(redis_mem)
+  redis_clients() { rcli info clients | awk -F: '/^connected_clients:/ {print $2}' | tr -d '\r'; }
+  idle_empty=$(redis_mem)
+  run_batch "$port_a" "$port_b" >/dev/null  # warm-up: every script cached, the stream and group made
+  sleep $((ttl + 3))
+  idle_before=$(redis_mem) clients_before=$(redis_clients)
   end=$(($(date +%s) + soak_s))
   client() {  # client N: loops until the end; one line per job: ok | mismatch | lost | busy
     local n=$1 k=0
@@ -153,9 +166,10 @@ if [[ $mode == soak || $mode == both ]]; then
   wait $(jobs -p | grep -v -e "$pid_a" -e "$pid_b" -e "${pids[0]}") 2>/dev/null || true
   sleep $((ttl + 3))
   left=$(rcli --scan --pattern 'soak:job:*' | wc -l)
-  idle_after=$(redis_mem)
+  idle_after=$(redis_mem) clients_after=$(redis_clients)
   cat "$work"/client.* | sort | uniq -c | sed 's/^/soak outcomes: /'
-  # Growth after warm-up: the mean of the last three samples against the three after the first 20 %.
+  # Growth after warm-up: the mean of the last fifth of the samples against the fifth after the
+  # first (the first fifth is the warm-up).
   python3 - "$samples" <<'PY'
 import sys
 rows = [list(map(int, l.split())) for l in open(sys.argv[1]) if l.strip()]
@@ -164,9 +178,13 @@ step = max(1, len(rows) // 10)
 print("soak: samples (s, RSS A KiB, RSS B KiB, Redis B):",
       "; ".join(f"{r[0] - rows[0][0]} {r[1]} {r[2]} {r[3]}" for r in rows[::step]))
 for col, name in ((1, "replica A RSS"), (2, "replica B RSS"), (3, "Redis used_memory (under load)")):
-    early = sum(r[col] for r in rows[w:w + 3]) / len(rows[w:w + 3])
-    late = sum(r[col] for r in rows[-3:]) / 3
-    print(f"soak: {name}: {early:.0f} -> {late:.0f} ({100 * (late / early - 1):+.1f} % after warm-up, {len(rows)} samples)")
+    early = sum(r[col] for r in rows[w:2 * w]) / w
+    late = sum(r[col] for r in rows[-w:]) / w
+    top = max(r[col] for r in rows[w:])
+    print(f"soak: {name}: {early:.0f} -> {late:.0f} ({100 * (late / early - 1):+.1f} % after warm-up; "
+          f"max {top}; {len(rows)} samples)")
 PY
-  echo "soak: Redis used_memory idle before ${idle_before} B, idle after TTL ${idle_after} B; job keys left after TTL: $left"
+  echo "soak: Redis used_memory idle: empty ${idle_empty} B, after a warm-up batch ${idle_before} B, after the soak" \
+    "${idle_after} B ($(echo "100 * ($idle_after / $idle_before - 1)" | bc -l | xargs printf '%+.1f') %;" \
+    "connections $clients_before then $clients_after); job keys left after TTL: $left"
 fi

@@ -2,6 +2,7 @@
 // readiness off, no new work, in-flight work gets --grace-s, then the listener closes and exit 0.
 // Signals are blocked before any thread starts and taken by one sigwait thread (docs/architecture.md,
 // "Concurrency"): a thread with them unblocked would take the default action and kill the process.
+#include <malloc.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <unistd.h>
@@ -47,6 +48,12 @@ void raise_descriptor_limit() {
 int main(int argc, char** argv) {
   using namespace medmesh::server;
   raise_descriptor_limit();
+  // Uploads and results (0.1–250 MB) are allocated and freed by many threads. glibc raises its mmap
+  // threshold after each large free, so later buffers of that size land in the per-thread arenas,
+  // which rarely shrink: a soak of mixed jobs grew RSS from 76 to 98 MiB in five minutes. A fixed
+  // threshold keeps every buffer above 128 KiB mapped and returned on free (RSS flat at ~37 MiB;
+  // bench/README.md, "Replicas on Redis").
+  mallopt(M_MMAP_THRESHOLD, 128 * 1024);
   // A peer that closes a socket (a client, Redis) must give EPIPE, not kill the process; set before
   // any thread starts, not left to the HTTP library's constructor.
   ::signal(SIGPIPE, SIG_IGN);

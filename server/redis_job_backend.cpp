@@ -397,18 +397,23 @@ void RedisJobBackend::refresh_gauges(Metrics& metrics) {
   metrics.set_gauge("medmesh_jobs_held", {}, static_cast<double>(held_.size()));
 }
 
-void RedisJobBackend::stop_claiming() { claiming_ = false; }
+void RedisJobBackend::stop_claiming() {
+  claiming_ = false;
+  wake_.notify_all();
+}
 
 void RedisJobBackend::claim_loop() {
   for (;;) {
     {
-      // Claim only for an idle worker, so that a job never waits here while another replica is free.
       std::unique_lock lock(mutex_);
-      wake_.wait_for(lock, std::chrono::milliseconds(100),
-                     [this] { return stop_ || (claiming_ && service_.pool.idle_workers() > 0); });
       if (stop_) return;
-      if (!claiming_ || service_.pool.idle_workers() <= 0) continue;
+      if (!claiming_) {
+        wake_.wait_for(lock, std::chrono::milliseconds(100), [this] { return stop_; });
+        continue;
+      }
     }
+    // Claim only for an idle worker, so that a job never waits here while another replica is free.
+    if (!service_.pool.wait_for_idle_worker(std::chrono::milliseconds(100))) continue;
     try {
       claim_one();
     } catch (const std::exception& e) {

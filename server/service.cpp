@@ -28,6 +28,7 @@ Service::Service(ServerConfig c, ModelRegistry m)
 
 // The pool's workers may still be finishing jobs that report to the store: stop them first.
 Service::~Service() {
+  jobs->stop_claiming();
   pool.drain(std::chrono::seconds(0));
   jobs.reset();
 }

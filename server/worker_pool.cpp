@@ -33,9 +33,10 @@ std::size_t WorkerPool::queue_depth() const {
   return queue_.size();
 }
 
-int WorkerPool::idle_workers() const {
-  std::lock_guard lock(mutex_);
-  return workers_ - busy_.load() - static_cast<int>(queue_.size());
+bool WorkerPool::wait_for_idle_worker(std::chrono::milliseconds timeout) const {
+  std::unique_lock lock(mutex_);
+  return idle_.wait_for(lock, timeout,
+                        [this] { return workers_ - busy_.load() - static_cast<int>(queue_.size()) > 0; });
 }
 
 void WorkerPool::loop() {

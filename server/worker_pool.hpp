@@ -27,7 +27,8 @@ class WorkerPool {
   std::size_t queue_depth() const;
   std::size_t queue_capacity() const { return capacity_; }
   int busy() const { return busy_.load(); }
-  int idle_workers() const;  // workers neither running nor about to run a queued job
+  // Blocks until a worker is idle or `timeout` passes; true when one is (woken as a job ends).
+  bool wait_for_idle_worker(std::chrono::milliseconds timeout) const;
   int workers() const { return workers_; }
   int threads_per_job() const { return threads_per_job_; }
   bool draining() const { return draining_.load(); }
@@ -44,7 +45,7 @@ class WorkerPool {
   const std::size_t capacity_;
   mutable std::mutex mutex_;
   std::condition_variable wake_;
-  std::condition_variable idle_;
+  mutable std::condition_variable idle_;
   std::deque<std::shared_ptr<Job>> queue_;
   std::vector<std::shared_ptr<Job>> running_;
   std::atomic<int> busy_{0};
