@@ -6,12 +6,12 @@
 #               phantoms), each job posted to one replica, polled and fetched on the other, its bytes
 #               compared with that input's single-process answer; RSS of each replica and Redis
 #               memory sampled; at the end no key may outlive the job TTL.
-#   bench/redis_scale.sh [BUILD_DIR]     (BENCH=throughput|soak|both, JOBS=24, SOAK_S=600)
+#   bench/redis_scale.sh [BUILD_DIR]     (BENCH=throughput|soak|both, JOBS=48, ROUNDS=3, SOAK_S=600)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="$(cd "${1:-$root/build}" && pwd)"
 mode="${BENCH:-both}"
-jobs="${JOBS:-24}"
+jobs="${JOBS:-48}"
 soak_s="${SOAK_S:-600}"
 cli="$build/cli/medmesh"
 server="$build/server/medmeshd"

@@ -501,9 +501,10 @@ struct HttpServer::Impl {
       }
       return 100;
     });
-    server.set_exception_handler([this](const httplib::Request& req, httplib::Response& res, const std::exception_ptr&) {
-      problem(res, req, make_problem(500, "internal error; see the service log"));
-    });
+    server.set_exception_handler(
+        [this](const httplib::Request& req, httplib::Response& res, const std::exception_ptr&) {
+          problem(res, req, make_problem(500, "internal error; see the service log"));
+        });
     server.set_error_handler(httplib::Server::HandlerWithResponse([this](const httplib::Request& req,
                                                                          httplib::Response& res) {
       // Errors httplib raises itself (bad request line, URI too long, payload over the limit)

@@ -582,9 +582,9 @@ void RedisJobBackend::record_outcome(const Held& held, const Job& job) {
 }
 
 void RedisJobBackend::keep_loop() {
-  // Progress every tick; each claim renewed at a quarter of the visibility timeout, counted from
-  // its last renewal that succeeded.
-  const auto tick = std::chrono::milliseconds(250);
+  // Progress and the cancel flag every 100 ms; each claim renewed at a quarter of the visibility
+  // timeout, counted from its last renewal that succeeded.
+  const auto tick = std::chrono::milliseconds(100);
   const auto renew_every = std::max<Clock::duration>(tick, visibility_ / 4);
   const auto reap_every = std::chrono::minutes(1);
   auto last_reap = Clock::now();

@@ -186,12 +186,14 @@ TEST_F(ServerRedis, AnyReplicaAnswersForAnyJobWithTheSingleProcessBytes) {
 }
 
 TEST_F(ServerRedis, DeleteCancelsWhereverTheJobRuns) {
+  // ~150k faces, a few seconds: the cancel has to cross from one replica to the other mid-run.
+  static const std::string longer = as_string(io::write_mesh(staircase_sphere(70.0), io::MeshFormat::Ply));
   const auto a = replica(), b = replica();
-  const std::string running = submit(*a, big_input());
+  const std::string running = submit(*a, longer);
   const pid_t holder = wait_for_owner(running);
   ASSERT_GT(holder, 0);
   Medmeshd& other = holder == a->pid() ? *b : *a;
-  // Cancelled mid-run: the owner has reported a stage (it renews and reports every 0.25 s).
+  // Cancelled mid-run: the owner has reported a stage (it reports every 0.1 s).
   const json seen =
       poll(other, running, [](const json& j) { return !j["progress"]["stage"].get<std::string>().empty(); });
   ASSERT_EQ(seen["state"], "running") << seen.dump();
@@ -225,6 +227,23 @@ TEST_F(ServerRedis, AKilledReplicasJobIsFinishedByAnother) {
   EXPECT_EQ(result->body, sync->body);
   // Nothing left queued or claimed.
   EXPECT_EQ(redis_->command({"XLEN", prefix_ + ":queue"}).integer, 0);
+}
+
+TEST_F(ServerRedis, AReplicaShuttingDownHandsItsJobBackAtOnce) {
+  // --grace-s 0: SIGTERM cancels the running job; it goes back to the queue as a new entry, its
+  // attempt not counted, and the other replica takes it without waiting for the claim to go stale.
+  const auto a = replica({"--grace-s", "0"}), b = replica({"--grace-s", "0"});
+  const std::string id = submit(*a, big_input());
+  const pid_t holder = wait_for_owner(id);
+  ASSERT_GT(holder, 0);
+  Medmeshd& leaving = holder == a->pid() ? *a : *b;
+  Medmeshd& staying = holder == a->pid() ? *b : *a;
+  leaving.signal(SIGTERM);
+  EXPECT_EQ(leaving.wait_exit(20), 0);
+  const json done = poll(staying, id, finished, 60);
+  ASSERT_EQ(done["state"], "succeeded") << done.dump();
+  EXPECT_EQ(done["attempts"], 1);  // a takeover of a stale claim would have counted a second
+  EXPECT_NE(leaving.log().find("draining"), std::string::npos);
 }
 
 TEST_F(ServerRedis, AJobThatKeepsKillingItsReplicaFails) {
