@@ -327,7 +327,7 @@ TEST_F(ServerRedis, AnOutageIs503AndHealsWithoutARestart) {
 
 TEST_F(ServerRedis, TheSharedQueueIsBoundedAndKeysExpireWithTheirJobs) {
   // Capacity 2 across both replicas: two jobs in the system, the third is refused by either.
-  const std::vector<std::string> small{"--queue", "2", "--job-ttl-s", "1"};
+  const std::vector<std::string> small{"--queue", "2", "--job-ttl-s", "3"};
   const auto a = replica(small), b = replica(small);
   const std::string first = submit(*a, big_input());
   const std::string second = submit(*b, big_input());
@@ -339,8 +339,22 @@ TEST_F(ServerRedis, TheSharedQueueIsBoundedAndKeysExpireWithTheirJobs) {
   EXPECT_NE(metrics->body.find("medmesh_shared_queue_depth 2"), std::string::npos);
   EXPECT_NE(metrics->body.find("medmesh_job_store_up 1"), std::string::npos);
 
-  for (const auto& id : {first, second}) ASSERT_EQ(poll(*a, id, finished)["state"], "succeeded");
-  std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // --job-ttl-s 1 (+1 s of rounding up)
+  // Both polled in one loop: one may finish seconds before the other on a loaded machine, and its
+  // keys expire --job-ttl-s after that.
+  std::set<std::string> done;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (done.size() < 2 && std::chrono::steady_clock::now() < until) {
+    for (const auto& id : {first, second}) {
+      if (done.count(id)) continue;
+      const json j = get_json(*a, "/v1/jobs/" + id);
+      if (!finished(j)) continue;
+      EXPECT_EQ(j["state"], "succeeded") << j.dump();
+      done.insert(id);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(done.size(), 2u);
+  std::this_thread::sleep_for(std::chrono::milliseconds(4500));  // --job-ttl-s 3 (+1 s of rounding up)
   const auto expired = b->client().Get(("/v1/jobs/" + first).c_str());
   ASSERT_TRUE(expired);
   EXPECT_EQ(expired->status, 404);
