@@ -1,5 +1,8 @@
 // `medmesh train --data DIR... --out FILE`: offline cascade training (core/medmesh/training/train_cascade.hpp)
 // on pair folders written by `medmesh synth`; progress per stage and L-BFGS iteration on stderr.
+// `--slice-prior --base MODEL`: trains the learned slice prior (training/train_slice_prior.hpp) on the
+// same folders' masks instead and writes MODEL with it.
+#include <fstream>
 #include <iostream>
 #include <optional>
 
@@ -8,6 +11,8 @@
 #include "commands.hpp"
 #include "medmesh/error.hpp"
 #include "medmesh/training/train_cascade.hpp"
+#include "medmesh/training/train_slice_prior.hpp"
+#include "medmesh/volume/volume_io.hpp"
 
 namespace {
 
@@ -24,6 +29,9 @@ struct TrainArgs {
   std::vector<double> thresholds;
   bool laplacian_first_stage_only = false;
   bool json = false;
+  bool slice_prior = false;
+  std::string base;
+  medmesh::training::SlicePriorTrainingParams prior;  // --slice-prior's settings (seed: --seed)
 };
 
 // Every folder holding a meta.json, the given ones or one level below them (a synth output folder).
@@ -47,10 +55,57 @@ std::vector<std::filesystem::path> pair_folders(const std::vector<std::string>& 
   return out;
 }
 
+medmesh::Progress cli_progress() {
+  return medmesh::Progress([](std::string_view stage, double fraction) {
+    medmesh::cli::print_progress(stage, fraction);
+    return true;
+  });
+}
+
+void run_slice_prior(const TrainArgs& args, const std::vector<std::filesystem::path>& folders) {
+  using namespace medmesh;
+  if (args.base.empty()) throw Error(ErrorKind::InvalidArgument, "--slice-prior needs --base MODEL");
+  cascade::CascadeModel model = cascade::load_model_file(args.base);
+  std::vector<training::SlicePriorPair> pairs;
+  for (std::size_t i = 0; i < folders.size(); ++i) {
+    std::ifstream meta_file(folders[i] / "meta.json");
+    const nlohmann::json meta = nlohmann::json::parse(meta_file, nullptr, false);
+    if (!meta.is_object() || !meta.contains("k") || !meta["k"].is_number_integer())
+      throw Error(ErrorKind::InvalidInput, (folders[i] / "meta.json").string() + " has no integer k");
+    pairs.push_back({volume::read_volume_file(folders[i] / "coarse_mask.nii.gz"),
+                     volume::read_volume_file(folders[i] / "hr_mask.nii.gz"), meta["k"].get<int>()});
+    cli::print_progress("load masks", static_cast<double>(i + 1) / static_cast<double>(folders.size()));
+  }
+  training::SlicePriorTrainingParams params = args.prior;
+  params.network.seed = args.seed;
+  regression::MlpTrainingReport report;
+  model.slice_prior =
+      std::make_shared<volume::SlicePrior>(training::train_slice_prior(pairs, params, &report, cli_progress()));
+  std::vector<std::string> data;
+  for (const auto& f : folders) data.push_back(f.filename().string());
+  model.provenance["slice_prior"] = {{"data", data},
+                                     {"seed", args.seed},
+                                     {"hidden", params.network.hidden},
+                                     {"band_slices", params.band_slices},
+                                     {"epochs_run", report.epochs},
+                                     {"best_epoch", report.best_epoch},
+                                     {"train_samples", report.train_samples},
+                                     {"validation_samples", report.validation_samples},
+                                     {"validation_rmse_slices", report.validation_rmse},
+                                     {"validation_rmse_without_prior_slices", report.validation_rmse_zero},
+                                     {"medmesh_version", MEDMESH_VERSION}};
+  if (!args.description.empty()) model.description = args.description;
+  cascade::save_model_file(model, args.out);
+  const nlohmann::json summary{
+      {"out", args.out}, {"checksum", model.checksum}, {"slice_prior", model.provenance["slice_prior"]}};
+  (args.json ? std::cout : std::cerr) << summary.dump() << "\n";
+}
+
 void run(const TrainArgs& args) {
   using namespace medmesh;
   std::vector<training::TrainingCase> cases;
   const auto folders = pair_folders(args.data);
+  if (args.slice_prior) return run_slice_prior(args, folders);
   for (std::size_t i = 0; i < folders.size(); ++i) {
     cases.push_back(training::load_training_case(folders[i]));
     cli::print_progress("load pairs", static_cast<double>(i + 1) / static_cast<double>(folders.size()));
@@ -76,11 +131,7 @@ void run(const TrainArgs& args) {
   settings.laplacian_every_stage = !args.laplacian_first_stage_only;
   if (args.vertex_iterations) settings.vertex_update.iterations = *args.vertex_iterations;
   training::CascadeTrainingReport report;
-  cascade::CascadeModel model =
-      training::train_cascade(std::move(cases), params, &report, Progress([](std::string_view stage, double fraction) {
-                                cli::print_progress(stage, fraction);
-                                return true;
-                              }));
+  cascade::CascadeModel model = training::train_cascade(std::move(cases), params, &report, cli_progress());
   model.name = args.name;
   model.description = args.description;
   std::vector<std::string> data;
@@ -134,6 +185,18 @@ const medmesh::cli::CommandRegistration train_command{
       app.add_option("--name", args->name, "model name")->capture_default_str();
       app.add_option("--description", args->description, "model description");
       app.add_flag("--json", args->json, "print one JSON object on stdout");
+      app.add_flag("--slice-prior", args->slice_prior,
+                   "train the learned slice prior on the folders' masks and add it to --base's model");
+      app.add_option("--base", args->base, "--slice-prior: the model file the prior is added to");
+      app.add_option("--prior-hidden", args->prior.network.hidden, "--slice-prior: hidden layer widths")
+          ->delimiter(',')
+          ->check(CLI::Range(1, 256));
+      app.add_option("--prior-epochs", args->prior.network.epochs, "--slice-prior: most training epochs")
+          ->check(CLI::Range(1, 1000))
+          ->capture_default_str();
+      app.add_option("--band", args->prior.band_slices, "--slice-prior: band, in slice spacings, the prior corrects")
+          ->check(CLI::Range(0.05, 4.0))
+          ->capture_default_str();
       return [args] { run(*args); };
     }};
 

@@ -41,6 +41,7 @@ nlohmann::json optimize_summary_json(const pipeline::OptimizeSummary& s) {
   }
   const Vec3& d = first.slice_direction;
   return {{"pipeline", cascade::to_string(s.pipeline)},
+          {"slice_prior", first.slice_prior},
           {"model", s.model_name},
           {"model_checksum", s.model_checksum},
           {"vertices", s.vertices},
@@ -62,10 +63,11 @@ void print_optimize_summary(const std::string& output, const pipeline::OptimizeS
   const cascade::OptimizeReport& first = s.first();
   const Totals t = totals(s);
   const double change = s.volume_before != 0.0 ? 100.0 * (s.volume_after / s.volume_before - 1.0) : 0.0;
-  std::fprintf(stderr, "%s: %zu faces, volume %+.2f %%, slice direction (%.3f, %.3f, %.3f)%s, pipeline %s, model %s\n",
-               output.c_str(), s.faces, change, first.slice_direction[0], first.slice_direction[1],
-               first.slice_direction[2], first.slice_direction_estimated ? " estimated" : "",
-               cascade::to_string(s.pipeline), s.model_name.c_str());
+  std::fprintf(
+      stderr, "%s: %zu faces, volume %+.2f %%, slice direction (%.3f, %.3f, %.3f)%s, pipeline %s%s, model %s\n",
+      output.c_str(), s.faces, change, first.slice_direction[0], first.slice_direction[1], first.slice_direction[2],
+      first.slice_direction_estimated ? " estimated" : "", cascade::to_string(s.pipeline),
+      first.slice_prior ? " with the learned slice prior" : "", s.model_name.c_str());
   if (s.mesh_grid) std::fprintf(stderr, "  Marching Cubes grid %s\n", pipeline::to_string(*s.mesh_grid).c_str());
   std::fprintf(stderr, "  surface %.2f s, detection %.2f s", t.surface_seconds, t.detection_seconds);
   for (std::size_t i = 0; i < first.stages.size(); ++i)

@@ -27,7 +27,7 @@ medmesh_module(topology topology PUBLIC medmesh_base PRIVATE OpenMeshCore OpenMe
 medmesh_module(io io PUBLIC medmesh_topology PRIVATE OpenMeshCore draco::draco)
 # DICOM SEG through DCMTK's dcmseg (brings dcmfg, dcmiod, dcmdata, oflog, ofstd).
 find_package(DCMTK CONFIG REQUIRED)
-medmesh_module(volume volume PUBLIC medmesh_base PRIVATE medmesh_nifti medmesh_teem ZLIB::ZLIB DCMTK::dcmseg)
+medmesh_module(volume volume PUBLIC medmesh_base medmesh_regression PRIVATE medmesh_nifti medmesh_teem ZLIB::ZLIB DCMTK::dcmseg)
 medmesh_module(filters filters PUBLIC medmesh_topology)
 medmesh_module(metrics metrics PUBLIC medmesh_topology medmesh_volume PRIVATE CGAL::CGAL nanoflann::nanoflann)
 medmesh_module(synth synth PUBLIC medmesh_volume medmesh_io medmesh_filters)

@@ -44,7 +44,8 @@ info:
     a SEG. SEG results are in DICOM's LPS unless `frame=ras`.
 
     **Provenance** travels in response headers: `X-Medmesh-Pipeline` (which path ran:
-    `slice-aware` or `cascade`), `X-Medmesh-Mesh-Grid` (mesh uploads: whether the Marching Cubes
+    `slice-aware` or `cascade`), `X-Medmesh-Slice-Prior` (whether the model's learned slice prior
+    corrected the interpolation between the kept slices), `X-Medmesh-Mesh-Grid` (mesh uploads: whether the Marching Cubes
     grid and mask were recovered, which gives the mesh the slice-aware path), `X-Medmesh-Model`, `X-Medmesh-Model-Checksum`,
     `X-Medmesh-Version`, `X-Medmesh-Frame`, `X-Medmesh-Faces`, `X-Medmesh-Vertices`,
     `X-Medmesh-Volume-Before`, `X-Medmesh-Volume-After` (mm³), `X-Medmesh-Slice-Direction`,
@@ -663,6 +664,13 @@ components:
           schema:
             type: string
             enum: [slice-aware, cascade]
+        X-Medmesh-Slice-Prior:
+          description: >-
+            Whether the model's learned slice prior corrected the interpolation between the kept
+            slices (slice-aware path with a model that has one); `false` for the cascade.
+          schema:
+            type: string
+            enum: ["true", "false"]
         X-Medmesh-Mesh-Grid:
           description: >-
             Mesh uploads without `pipeline=cascade`: `recovered` when the mesh is Marching Cubes of a
@@ -836,6 +844,9 @@ components:
         pipeline:
           type: string
           enum: [slice-aware, cascade]
+        slice_prior:
+          type: boolean
+          description: The model's learned slice prior corrected the interpolation (slice-aware path).
         model:
           type: string
         model_checksum:
@@ -938,7 +949,7 @@ components:
               type: number
     Model:
       type: object
-      required: [name, default, description, checksum, stages, mask_start, settings, provenance, card]
+      required: [name, default, description, checksum, stages, mask_start, settings, slice_prior, provenance, card]
       properties:
         name:
           type: string
@@ -957,6 +968,18 @@ components:
           description: >-
             The model's cascade settings as its file stores them (detection, laplacian, descriptor,
             vertex_update, mask_start, restore_volume); see proto/cascade-model.schema.json.
+        slice_prior:
+          type: [object, 'null']
+          description: >-
+            The learned slice prior the slice-aware path applies with this model (null: none):
+            its band in slice spacings and hidden layer widths.
+          properties:
+            band_slices:
+              type: number
+            hidden:
+              type: array
+              items:
+                type: integer
         provenance:
           type: object
           description: Training data, seed, command, validation metrics.

@@ -90,6 +90,13 @@ nlohmann::json ModelRegistry::describe() const {
     j["stages"] = m->model.stages.size();
     j["settings"] = cascade::settings_to_json(m->model.settings);
     j["mask_start"] = j["settings"]["mask_start"];
+    j["slice_prior"] = nullptr;
+    if (const auto& prior = m->model.slice_prior) {
+      std::vector<Eigen::Index> widths;
+      for (const auto& w : prior->network.weights) widths.push_back(w.rows());
+      widths.pop_back();  // the output layer
+      j["slice_prior"] = {{"band_slices", prior->band_slices}, {"hidden", widths}};
+    }
     j["provenance"] = m->model.provenance;
     j["card"] = m->card.empty() ? nlohmann::json(nullptr) : nlohmann::json(m->card);
     list.push_back(std::move(j));

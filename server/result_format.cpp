@@ -38,6 +38,7 @@ StoredResult stored_result(const std::shared_ptr<const JobResult>& result) {
   header("X-Medmesh-Model", s.model_name);
   header("X-Medmesh-Model-Checksum", s.model_checksum);
   header("X-Medmesh-Pipeline", cascade::to_string(s.pipeline));
+  header("X-Medmesh-Slice-Prior", first.slice_prior ? "true" : "false");
   if (s.mesh_grid) header("X-Medmesh-Mesh-Grid", pipeline::to_string(*s.mesh_grid));
   header("X-Medmesh-Frame", to_string(s.frame));
   header("X-Medmesh-Faces", std::to_string(s.faces));
@@ -88,6 +89,7 @@ nlohmann::json result_stats(const JobResult& result) {
   nlohmann::json timings = nlohmann::json::object();
   for (const auto& [stage, seconds] : result.stage_seconds) timings[stage] = seconds;
   return {{"pipeline", cascade::to_string(s.pipeline)},
+          {"slice_prior", first.slice_prior},
           {"model", s.model_name},
           {"model_checksum", s.model_checksum},
           {"version", MEDMESH_VERSION},

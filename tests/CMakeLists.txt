@@ -47,6 +47,8 @@ target_link_libraries(server_dicom_seg_test PRIVATE DCMTK::dcmseg)
 add_test(NAME model_file_matches_schema
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/check_model_schema.py
           ${CMAKE_SOURCE_DIR}/proto/cascade-model.schema.json ${CMAKE_SOURCE_DIR}/models/default.mmodel.json)
+add_test(NAME slice_prior_model_matches_schema
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slice_prior_model_test.sh $<TARGET_FILE:medmesh> ${CMAKE_SOURCE_DIR})
 
 # The PACS hook end to end: Orthanc on loopback with pacs/orthanc/medmesh_hook.py and a real medmeshd.
 if(TARGET medmeshd)

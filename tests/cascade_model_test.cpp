@@ -12,14 +12,19 @@
 namespace medmesh::cascade {
 namespace {
 
+// Standard normal entries, drawn in storage order.
+template <typename Scalar>
+Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> gaussian_matrix(std::mt19937& rng, Eigen::Index rows,
+                                                                      Eigen::Index cols) {
+  std::normal_distribution<Scalar> gauss(0, 1);
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = gauss(rng);
+  return m;
+}
+
 regression::NormalRegressor random_regressor(int clusters, int hidden, int dims, unsigned seed) {
   std::mt19937 rng(seed);
-  std::normal_distribution<double> gauss(0.0, 1.0);
-  const auto fill = [&](Eigen::Index r, Eigen::Index c) {
-    Eigen::MatrixXd m(r, c);
-    for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = gauss(rng);
-    return m;
-  };
+  const auto fill = [&](Eigen::Index r, Eigen::Index c) { return gaussian_matrix<double>(rng, r, c); };
   regression::NormalRegressor out;
   out.centroids = fill(clusters, dims);
   for (int k = 0; k < clusters; ++k) {
@@ -97,6 +102,49 @@ TEST(CascadeModel, RejectsCorruptTruncatedAndForeignFiles) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos) << e.what();
   }
+}
+
+volume::SlicePrior random_slice_prior(int inputs, unsigned seed) {
+  std::mt19937 rng(seed);
+  const auto fill = [&](Eigen::Index r, Eigen::Index c) { return gaussian_matrix<float>(rng, r, c); };
+  volume::SlicePrior prior;
+  prior.band_slices = 0.75;
+  prior.network.mean = fill(inputs, 1).col(0);
+  prior.network.scale = fill(inputs, 1).col(0).cwiseAbs().array() + 0.5f;
+  prior.network.weights = {fill(6, inputs), fill(1, 6)};
+  prior.network.biases = {fill(6, 1).col(0), fill(1, 1).col(0)};
+  return prior;
+}
+
+TEST(CascadeModel, RoundTripKeepsTheSlicePriorAndRefusesOneForOtherFeatures) {
+  CascadeModel m = sample_model();
+  EXPECT_FALSE(parse_model(serialize_model(m)).slice_prior);
+  m.slice_prior = std::make_shared<volume::SlicePrior>(random_slice_prior(volume::kSlicePriorFeatures, 3));
+  const CascadeModel back = parse_model(serialize_model(m));
+  ASSERT_TRUE(back.slice_prior);
+  EXPECT_EQ(back.slice_prior->band_slices, 0.75);
+  ASSERT_EQ(back.slice_prior->network.weights.size(), 2u);
+  for (std::size_t l = 0; l < 2; ++l) {  // float32 in the file and in memory: exact
+    EXPECT_EQ(back.slice_prior->network.weights[l], m.slice_prior->network.weights[l]);
+    EXPECT_EQ(back.slice_prior->network.biases[l], m.slice_prior->network.biases[l]);
+  }
+  EXPECT_EQ(back.slice_prior->network.mean, m.slice_prior->network.mean);
+  EXPECT_EQ(back.slice_prior->network.scale, m.slice_prior->network.scale);
+
+  // A prior over ten inputs (another medmesh's features) and one whose layers do not chain: refused
+  // with the reason, though their checksums are right.
+  m.slice_prior = std::make_shared<volume::SlicePrior>(random_slice_prior(10, 4));
+  std::string message;
+  EXPECT_EQ(test::thrown_kind([&] { parse_model(serialize_model(m)); }, &message), ErrorKind::InvalidInput);
+  EXPECT_NE(message.find("slice_prior"), std::string::npos) << message;
+  volume::SlicePrior broken = random_slice_prior(volume::kSlicePriorFeatures, 5);
+  broken.network.weights[1] = Eigen::MatrixXf::Ones(1, 4);
+  m.slice_prior = std::make_shared<volume::SlicePrior>(broken);
+  EXPECT_EQ(test::thrown_kind([&] { parse_model(serialize_model(m)); }), ErrorKind::InvalidInput);
+  broken = random_slice_prior(volume::kSlicePriorFeatures, 6);
+  broken.band_slices = 0;
+  m.slice_prior = std::make_shared<volume::SlicePrior>(broken);
+  EXPECT_EQ(test::thrown_kind([&] { parse_model(serialize_model(m)); }), ErrorKind::InvalidInput);
 }
 
 TEST(CascadeModel, LoadsFromFileAndNamesTheMissingOne) {

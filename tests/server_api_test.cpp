@@ -313,9 +313,11 @@ TEST_F(ServerApi, PipelineIsSelectableAndReported) {
   const auto standard = post("/v1/optimize", nii, "application/x-nifti");
   ASSERT_EQ(standard->status, 200);
   EXPECT_EQ(standard->get_header_value("X-Medmesh-Pipeline"), "slice-aware");
+  EXPECT_EQ(standard->get_header_value("X-Medmesh-Slice-Prior"), "false");  // the tiny model has none
   const auto cascade = post("/v1/optimize?pipeline=cascade", nii, "application/x-nifti");
   ASSERT_EQ(cascade->status, 200);
   EXPECT_EQ(cascade->get_header_value("X-Medmesh-Pipeline"), "cascade");
+  EXPECT_EQ(cascade->get_header_value("X-Medmesh-Slice-Prior"), "false");
   EXPECT_NE(standard->body, cascade->body);
   // A mesh that is not Marching Cubes of a mask runs the cascade and says why.
   const std::string ply = as_string(io::write_mesh(icosphere(5.0, 3), io::MeshFormat::Ply));
@@ -391,6 +393,7 @@ TEST_F(ServerApi, OperationsEndpoints) {
   ASSERT_EQ(m["models"].size(), 1u);
   EXPECT_EQ(m["models"][0]["checksum"].get<std::string>().rfind("sha256:", 0), 0u);
   EXPECT_EQ(m["models"][0]["stages"], 1);
+  EXPECT_TRUE(m["models"][0]["slice_prior"].is_null());
   const auto spec = c.Get("/openapi.yaml");
   ASSERT_EQ(spec->status, 200);
   EXPECT_EQ(spec->body, read_text(std::filesystem::path(MEDMESH_SOURCE_DIR) / "proto/openapi.yaml"));

@@ -102,7 +102,9 @@ TEST(ServerLoad, DeadlineAnswers504AndCancelsTheWork) {
       {"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--deadline-s", "0.3"});
   Contract contract;
   const auto t0 = std::chrono::steady_clock::now();
-  const auto late = post(server, big_input());
+  // The paper's cascade on the big staircase sphere: past the deadline, with stage boundaries to stop
+  // at (its slice-aware path took about the deadline itself here, so it sometimes finished in time).
+  const auto late = server.client().Post("/v1/optimize?pipeline=cascade", big_input(), "application/x-ply");
   ASSERT_TRUE(late);
   EXPECT_EQ(late->status, 504) << late->body;
   contract.check("POST", "/v1/optimize", late);

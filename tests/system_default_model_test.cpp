@@ -69,7 +69,7 @@ TEST(DefaultPipeline, SliceAwareImprovesTheBundledExample) {
   eval.self_intersections = false;
   const auto before = metrics::evaluate(volume::marching_cubes(mask), reference, eval);
   const auto after = metrics::evaluate(result, reference, eval);
-  // Measured: 0.099 mm against 0.230 for MC, 7.0 against 34.5 degrees.
+  // Measured: 0.074 mm against 0.230 for MC, 4.2 against 34.5 degrees.
   EXPECT_LT(after.distance.symmetric.mean, 0.5 * before.distance.symmetric.mean);
   EXPECT_LT(after.normals.mean_deg, 0.25 * before.normals.mean_deg);
   EXPECT_NEAR(after.volume.ratio, 1.0, 0.02);
@@ -77,6 +77,18 @@ TEST(DefaultPipeline, SliceAwareImprovesTheBundledExample) {
   EXPECT_NEAR(report.slice_direction.z(), 1.0, 1e-9);
   const MeshTopology topo = MeshTopology::build(result);
   EXPECT_EQ(std::count(topo.boundary_vertex.begin(), topo.boundary_vertex.end(), 1), 0);
+
+  // The shipped model's learned slice prior ran, and the same path without it lands farther away.
+  EXPECT_TRUE(report.slice_prior);
+  cascade::CascadeModel without_prior = model;
+  without_prior.slice_prior.reset();
+  cascade::OptimizeReport plain_report;
+  const auto plain =
+      metrics::evaluate(cascade::optimize_mask(mask, {}, without_prior, {}, &plain_report), reference, eval);
+  EXPECT_FALSE(plain_report.slice_prior);
+  // Measured: 0.074 mm and 4.2 degrees with it, 0.093 mm and 5.9 degrees without.
+  EXPECT_LT(after.distance.symmetric.mean, 0.9 * plain.distance.symmetric.mean);
+  EXPECT_LT(after.normals.mean_deg, 0.9 * plain.normals.mean_deg);
 }
 
 }  // namespace

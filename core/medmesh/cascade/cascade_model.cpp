@@ -196,18 +196,58 @@ regression::NormalRegressor regressor_from_json(const json& j, int dims, const s
   return r;
 }
 
+// The slice prior (schema: "slice_prior"): band, feature count, the MLP's standardisation and layers.
+json slice_prior_to_json(const volume::SlicePrior& prior) {
+  json layers = json::array();
+  for (std::size_t l = 0; l < prior.network.weights.size(); ++l)
+    layers.push_back({{"weights", encode_matrix(prior.network.weights[l].cast<double>())},
+                      {"bias", encode_vector(prior.network.biases[l].cast<double>())}});
+  return {{"band_slices", prior.band_slices},
+          {"features", volume::kSlicePriorFeatures},
+          {"mean", encode_vector(prior.network.mean.cast<double>())},
+          {"scale", encode_vector(prior.network.scale.cast<double>())},
+          {"layers", layers}};
+}
+
+std::shared_ptr<const volume::SlicePrior> slice_prior_from_json(const json& j) {
+  const std::string where = "slice_prior";
+  auto prior = std::make_shared<volume::SlicePrior>();
+  prior->band_slices = get<double>(j, "band_slices", where);
+  if (!(prior->band_slices > 0 && prior->band_slices <= 4)) invalid(where + ".band_slices must lie in (0, 4]");
+  if (get<int>(j, "features", where) != volume::kSlicePriorFeatures)
+    invalid(where + ": trained on other features than this medmesh computes");
+  prior->network.mean = decode_vector(j.at("mean"), where + ".mean").cast<float>();
+  prior->network.scale = decode_vector(j.at("scale"), where + ".scale").cast<float>();
+  const json& layers = j.at("layers");
+  if (!layers.is_array()) invalid(where + ".layers must be an array");
+  for (std::size_t l = 0; l < layers.size(); ++l) {
+    const std::string at = where + ".layers[" + std::to_string(l) + "]";
+    prior->network.weights.push_back(decode_matrix(layers[l].at("weights"), at + ".weights").cast<float>());
+    prior->network.biases.push_back(decode_vector(layers[l].at("bias"), at + ".bias").cast<float>());
+  }
+  try {
+    regression::check_shapes(prior->network);
+  } catch (const Error& e) {
+    invalid(where + ": " + e.what());
+  }
+  if (prior->network.inputs() != volume::kSlicePriorFeatures) invalid(where + ": input size differs from the features");
+  return prior;
+}
+
 std::string sha256_hex(const std::string& text) { return "sha256:" + to_hex(sha256_digest(text)); }
 
 json model_body(const CascadeModel& model) {
   json stages = json::array();
   for (const auto& s : model.stages) stages.push_back(regressor_to_json(s));
-  return {{"format", kFormatName},
-          {"format_version", kModelFormatVersion},
-          {"name", model.name},
-          {"description", model.description},
-          {"settings", settings_to_json(model.settings)},
-          {"stages", stages},
-          {"provenance", model.provenance}};
+  json body = {{"format", kFormatName},
+               {"format_version", kModelFormatVersion},
+               {"name", model.name},
+               {"description", model.description},
+               {"settings", settings_to_json(model.settings)},
+               {"stages", stages},
+               {"provenance", model.provenance}};
+  if (model.slice_prior) body["slice_prior"] = slice_prior_to_json(*model.slice_prior);
+  return body;
 }
 
 }  // namespace
@@ -256,6 +296,7 @@ CascadeModel parse_model(std::string_view text) {
     for (std::size_t s = 0; s < stages.size(); ++s)
       model.stages.push_back(
           regressor_from_json(stages[s], model.settings.descriptor.dims(), "stages[" + std::to_string(s) + "]"));
+    if (body.contains("slice_prior")) model.slice_prior = slice_prior_from_json(body["slice_prior"]);
   } catch (const json::exception& e) {
     invalid(std::string("malformed (") + e.what() + ")");
   }

@@ -2,6 +2,7 @@
 // A trained cascade (the paper's §4.3): every setting needed to run it, one regressor per stage, and its
 // provenance. The file format (JSON, versioned, SHA-256 checksummed) is proto/cascade-model.schema.json.
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "medmesh/regression/normal_regressor.hpp"
 #include "medmesh/staircase/detect_staircases.hpp"
 #include "medmesh/staircase/staircase_laplacian.hpp"
+#include "medmesh/volume/slice_prior.hpp"
 
 namespace medmesh::cascade {
 
@@ -39,6 +41,8 @@ struct CascadeModel {
   std::string description;
   CascadeSettings settings;
   std::vector<regression::NormalRegressor> stages;
+  // The slice-aware pipeline's learned correction between kept slices; null: the cubic alone.
+  std::shared_ptr<const volume::SlicePrior> slice_prior;
   nlohmann::json provenance = nlohmann::json::object();  // training data, seed, command, metrics
   std::string checksum;  // "sha256:<hex>" of the canonical body; filled by serialize/parse
 };

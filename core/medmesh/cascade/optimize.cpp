@@ -114,10 +114,12 @@ Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, c
   if (params.mask_pipeline == MaskPipeline::SliceAware) {
     reconstruction::SliceAwareParams reconstruction;
     reconstruction.interpolation.label = surface.label;
+    reconstruction.interpolation.prior = model.slice_prior;
     Mesh mesh = reconstruction::slice_aware_surface(volume, reconstruction, filters::sub_progress(progress, 0.0, 0.95));
     if (params.slice_direction) mesh.slice_direction = params.slice_direction->normalized();
     OptimizeReport r;
     r.pipeline = MaskPipeline::SliceAware;
+    r.slice_prior = model.slice_prior != nullptr;
     r.vertices = mesh.num_vertices();
     r.faces = mesh.num_faces();
     r.volume_before = signed_volume(mesh);

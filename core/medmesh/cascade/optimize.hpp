@@ -65,6 +65,7 @@ struct OptimizeReport {
   double surface_seconds = 0.0;                   // mask inputs: surface extraction
   double volume_offset_mm = 0.0;                  // δ of the final volume restore
   MaskPipeline pipeline = MaskPipeline::Cascade;  // mesh inputs always run the cascade
+  bool slice_prior = false;                       // slice-aware: the model's learned slice prior ran
   std::vector<StageReport> stages;
   double seconds = 0.0;
 };

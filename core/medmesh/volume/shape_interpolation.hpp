@@ -3,11 +3,13 @@
 // 1992, IEEE CG&A 12(3)): per-slice signed distance maps, linear along the slice axis on a fine
 // grid, surface at level 0 — the classic volume-side alternative to smoothing the MC mesh.
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <vector>
 
 #include "medmesh/mask_volume.hpp"
 #include "medmesh/mesh.hpp"
+#include "medmesh/volume/slice_prior.hpp"
 
 namespace medmesh::volume {
 
@@ -29,6 +31,9 @@ struct ShapeInterpolationParams {
   double clamp_slices = 1.0;                     // |distance| clamp in coarse slice spacings (also the
                                                  // value of empty slices and of the caps beyond the stack)
   std::uint64_t max_field_voxels = 400'000'000;  // fine-grid guard (1.6 GB of floats)
+  // Learned correction between the kept slices (slice_prior.hpp); trained for the cubic
+  // interpolants with the slice-aware defaults. Null: the interpolant alone.
+  std::shared_ptr<const SlicePrior> prior;
 };
 
 // The interpolated field on its fine grid: `geometry` carries dims and the fine voxel->world affine
