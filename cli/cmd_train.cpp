@@ -82,6 +82,7 @@ void run_slice_prior(const TrainArgs& args, const std::vector<std::filesystem::p
   model.slice_prior =
       std::make_shared<volume::SlicePrior>(training::train_slice_prior(pairs, params, &report, cli_progress()));
   std::vector<std::string> data;
+  data.reserve(folders.size());
   for (const auto& f : folders) data.push_back(f.filename().string());
   model.provenance["slice_prior"] = {{"data", data},
                                      {"seed", args.seed},

@@ -223,6 +223,41 @@ TEST(IoWrite, SanitizesInputAndKeepsNonManifoldFaces) {
     EXPECT_EQ(read_mesh(write_mesh(fin, f), f).num_faces(), 3u) << to_string(f);
 }
 
+// Fuzzer find (read_mesh_fuzzer): an OBJ face naming one vertex twice decoded fine, and writing it
+// through OpenMesh tripped an assertion in add_face (abort). Every writer keeps such a face now, and
+// every reader takes one without a crash.
+TEST(IoWrite, FacesNamingAVertexTwiceAreKept) {
+  const std::string obj = "mtllib /dev/zero\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 2 2 3\n";
+  const Mesh found = read_mesh(std::vector<std::uint8_t>(obj.begin(), obj.end()), MeshFormat::Obj);
+  ASSERT_EQ(found.num_faces(), 1u);
+  EXPECT_EQ(found.faces.row(0), Eigen::RowVector3i(1, 1, 2));
+  EXPECT_FALSE(write_mesh(found, MeshFormat::Ply).empty());
+
+  Mesh m;
+  m.vertices.resize(4, 3);
+  m.vertices << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  m.faces.resize(2, 3);
+  m.faces << 0, 1, 2, 1, 3, 3;
+  for (MeshFormat f : {MeshFormat::Ply, MeshFormat::Obj, MeshFormat::Off, MeshFormat::Stl, MeshFormat::Draco}) {
+    const std::vector<std::uint8_t> bytes = write_mesh(m, f);
+    // STL welds the degenerate facet's corners and drops it, Draco's Edgebreaker drops it; the others
+    // keep both faces.
+    const bool drops = f == MeshFormat::Stl || f == MeshFormat::Draco;
+    EXPECT_EQ(read_mesh(bytes, f).num_faces(), drops ? 1u : 2u) << to_string(f);
+  }
+  const std::string ply =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 1 1 2\n";
+  const std::string off = "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 2 2 1\n";
+  for (const auto& [text, format] : {std::pair{ply, MeshFormat::Ply}, std::pair{off, MeshFormat::Off}}) {
+    try {
+      EXPECT_GE(read_mesh(std::vector<std::uint8_t>(text.begin(), text.end()), format).num_faces(), 1u);
+    } catch (const Error&) {  // refusing is fine too; aborting is not
+    }
+  }
+}
+
 TEST(IoWrite, CommentsLandInTheHeader) {
   MeshWriteOptions o;
   o.comment = "frame RAS\nsecond line";

@@ -431,6 +431,25 @@ TEST(VolumeHardening, NiftiMagicMustBeASingleFileImage) {
   }
 }
 
+// Fuzzer find (read_volume_fuzzer, amplification): a few gzip bytes whose header put vox_offset
+// gigabytes past the header made the reader allocate and zero all of it before finding the data
+// missing. A vox_offset past 16 MiB is refused from the header; below it, the inflate buffer grows
+// with the bytes that arrive.
+TEST(VolumeHardening, NiftiVoxOffsetFarPastTheHeaderIsRefusedFromTheHeader) {
+  const MaskVolume v = test_volume(1);
+  const auto path = medmesh::test::temp_dir() / "offset.nii";
+  medmesh::volume::write_nifti_file(v, path);
+  std::vector<std::uint8_t> nii = file_bytes(path);
+  const float offset = 2e9f;  // vox_offset is a float at byte 108 of a NIfTI-1 header
+  std::memcpy(nii.data() + 108, &offset, 4);
+  std::string message;
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(gzip(nii), std::nullopt); }, &message),
+            ErrorKind::InvalidInput);
+  EXPECT_NE(message.find("vox_offset"), std::string::npos) << message;
+  EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(nii, std::nullopt); }),
+            ErrorKind::InvalidInput);
+}
+
 TEST(VolumeHardening, NiftiIsDecodedWithoutTemporaryFiles) {
   // The decompressed upload used to go to $TMPDIR/medmesh-volume-*/upload.nii, which a SIGKILL
   // left behind. With TMPDIR pointing nowhere, reading must still work.

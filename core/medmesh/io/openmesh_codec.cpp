@@ -73,10 +73,13 @@ OmMesh to_openmesh(const Mesh& mesh) {
   om.reserve(mesh.num_vertices(), 3 * mesh.num_faces(), mesh.num_faces());
   for (Eigen::Index i = 0; i < mesh.vertices.rows(); ++i)
     om.add_vertex(OmMesh::Point(mesh.vertices(i, 0), mesh.vertices(i, 1), mesh.vertices(i, 2)));
+  // A face OpenMesh cannot attach (non-manifold there, or naming one vertex twice, which trips an
+  // assertion inside add_face) is written on copies of its vertices: the file keeps every face.
   for (Eigen::Index f = 0; f < mesh.faces.rows(); ++f) {
     OmMesh::VertexHandle v[3];
     for (int k = 0; k < 3; ++k) v[k] = OmMesh::VertexHandle(mesh.faces(f, k));
-    if (om.add_face(v[0], v[1], v[2]).is_valid()) continue;
+    const bool repeats = v[0] == v[1] || v[1] == v[2] || v[0] == v[2];
+    if (!repeats && om.add_face(v[0], v[1], v[2]).is_valid()) continue;
     for (int k = 0; k < 3; ++k) v[k] = om.add_vertex(OmMesh::Point(om.point(v[k])));
     om.add_face(v[0], v[1], v[2]);
   }

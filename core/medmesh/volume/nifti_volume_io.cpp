@@ -20,6 +20,9 @@ namespace {
 
 // Inflated bytes decoded before the header is parsed: the header plus typical extensions.
 constexpr std::size_t kHeaderPrefixBytes = 1u << 20;
+// The farthest vox_offset read: header and extensions of a mask are kilobytes; an offset past this
+// is refused rather than skipped over (a tiny file could otherwise claim gigabytes of padding).
+constexpr std::uint64_t kMaxVoxOffset = 16u << 20;
 
 void quiet_nifti() {
   static std::once_flag once;
@@ -119,6 +122,9 @@ std::uint64_t check_header(const nifti_image& nim, const InputLimits& limits) {
     throw Error(ErrorKind::TooLarge, "nifti: voxel data exceeds the decompressed size limit");
   voxel_type(nim.datatype);
   if (nim.iname_offset < 0) throw Error(ErrorKind::InvalidInput, "nifti: negative vox_offset");
+  if (static_cast<std::uint64_t>(nim.iname_offset) > kMaxVoxOffset)
+    throw Error(ErrorKind::InvalidInput, "nifti: vox_offset " + std::to_string(nim.iname_offset) +
+                                             " is past the largest header and extensions read (16 MiB)");
   return static_cast<std::uint64_t>(nim.iname_offset) + bytes;
 }
 
@@ -179,13 +185,17 @@ MaskVolume read_nifti(std::span<const std::uint8_t> bytes, const InputLimits& li
   NiftiImage image;
   image.nim = header_image(file);
   const std::uint64_t needed = check_header(*image.nim, limits);
-  if (gz && inflated.size() < needed) {
-    // Inflate only what the (validated) header says is there: a gzip bomb stops at `needed`.
+  // Inflate only what the (validated) header says is there, so a gzip bomb stops at `needed`, and
+  // grow with what actually arrives, so a few bytes claiming a large grid allocate little.
+  while (gz && inflated.size() < needed && !inflater->finished()) {
     const std::size_t had = inflated.size();
-    inflated.resize(static_cast<std::size_t>(needed));
-    inflated.resize(had + inflater->read(inflated.data() + had, inflated.size() - had));
-    file = inflated;
+    inflated.resize(
+        static_cast<std::size_t>(std::min<std::uint64_t>(needed, std::max<std::uint64_t>(2 * had, 1u << 16))));
+    const std::size_t got = inflater->read(inflated.data() + had, inflated.size() - had);
+    inflated.resize(had + got);
+    if (got == 0) break;
   }
+  if (gz) file = inflated;
   check_data_length("nifti", file.size(), needed);
   if (gz) inflater->expect_end();  // also checks the CRC
 
