@@ -28,7 +28,9 @@ if(MEDMESH_SANITIZE)
   add_link_options(-fsanitize=${MEDMESH_SANITIZE})
   # GCC 12's -Wmaybe-uninitialized reports false positives inside libstdc++/OpenMesh/Eigen
   # templates once sanitizer instrumentation changes inlining; the Release build keeps it on.
-  add_compile_options(-Wno-maybe-uninitialized)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 
 include(cmake/Dependencies.cmake)
