@@ -83,7 +83,8 @@ run_target() {
   mkdir -p "$BUILD/corpus/$kind"
   # -rss_limit_mb: 2 GiB catches any bomb that gets past the header-first limits; -timeout: one input
   # may take at most 10 s.
-  ASAN_OPTIONS=detect_leaks=1 "$BUILD/tests/fuzz/$t" -max_total_time="$SECONDS_EACH" -rss_limit_mb=2048 \
+  # -seed: a fixed mutation sequence (FUZZ_SEED, default 1), so a CI failure reproduces; 0 draws one.
+  ASAN_OPTIONS=detect_leaks=1 "$BUILD/tests/fuzz/$t" -seed="${FUZZ_SEED:-1}" -max_total_time="$SECONDS_EACH" -rss_limit_mb=2048 \
     -timeout=10 -max_len=65536 -dict="tests/fuzz/$kind.dict" -artifact_prefix="$BUILD/findings/$t-" \
     -print_final_stats=1 "$BUILD/corpus/$kind" "$seeds/$kind" > "$BUILD/$t.log" 2>&1
 }
