@@ -81,10 +81,13 @@ declare -A dict=([read_mesh_fuzzer]=mesh [read_volume_fuzzer]=volume [model_file
 run_target() {
   local t=$1 kind=${dict[$1]}
   mkdir -p "$BUILD/corpus/$kind"
-  # -rss_limit_mb: 2 GiB catches any bomb that gets past the header-first limits; -timeout: one input
-  # may take at most 10 s.
+  # -rss_limit_mb: 2 GiB of memory actually used catches any bomb that gets past the header-first
+  # limits. -malloc_limit_mb: a single allocation may be as large as the decode sandbox's address
+  # space (InputLimits::max_decode_memory_bytes, 8 GiB): DCMTK reserves an element's declared length
+  # before reading it, which in the service costs address space in the sandboxed child, not memory
+  # (a 97-byte SEG claiming 3.5 GB: 0.04 s, 14 MB). -timeout: one input may take at most 10 s.
   # -seed: a fixed mutation sequence (FUZZ_SEED, default 1), so a CI failure reproduces; 0 draws one.
-  ASAN_OPTIONS=detect_leaks=1 "$BUILD/tests/fuzz/$t" -seed="${FUZZ_SEED:-1}" -max_total_time="$SECONDS_EACH" -rss_limit_mb=2048 \
+  ASAN_OPTIONS=detect_leaks=1 "$BUILD/tests/fuzz/$t" -seed="${FUZZ_SEED:-1}" -max_total_time="$SECONDS_EACH" -rss_limit_mb=2048 -malloc_limit_mb=8192 \
     -timeout=10 -max_len=65536 -dict="tests/fuzz/$kind.dict" -artifact_prefix="$BUILD/findings/$t-" \
     -print_final_stats=1 "$BUILD/corpus/$kind" "$seeds/$kind" > "$BUILD/$t.log" 2>&1
 }
