@@ -41,6 +41,7 @@ endforeach()
 find_package(DCMTK CONFIG REQUIRED)
 target_link_libraries(volume_dicom_seg_test PRIVATE DCMTK::dcmseg)
 target_link_libraries(server_dicom_seg_test PRIVATE DCMTK::dcmseg)
+target_link_libraries(server_malformed_corpus_test PRIVATE DCMTK::dcmseg)
 
 # The shipped model against its documented format (JSON Schema and checksum rule), checked by an
 # implementation independent of the C++ reader (python3-jsonschema from Debian).
