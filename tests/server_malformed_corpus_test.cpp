@@ -24,9 +24,10 @@ struct Case {
 };
 
 std::string nrrd_of(const MaskVolume& v) {
-  std::string out = "NRRD0004\ntype: uint8\ndimension: 3\nspace: left-posterior-superior\nsizes: " +
-                    std::to_string(v.dims[0]) + " " + std::to_string(v.dims[1]) + " " + std::to_string(v.dims[2]) +
-                    "\nspace directions: (1,0,0) (0,1,0) (0,0,2.5)\nspace origin: (0,0,0)\nencoding: raw\n\n";
+  std::string out =
+      "NRRD0004\ntype: uint8\ndimension: 3\nspace: left-posterior-superior\nsizes: " + std::to_string(v.dims[0]) + " " +
+      std::to_string(v.dims[1]) + " " + std::to_string(v.dims[2]) +
+      "\nspace directions: (1,0,0) (0,1,0) (0,0,2.5)\nspace origin: (0,0,0)\nencoding: raw\n\n";
   for (const auto label : v.labels) out.push_back(static_cast<char>(label));
   return out;
 }
@@ -37,7 +38,8 @@ std::vector<Input> valid_inputs() {
   ascii.binary = false;
   SegFixture seg;
   const Vec3 centre = seg.world(41, 23, 6);
-  seg.add_segment(1, 0, 12, [&](int i, int j, int k) -> std::uint8_t { return (seg.world(i, j, k) - centre).norm() <= 9; });
+  seg.add_segment(1, 0, 12,
+                  [&](int i, int j, int k) -> std::uint8_t { return (seg.world(i, j, k) - centre).norm() <= 9; });
   const MaskVolume mask = sphere_mask(6.0);
   return {
       {"ply", "application/x-ply", as_string(io::write_mesh(sphere, io::MeshFormat::Ply)), false, true},
@@ -64,8 +66,8 @@ std::vector<Case> malformed_corpus(const std::vector<Input>& inputs) {
         cases.push_back({in.name + " cut at " + std::to_string(i * 25) + "/1000", "", in.content_type,
                          b.substr(0, b.size() * std::size_t(i) / 40)});
     for (const std::string& junk : {std::string("\x01\x02\x03", 3), std::string("JUNK"), std::string(100, '\xff')})
-      cases.push_back({in.name + " with " + std::to_string(junk.size()) + " junk bytes after it", "", in.content_type,
-                       b + junk});
+      cases.push_back(
+          {in.name + " with " + std::to_string(junk.size()) + " junk bytes after it", "", in.content_type, b + junk});
     // Broken magic (binary STL has none: its 80-byte header is free text, so break its count).
     if (in.name == "stl") {
       std::string lying = b;
@@ -80,19 +82,38 @@ std::vector<Case> malformed_corpus(const std::vector<Input>& inputs) {
     }
     // Declared as something the bytes are not.
     for (const char* type : {"application/x-draco", "application/x-nifti", "application/dicom", "image/png",
-                                   "text/plain", "application/x-www-form-urlencoded"})
+                             "text/plain", "application/x-www-form-urlencoded"})
       if (type != in.content_type && !(in.name == "nii.gz" && std::string(type) == "application/x-nifti"))
         cases.push_back({in.name + " declared as " + type, "", type, b});
     cases.push_back({in.name + " empty", "", in.content_type, ""});
     if (!in.volume) cases.push_back({in.name + " with a label (masks only)", "label=1", in.content_type, b});
   }
   // Absurd or unknown parameters, on a mesh and on a mask.
-  const std::vector<std::string> queries{
-      "stages=-1",       "stages=99",          "stages=1.5",         "quantization=0",      "quantization=31",
-      "quantization=x",  "decimate=2",         "decimate=-0.5",      "decimate=nan",        "decimate_error=-1",
-      "decimate_error=inf", "slice_direction=0,0,0", "slice_direction=1,nan,0", "slice_direction=up", "frame=xyz",
-      "format=gif",      "pipeline=fast",      "model=absent",       "colour=red",          "stages=1&stages=0",
-      "labels=some",     "label=0",            "label=abc",          "label=1&labels=all",  "quantization=1e9"};
+  const std::vector<std::string> queries{"stages=-1",
+                                         "stages=99",
+                                         "stages=1.5",
+                                         "quantization=0",
+                                         "quantization=31",
+                                         "quantization=x",
+                                         "decimate=2",
+                                         "decimate=-0.5",
+                                         "decimate=nan",
+                                         "decimate_error=-1",
+                                         "decimate_error=inf",
+                                         "slice_direction=0,0,0",
+                                         "slice_direction=1,nan,0",
+                                         "slice_direction=up",
+                                         "frame=xyz",
+                                         "format=gif",
+                                         "pipeline=fast",
+                                         "model=absent",
+                                         "colour=red",
+                                         "stages=1&stages=0",
+                                         "labels=some",
+                                         "label=0",
+                                         "label=abc",
+                                         "label=1&labels=all",
+                                         "quantization=1e9"};
   for (const std::size_t which : {std::size_t(0), std::size_t(6)})
     for (const std::string& q : queries)
       cases.push_back({inputs[which].name + " ?" + q, q, inputs[which].content_type, inputs[which].bytes});
@@ -167,7 +188,8 @@ TEST(ServerMalformedCorpus, EveryRequestIsA4xxProblemAndTheServiceStaysWhole) {
     wrong.push_back("body past the byte limit: " + too_long.head);
   std::string listed;
   for (std::size_t i = 0; i < wrong.size() && i < 20; ++i) listed += "\n  " + wrong[i];
-  EXPECT_TRUE(wrong.empty()) << wrong.size() << " of " << cases.size() + 1 << " not answered by a 4xx problem:" << listed;
+  EXPECT_TRUE(wrong.empty()) << wrong.size() << " of " << cases.size() + 1
+                             << " not answered by a 4xx problem:" << listed;
   std::string spread;
   for (const auto& [status, n] : statuses) spread += " " + std::to_string(status) + ": " + std::to_string(n);
   RecordProperty("statuses", spread);
