@@ -1,14 +1,17 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of tests/fuzz (clang, ASan + UBSan) into ${FUZZ_BUILD_DIR:-build-fuzz}
-# and runs each for FUZZ_SECONDS (default 60) from a seed corpus made of the project's own files:
+# and runs each from a seed corpus made of the project's own files:
 # the test suite's malformed-mesh corpus, the bundled example's mask and mesh in every format, a
 # hand-written NRRD, a DICOM SEG when pydicom is there, the shipped model, requests over them.
-# A crash, leak, timeout or out-of-memory report fails the run; its input is kept in
-# ${FUZZ_BUILD_DIR}/findings. Needs a built medmesh CLI for the seeds (MEDMESH, default build/cli/medmesh).
+# By default each target runs a fixed number of inputs from a fixed seed (about 60 s each on a 2-core
+# machine; CI), so a run is reproducible: the same build finds the same things. FUZZ_SECONDS=N runs
+# each for N seconds instead (offline campaigns). A crash, leak, timeout or out-of-memory report fails
+# the run; its input is kept in ${FUZZ_BUILD_DIR}/findings. Needs a built medmesh CLI for the seeds
+# (MEDMESH, default build/cli/medmesh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${FUZZ_BUILD_DIR:-build-fuzz}
-SECONDS_EACH=${FUZZ_SECONDS:-60}
+SECONDS_EACH=${FUZZ_SECONDS:-}
 BIN=${MEDMESH:-build/cli/medmesh}
 TARGETS=(read_mesh_fuzzer read_volume_fuzzer model_file_fuzzer optimize_request_fuzzer)
 
@@ -78,6 +81,8 @@ request "application/x-nrrd" "label=1&slice_direction=0,0,1&frame=ras" "" "$work
 request "application/x-draco" "decimate=0.5&decimate_error=0.2" "" examples/blob_reference.drc "$seeds/request/draco"
 
 declare -A dict=([read_mesh_fuzzer]=mesh [read_volume_fuzzer]=volume [model_file_fuzzer]=model [optimize_request_fuzzer]=request)
+# Inputs per target in the fixed-count mode: about 60 s each here (two at a time, ASan + UBSan).
+declare -A runs=([read_mesh_fuzzer]=350000 [read_volume_fuzzer]=2500 [model_file_fuzzer]=50000 [optimize_request_fuzzer]=1000000)
 run_target() {
   local t=$1 kind=${dict[$1]}
   mkdir -p "$BUILD/corpus/$kind"
@@ -87,7 +92,10 @@ run_target() {
   # before reading it, which in the service costs address space in the sandboxed child, not memory
   # (a 97-byte SEG claiming 3.5 GB: 0.04 s, 14 MB). -timeout: one input may take at most 10 s.
   # -seed: a fixed mutation sequence (FUZZ_SEED, default 1), so a CI failure reproduces; 0 draws one.
-  ASAN_OPTIONS=detect_leaks=1 "$BUILD/tests/fuzz/$t" -seed="${FUZZ_SEED:-1}" -max_total_time="$SECONDS_EACH" -rss_limit_mb=2048 -malloc_limit_mb=8192 \
+  local budget=(-runs="${runs[$t]}")
+  [[ -n $SECONDS_EACH ]] && budget=(-max_total_time="$SECONDS_EACH")
+  ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS="suppressions=$PWD/tests/fuzz/lsan.supp" "$BUILD/tests/fuzz/$t" \
+    -seed="${FUZZ_SEED:-1}" "${budget[@]}" -rss_limit_mb=2048 -malloc_limit_mb=8192 \
     -timeout=10 -max_len=65536 -dict="tests/fuzz/$kind.dict" -artifact_prefix="$BUILD/findings/$t-" \
     -print_final_stats=1 "$BUILD/corpus/$kind" "$seeds/$kind" > "$BUILD/$t.log" 2>&1
 }
@@ -105,6 +113,6 @@ for t in "${TARGETS[@]}"; do
     grep -E -A30 '^==[0-9]+==|^SUMMARY' "$BUILD/$t.log" | head -60 >&2
     status=1
   fi
-  echo "fuzz: $t: $(awk '/^stat::number_of_executed_units/ {print $2}' "$BUILD/$t.log") executions in ${SECONDS_EACH} s"
+  echo "fuzz: $t: $(awk '/^stat::number_of_executed_units/ {print $2}' "$BUILD/$t.log") executions"
 done
 exit $status

@@ -91,6 +91,9 @@ TEST(CascadeModel, RejectsCorruptTruncatedAndForeignFiles) {
   EXPECT_EQ(parse_error_kind(edited), ErrorKind::InvalidInput);
   EXPECT_EQ(parse_error_kind(text.substr(0, text.size() / 2)), ErrorKind::InvalidInput);
   EXPECT_EQ(parse_error_kind("{\"format\": \"something-else\"}"), ErrorKind::InvalidInput);
+  // Fuzzer find (model_file_fuzzer): a format that is not a string threw past the parser (abort).
+  EXPECT_EQ(parse_error_kind("{\"format\": 5}"), ErrorKind::InvalidInput);
+  EXPECT_EQ(parse_error_kind("{\"format\": [\"medmesh-cascade\"]}"), ErrorKind::InvalidInput);
   EXPECT_EQ(parse_error_kind(""), ErrorKind::InvalidInput);
   std::string future = text;
   const auto v = future.find("\"format_version\": 1");

@@ -272,7 +272,10 @@ CascadeModel parse_model(std::string_view text) {
   } catch (const json::exception& e) {
     invalid(std::string("not JSON (") + e.what() + ")");
   }
-  if (!body.is_object() || body.value("format", "") != kFormatName) invalid("not a medmesh cascade model");
+  // Checked by type before reading: json::value() throws on a "format" that is not a string.
+  if (!body.is_object() || !body.contains("format") || !body["format"].is_string() ||
+      body["format"].get<std::string>() != kFormatName)
+    invalid("not a medmesh cascade model");
   if (!body.contains("format_version") || !body["format_version"].is_number_integer())
     invalid("format_version is missing");
   const int version = body["format_version"].get<int>();
