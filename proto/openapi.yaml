@@ -138,16 +138,34 @@ paths:
         - $ref: '#/components/parameters/frame'
         - $ref: '#/components/parameters/decimate'
         - $ref: '#/components/parameters/decimate_error'
+        - name: Idempotency-Key
+          in: header
+          required: false
+          description: >-
+            Any 1 to 255 visible ASCII characters (a UUID, for example). A retry with the same key
+            and the same upload and parameters, while the first job lives, answers that job again
+            (with `Idempotent-Replayed: true`) instead of queuing a second one. The same key with
+            another upload or other parameters is 422; while its first request is still being
+            submitted, 409 with Retry-After.
+          schema:
+            type: string
+            minLength: 1
+            maxLength: 255
       requestBody:
         $ref: '#/components/requestBodies/Input'
       responses:
         '202':
-          description: Queued.
+          description: Queued, or the job an earlier request with the same Idempotency-Key queued.
           headers:
             Location:
               description: The job's URL.
               schema:
                 type: string
+            Idempotent-Replayed:
+              description: "`true` when the job is the one an earlier request with this Idempotency-Key created."
+              schema:
+                type: string
+                enum: ['true']
             X-Request-Id:
               $ref: '#/components/headers/X-Request-Id'
           content:
@@ -164,7 +182,11 @@ paths:
           $ref: '#/components/responses/Problem'
         '413':
           $ref: '#/components/responses/Problem'
+        '409':
+          $ref: '#/components/responses/Problem'
         '415':
+          $ref: '#/components/responses/Problem'
+        '422':
           $ref: '#/components/responses/Problem'
         '503':
           $ref: '#/components/responses/Unavailable'

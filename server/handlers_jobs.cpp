@@ -1,6 +1,7 @@
 // Asynchronous jobs: POST /v1/jobs → 202 + Location; GET /v1/jobs/{id} (state, progress, stats,
 // error); GET /v1/jobs/{id}/result; DELETE /v1/jobs/{id} (cancel, or forget a finished job).
 // The store behind them is the service's JobBackend: this process, or Redis shared by replicas.
+#include "idempotency.hpp"
 #include "problem.hpp"
 #include "result_format.hpp"
 #include "service.hpp"
@@ -39,9 +40,11 @@ void write_not_found(HttpResponse& response, const HttpRequest& request) {
 void register_job_routes(Router& router, Service& service) {
   router.add({"POST", "/v1/jobs",
               [&service](const HttpRequest& request, HttpResponse& response) {
-                const JobStatus job = service.jobs->submit(request);
-                response.set_header("Location", "/v1/jobs/" + job.id);
-                write_json(response, 202, job_json(job));
+                const auto key = idempotency_key(request);
+                const JobBackend::Submission submitted = service.jobs->submit(request, key);
+                response.set_header("Location", "/v1/jobs/" + submitted.job.id);
+                if (submitted.replayed) response.set_header("Idempotent-Replayed", "true");
+                write_json(response, 202, job_json(submitted.job));
               },
               /*reads_body=*/true});
 

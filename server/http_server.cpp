@@ -181,7 +181,8 @@ struct HttpServer::Impl {
       "X-Request-Id, Content-Length, ETag, Server-Timing, Location, Retry-After, Content-Disposition, "
       "X-Medmesh-Version, X-Medmesh-Model, "
       "X-Medmesh-Model-Checksum, X-Medmesh-Frame, X-Medmesh-Faces, X-Medmesh-Vertices, X-Medmesh-Volume-Before, "
-      "X-Medmesh-Volume-After, X-Medmesh-Slice-Direction, X-Medmesh-Slice-Direction-Estimated, X-Medmesh-Labels";
+      "X-Medmesh-Volume-After, X-Medmesh-Slice-Direction, X-Medmesh-Slice-Direction-Estimated, X-Medmesh-Labels, "
+      "X-Medmesh-Pipeline, X-Medmesh-Mesh-Grid, X-Medmesh-Slice-Prior, Idempotent-Replayed";
 
   // Answers depend on Origin when an origin other than "*" is listed. ("*" itself is valid because
   // Access-Control-Allow-Credentials is never sent: the API takes bearer tokens, not cookies.)
@@ -327,7 +328,7 @@ struct HttpServer::Impl {
       res.set_header("Allow", allow);
       if (origin) {
         res.set_header("Access-Control-Allow-Methods", allow);
-        res.set_header("Access-Control-Allow-Headers", "Content-Type, Authorization, X-Request-Id");
+        res.set_header("Access-Control-Allow-Headers", "Content-Type, Authorization, X-Request-Id, Idempotency-Key");
         res.set_header("Access-Control-Max-Age", "600");
       }
       return httplib::Server::HandlerResponse::Handled;

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "http.hpp"
+#include "idempotency.hpp"
 #include "job_queue.hpp"
 #include "problem.hpp"
 
@@ -49,8 +50,14 @@ class JobBackend {
   virtual const char* name() const = 0;  // "memory" or "redis", for logs and /readyz
 
   // Validates the request (throws Error: 400/415) and queues it; a refusal (queue full, store
-  // unreachable, shutting down) throws ProblemError with 503 and Retry-After.
-  virtual JobStatus submit(const HttpRequest& request) = 0;
+  // unreachable, shutting down) throws ProblemError with 503 and Retry-After. With an idempotency
+  // key already held by a live job of the same request, that job is answered instead (`replayed`);
+  // the key held for another request or still being submitted throws ProblemError (422 / 409).
+  struct Submission {
+    JobStatus job;
+    bool replayed = false;
+  };
+  virtual Submission submit(const HttpRequest& request, const std::optional<IdempotencyKey>& key) = 0;
   virtual std::optional<JobStatus> status(const std::string& id) = 0;
   // The result of a succeeded job; nullopt when it is not (or no longer) there.
   virtual std::optional<StoredResult> result(const std::string& id) = 0;

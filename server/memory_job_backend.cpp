@@ -26,11 +26,42 @@ JobStatus job_status(const Job& job, double ttl_s) {
 MemoryJobBackend::MemoryJobBackend(Service& service)
     : service_(service), store_(std::chrono::duration<double>(service.config.job_ttl_s)) {}
 
-JobStatus MemoryJobBackend::submit(const HttpRequest& request) {
-  std::shared_ptr<Job> job = make_optimize_job(request, service_, random_id());
-  admit(service_, job);
-  store_.add(job);
+std::optional<JobStatus> MemoryJobBackend::claim_key(const IdempotencyKey& key) {
+  const std::lock_guard lock(keys_mutex_);
+  // Keys live as long as their job: drop those whose job expired or was forgotten.
+  std::erase_if(keys_, [&](const auto& entry) { return !entry.second.job_id.empty() && !store_.get(entry.second.job_id); });
+  const auto [it, fresh] = keys_.try_emplace(key.key_digest, KeyedJob{key.fingerprint, ""});
+  if (fresh) return std::nullopt;
+  if (it->second.fingerprint != key.fingerprint) throw idempotency_key_reused();
+  if (it->second.job_id.empty()) throw idempotency_key_in_flight();
+  const auto job = store_.get(it->second.job_id);
+  if (!job) {  // forgotten since the sweep
+    it->second.job_id.clear();
+    return std::nullopt;
+  }
   return job_status(*job, service_.config.job_ttl_s);
+}
+
+JobBackend::Submission MemoryJobBackend::submit(const HttpRequest& request, const std::optional<IdempotencyKey>& key) {
+  if (key)
+    if (auto existing = claim_key(*key)) return {std::move(*existing), true};
+  std::shared_ptr<Job> job;
+  try {
+    job = make_optimize_job(request, service_, random_id());
+    admit(service_, job);
+  } catch (...) {
+    if (key) {
+      const std::lock_guard lock(keys_mutex_);
+      keys_.erase(key->key_digest);
+    }
+    throw;
+  }
+  store_.add(job);
+  if (key) {
+    const std::lock_guard lock(keys_mutex_);
+    keys_[key->key_digest].job_id = job->id();
+  }
+  return {job_status(*job, service_.config.job_ttl_s)};
 }
 
 std::optional<JobStatus> MemoryJobBackend::status(const std::string& id) {

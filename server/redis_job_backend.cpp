@@ -23,10 +23,30 @@ namespace {
 constexpr const char* kGroup = "workers";
 constexpr const char* kTerminal = "s == 'succeeded' or s == 'failed' or s == 'cancelled'";
 
+// Lua: a job's idempotency key lives exactly as long as the job (`action`: EXPIRE with the job's new
+// TTL, or DEL).
+std::string idempotency_key_follows(const char* job, const std::string& action) {
+  return std::string("local idem = redis.call('HGET', ") + job + ", 'idempotency')\nif idem then redis.call(" +
+         action + ") end\n";
+}
+
 // Every script is safe to send twice (RedisPool resends a command once after a broken connection).
 
-// KEYS: queue, job, upload. ARGV: capacity, ttl_s, request, request_id, created_ms, deadline_ms, id, body.
+// KEYS: queue, job, upload, idempotency key. ARGV: capacity, ttl_s, request, request_id, created_ms,
+// deadline_ms, id, body, request fingerprint ('' without a key), job key prefix. Returns 1 (queued),
+// 0 (queue full), 'reused' (the key belongs to a live job of another request) or the id of the
+// key's live job. A key whose job is gone is free.
 const std::string kSubmit = std::string(R"lua(
+if ARGV[9] ~= '' then
+  local held = redis.call('GET', KEYS[4])
+  if held then
+    local fingerprint, id = string.match(held, '^(%S+) (%S+)$')
+    if id and id ~= ARGV[7] and redis.call('EXISTS', ARGV[10] .. id) == 1 then
+      if fingerprint ~= ARGV[9] then return 'reused' end
+      return id
+    end
+  end
+end
 if redis.call('XLEN', KEYS[1]) >= tonumber(ARGV[1]) and redis.call('EXISTS', KEYS[2]) == 0 then return 0 end
 redis.call('HSET', KEYS[2], 'state', 'queued', 'stage', '', 'fraction', '0', 'cancel', '0', 'attempts', '0',
   'owner', '', 'request', ARGV[3], 'request_id', ARGV[4], 'created_ms', ARGV[5], 'deadline_ms', ARGV[6])
@@ -35,6 +55,10 @@ redis.call('SET', KEYS[3], ARGV[8], 'EX', ARGV[2])
 local old = redis.call('HGET', KEYS[2], 'entry')
 if old then redis.call('XDEL', KEYS[1], old) end
 redis.call('HSET', KEYS[2], 'entry', redis.call('XADD', KEYS[1], '*', 'id', ARGV[7]))
+if ARGV[9] ~= '' then
+  redis.call('SET', KEYS[4], ARGV[9] .. ' ' .. ARGV[7], 'EX', ARGV[2])
+  redis.call('HSET', KEYS[2], 'idempotency', KEYS[4])
+end
 return 1
 )lua");
 
@@ -54,6 +78,7 @@ if n > tonumber(ARGV[3]) then
   redis.call('HDEL', KEYS[2], 'request')
   redis.call('EXPIRE', KEYS[2], ARGV[7]); redis.call('DEL', KEYS[3])
   redis.call('XACK', KEYS[1], ARGV[1], ARGV[2]); redis.call('XDEL', KEYS[1], ARGV[2])
+  )lua" + idempotency_key_follows("KEYS[2]", "'EXPIRE', idem, ARGV[7]") + R"lua(
   return {-1}
 end
 redis.call('HSET', KEYS[2], 'owner', ARGV[4], 'state', 'running', 'stage', '', 'fraction', '0')
@@ -86,8 +111,8 @@ redis.call('HSET', KEYS[2], 'state', ARGV[4], 'finished_ms', ARGV[5], 'error', A
 if ARGV[4] == 'succeeded' then redis.call('HSET', KEYS[2], 'fraction', '1') end
 redis.call('HDEL', KEYS[2], 'request')
 redis.call('EXPIRE', KEYS[2], ARGV[10]); redis.call('DEL', KEYS[3])
-return 1
-)lua";
+)lua" + idempotency_key_follows("KEYS[2]", "'EXPIRE', idem, ARGV[10]") +
+                            "return 1\n";
 
 // KEYS: queue, job. ARGV: group, entry, owner, id. A job this replica gives up (shutdown) goes back
 // to the queue as a new entry; the attempt does not count.
@@ -108,12 +133,16 @@ return 1
 const std::string kCancel = std::string(R"lua(
 local s = redis.call('HGET', KEYS[1], 'state')
 if not s then return 0 end
-if )lua") + kTerminal + R"lua( then redis.call('DEL', KEYS[1], KEYS[2], KEYS[3]); return 2 end
+if )lua") + kTerminal + R"lua( then
+  )lua" + idempotency_key_follows("KEYS[1]", "'DEL', idem") + R"lua(
+  redis.call('DEL', KEYS[1], KEYS[2], KEYS[3]); return 2
+end
 redis.call('HSET', KEYS[1], 'cancel', '1')
 if s == 'queued' then
   redis.call('HSET', KEYS[1], 'state', 'cancelled', 'finished_ms', ARGV[1], 'error', ARGV[2])
   redis.call('HDEL', KEYS[1], 'request')
   redis.call('EXPIRE', KEYS[1], ARGV[3]); redis.call('DEL', KEYS[2])
+  )lua" + idempotency_key_follows("KEYS[1]", "'EXPIRE', idem, ARGV[3]") + R"lua(
 end
 return 1
 )lua";
@@ -278,7 +307,7 @@ void RedisJobBackend::ensure_group() {
   if (r.is_error() && r.text.rfind("BUSYGROUP", 0) != 0) throw RedisUnavailable("XGROUP CREATE: " + r.text, true);
 }
 
-JobStatus RedisJobBackend::submit(const HttpRequest& request) {
+JobBackend::Submission RedisJobBackend::submit(const HttpRequest& request, const std::optional<IdempotencyKey>& key) {
   if (service_.draining) {
     Problem p = make_problem(503, "the service is shutting down");
     p.retry_after_s = 5;
@@ -295,12 +324,20 @@ JobStatus RedisJobBackend::submit(const HttpRequest& request) {
   const std::string created_text = std::to_string(created), deadline_text = std::to_string(deadline_ms);
   RedisReply r;
   try {
-    r = redis_.checked({"EVAL", kSubmit, "3", stream_, job_key(id), upload_key(id), capacity, ttl, req,
-                        request.request_id, created_text, deadline_text, id, request.upload->bytes()});
+    r = redis_.checked({"EVAL", kSubmit, "4", stream_, job_key(id), upload_key(id),
+                        prefix_ + ":idempotency:" + (key ? key->key_digest : "none"), capacity, ttl, req,
+                        request.request_id, created_text, deadline_text, id, request.upload->bytes(),
+                        key ? key->fingerprint : "", job_key("")});
   } catch (const RedisUnavailable& e) {
     throw_unavailable(e, "queued");
   }
   note_reachable(true);
+  if (r.type == RedisReply::Type::String) {
+    if (r.text == "reused") throw idempotency_key_reused();
+    auto existing = status(r.text);
+    if (!existing) throw idempotency_key_in_flight();  // forgotten since the script ran: retry
+    return {std::move(*existing), true};
+  }
   if (r.integer == 0) {
     service_.metrics.add_counter("medmesh_rejected_total", {{"reason", "queue_full"}});
     Problem p = make_problem(
@@ -311,7 +348,7 @@ JobStatus RedisJobBackend::submit(const HttpRequest& request) {
   JobStatus s;
   s.id = id;
   s.request_id = request.request_id;
-  return s;
+  return {std::move(s)};
 }
 
 std::optional<JobStatus> RedisJobBackend::status(const std::string& id) {

@@ -25,7 +25,7 @@ class RedisJobBackend final : public JobBackend {
   explicit RedisJobBackend(Service& service);
   ~RedisJobBackend() override;
   const char* name() const override { return "redis"; }
-  JobStatus submit(const HttpRequest& request) override;
+  Submission submit(const HttpRequest& request, const std::optional<IdempotencyKey>& key) override;
   std::optional<JobStatus> status(const std::string& id) override;
   std::optional<StoredResult> result(const std::string& id) override;
   std::optional<Removal> cancel_or_forget(const std::string& id) override;

@@ -129,6 +129,52 @@ TEST_F(ServerJobs, FailuresAreReportedAsProblems) {
   contract_->check("POST", "/v1/jobs", bad);
 }
 
+// A client that lost the 202 retries with its Idempotency-Key: the same job, not a second one.
+TEST_F(ServerJobs, AnIdempotencyKeyGivesARetryTheSameJob) {
+  const std::string small = as_string(io::write_mesh(staircase_sphere(5.0), io::MeshFormat::Ply));
+  auto post = [&](const std::string& key, const std::string& query = "?pipeline=cascade") {
+    return server_->client().Post(("/v1/jobs" + query).c_str(), {{"Idempotency-Key", key}}, small, "application/x-ply");
+  };
+  const auto first = post("retry-7f3a");
+  ASSERT_TRUE(first);
+  ASSERT_EQ(first->status, 202) << first->body;
+  EXPECT_FALSE(first->has_header("Idempotent-Replayed"));
+  const std::string id = json::parse(first->body)["id"];
+
+  const auto again = post("retry-7f3a");
+  ASSERT_EQ(again->status, 202) << again->body;
+  contract_->check("POST", "/v1/jobs", again);
+  EXPECT_EQ(json::parse(again->body)["id"], id);
+  EXPECT_EQ(again->get_header_value("Location"), "/v1/jobs/" + id);
+  EXPECT_EQ(again->get_header_value("Idempotent-Replayed"), "true");
+  ASSERT_EQ(poll(*server_, id, finished)["state"], "succeeded");
+  EXPECT_EQ(json::parse(post("retry-7f3a")->body)["id"], id) << "a finished job is still the key's answer";
+
+  // Multipart retries carry a new boundary each time; they are still the same request.
+  const httplib::MultipartFormDataItems part{{"file", small, "sphere.ply", "application/x-ply"}};
+  const auto m1 = server_->client().Post("/v1/jobs?pipeline=cascade", {{"Idempotency-Key", "multi"}}, part);
+  const auto m2 = server_->client().Post("/v1/jobs?pipeline=cascade", {{"Idempotency-Key", "multi"}}, part);
+  ASSERT_EQ(m1->status, 202) << m1->body;
+  ASSERT_EQ(m2->status, 202) << m2->body;
+  EXPECT_EQ(json::parse(m1->body)["id"], json::parse(m2->body)["id"]);
+  EXPECT_NE(json::parse(m1->body)["id"], id);
+
+  // The key with other parameters is another request: refused, nothing queued.
+  const auto reused = post("retry-7f3a", "?pipeline=cascade&stages=1");
+  expect_problem(*contract_, reused, 422, "/v1/jobs", "POST");
+  EXPECT_NE(reused->body.find("Idempotency-Key"), std::string::npos) << reused->body;
+  expect_problem(*contract_, post(std::string(256, 'k')), 400, "/v1/jobs", "POST");
+  expect_problem(*contract_, post("has space"), 400, "/v1/jobs", "POST");
+
+  // Once the job is forgotten its key is free again.
+  ASSERT_EQ(server_->client().Delete(("/v1/jobs/" + id).c_str())->status, 204);
+  const auto fresh = post("retry-7f3a");
+  ASSERT_EQ(fresh->status, 202) << fresh->body;
+  EXPECT_NE(json::parse(fresh->body)["id"], id);
+  EXPECT_FALSE(fresh->has_header("Idempotent-Replayed"));
+  poll(*server_, json::parse(fresh->body)["id"], finished);
+}
+
 TEST_F(ServerJobs, JobsExpireAndIdsAreUnguessable) {
   std::set<std::string> ids;
   const std::string small = as_string(io::write_mesh(staircase_sphere(5.0), io::MeshFormat::Ply));

@@ -185,6 +185,35 @@ TEST_F(ServerRedis, AnyReplicaAnswersForAnyJobWithTheSingleProcessBytes) {
   EXPECT_EQ(keys(), std::vector<std::string>{prefix_ + ":queue"});
 }
 
+// A retry with the same Idempotency-Key gets the same job whichever replica it reaches; the key
+// goes with its job.
+TEST_F(ServerRedis, AnIdempotencyKeyIsHonouredByEveryReplica) {
+  const auto a = replica(), b = replica();
+  const std::string small = as_string(io::write_mesh(staircase_sphere(5.0), io::MeshFormat::Ply));
+  auto post = [&](Medmeshd& to, const std::string& query = "") {
+    return to.client().Post(("/v1/jobs" + query).c_str(), {{"Idempotency-Key", "night-batch-0042"}}, small,
+                            "application/x-ply");
+  };
+  const auto first = post(*a);
+  ASSERT_TRUE(first);
+  ASSERT_EQ(first->status, 202) << first->body;
+  const std::string id = json::parse(first->body)["id"];
+  const auto retry = post(*b);
+  ASSERT_EQ(retry->status, 202) << retry->body;
+  contract_.check("POST", "/v1/jobs", retry);
+  EXPECT_EQ(json::parse(retry->body)["id"], id);
+  EXPECT_EQ(retry->get_header_value("Idempotent-Replayed"), "true");
+  expect_problem(contract_, post(*b, "?stages=1"), 422, "/v1/jobs", "POST");
+  ASSERT_EQ(poll(*b, id, finished)["state"], "succeeded");
+  EXPECT_EQ(json::parse(post(*a)->body)["id"], id);
+
+  ASSERT_EQ(b->client().Delete(("/v1/jobs/" + id).c_str())->status, 204);
+  EXPECT_EQ(keys(), std::vector<std::string>{prefix_ + ":queue"}) << "the key is forgotten with its job";
+  const auto fresh = post(*a);
+  ASSERT_EQ(fresh->status, 202);
+  EXPECT_NE(json::parse(fresh->body)["id"], id);
+}
+
 TEST_F(ServerRedis, DeleteCancelsWhereverTheJobRuns) {
   // ~150k faces, a few seconds: the cancel has to cross from one replica to the other mid-run.
   static const std::string longer = as_string(io::write_mesh(staircase_sphere(70.0), io::MeshFormat::Ply));

@@ -197,7 +197,8 @@ TEST_F(ServerWeb, CorsFromTheAllowListOnly) {
   EXPECT_EQ(ok->get_header_value("Vary"), "Origin");
   EXPECT_FALSE(ok->has_header("Access-Control-Allow-Credentials")) << "bearer tokens, not cookies";
   const std::string expose = ok->get_header_value("Access-Control-Expose-Headers");
-  for (const char* h : {"X-Request-Id", "Content-Length", "ETag", "Content-Disposition", "X-Medmesh-Faces"})
+  for (const char* h : {"X-Request-Id", "Content-Length", "ETag", "Content-Disposition", "X-Medmesh-Faces",
+                        "X-Medmesh-Pipeline", "X-Medmesh-Slice-Prior", "X-Medmesh-Mesh-Grid", "Idempotent-Replayed"})
     EXPECT_NE(expose.find(h), std::string::npos) << h << " not exposed: " << expose;
 
   const auto refused = get("/v1/models", foreign);
@@ -217,6 +218,7 @@ TEST_F(ServerWeb, CorsFromTheAllowListOnly) {
   const std::string allowed = preflight->get_header_value("Access-Control-Allow-Headers");
   EXPECT_NE(allowed.find("Authorization"), std::string::npos);
   EXPECT_NE(allowed.find("Content-Type"), std::string::npos);
+  EXPECT_NE(allowed.find("Idempotency-Key"), std::string::npos);
   EXPECT_FALSE(preflight->get_header_value("Access-Control-Max-Age").empty());
 }
 
