@@ -31,6 +31,12 @@ if(MEDMESH_SANITIZE)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     add_compile_options(-Wno-maybe-uninitialized)
   endif()
+  # TBB's scheduler (libtbb.so) is not instrumented, so ThreadSanitizer cannot see a parallel loop's
+  # join and reports every loop as a race; under TSan loops run on their calling thread, and the
+  # reports left are about the project's own threads (HTTP, workers, job stores).
+  if(MEDMESH_SANITIZE MATCHES "thread")
+    add_compile_definitions(MEDMESH_TBB_SERIAL)
+  endif()
 endif()
 
 include(cmake/Dependencies.cmake)

@@ -4,9 +4,11 @@
 #include <cmath>
 #include <iostream>
 #include <memory>
+#include <thread>
 
 #include "commands.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/parallel.hpp"
 #include "medmesh/parameter_text.hpp"
 
 namespace medmesh::cli {
@@ -31,6 +33,7 @@ void print_progress(std::string_view stage, double fraction) {
 
 int main(int argc, char** argv) {
   using namespace medmesh::cli;
+  const auto parallelism = medmesh::parallelism_limit(std::max(1u, std::thread::hardware_concurrency()));
   CLI::App app{"medmesh: staircase-aware optimization of medical Marching Cubes meshes"};
   app.set_version_flag("--version", std::string(MEDMESH_VERSION));
   app.require_subcommand(1);

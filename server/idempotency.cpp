@@ -35,9 +35,10 @@ std::optional<IdempotencyKey> idempotency_key(const HttpRequest& request) {
 }
 
 ProblemError idempotency_key_reused() {
-  return ProblemError(make_problem(
-      422, "this Idempotency-Key was already used for a different request (other bytes or parameters); "
-           "use a new key for a new job"));
+  return ProblemError(
+      make_problem(422,
+                   "this Idempotency-Key was already used for a different request (other bytes or parameters); "
+                   "use a new key for a new job"));
 }
 
 ProblemError idempotency_key_in_flight() {

@@ -13,12 +13,11 @@
 #include <iostream>
 #include <thread>
 
-#include <tbb/global_control.h>
-
 #include "config.hpp"
 #include "http_server.hpp"
 #include "logging.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/parallel.hpp"
 #include "model_registry.hpp"
 #include "service.hpp"
 
@@ -89,8 +88,8 @@ int main(int argc, char** argv) {
   for (const auto& p : problems) log_event("warn", {{"msg", "model rejected"}, {"detail", p}});
 
   // Compute threads of all jobs together stay within the budget even if an arena were misused.
-  tbb::global_control parallelism(tbb::global_control::max_allowed_parallelism,
-                                  static_cast<std::size_t>(config->workers * config->threads_per_job));
+  const auto parallelism =
+      medmesh::parallelism_limit(static_cast<std::size_t>(config->workers * config->threads_per_job));
   Service service(*config, std::move(*models));
   Router router;
   register_optimize_routes(router, service);

@@ -29,7 +29,8 @@ MemoryJobBackend::MemoryJobBackend(Service& service)
 std::optional<JobStatus> MemoryJobBackend::claim_key(const IdempotencyKey& key) {
   const std::lock_guard lock(keys_mutex_);
   // Keys live as long as their job: drop those whose job expired or was forgotten.
-  std::erase_if(keys_, [&](const auto& entry) { return !entry.second.job_id.empty() && !store_.get(entry.second.job_id); });
+  std::erase_if(keys_,
+                [&](const auto& entry) { return !entry.second.job_id.empty() && !store_.get(entry.second.job_id); });
   const auto [it, fresh] = keys_.try_emplace(key.key_digest, KeyedJob{key.fingerprint, ""});
   if (fresh) return std::nullopt;
   if (it->second.fingerprint != key.fingerprint) throw idempotency_key_reused();

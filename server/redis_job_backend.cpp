@@ -26,8 +26,8 @@ constexpr const char* kTerminal = "s == 'succeeded' or s == 'failed' or s == 'ca
 // Lua: a job's idempotency key lives exactly as long as the job (`action`: EXPIRE with the job's new
 // TTL, or DEL).
 std::string idempotency_key_follows(const char* job, const std::string& action) {
-  return std::string("local idem = redis.call('HGET', ") + job + ", 'idempotency')\nif idem then redis.call(" +
-         action + ") end\n";
+  return std::string("local idem = redis.call('HGET', ") + job + ", 'idempotency')\nif idem then redis.call(" + action +
+         ") end\n";
 }
 
 // Every script is safe to send twice (RedisPool resends a command once after a broken connection).
@@ -78,7 +78,8 @@ if n > tonumber(ARGV[3]) then
   redis.call('HDEL', KEYS[2], 'request')
   redis.call('EXPIRE', KEYS[2], ARGV[7]); redis.call('DEL', KEYS[3])
   redis.call('XACK', KEYS[1], ARGV[1], ARGV[2]); redis.call('XDEL', KEYS[1], ARGV[2])
-  )lua" + idempotency_key_follows("KEYS[2]", "'EXPIRE', idem, ARGV[7]") + R"lua(
+  )lua" + idempotency_key_follows("KEYS[2]", "'EXPIRE', idem, ARGV[7]") +
+                           R"lua(
   return {-1}
 end
 redis.call('HSET', KEYS[2], 'owner', ARGV[4], 'state', 'running', 'stage', '', 'fraction', '0')
@@ -134,7 +135,8 @@ const std::string kCancel = std::string(R"lua(
 local s = redis.call('HGET', KEYS[1], 'state')
 if not s then return 0 end
 if )lua") + kTerminal + R"lua( then
-  )lua" + idempotency_key_follows("KEYS[1]", "'DEL', idem") + R"lua(
+  )lua" + idempotency_key_follows("KEYS[1]", "'DEL', idem") +
+                            R"lua(
   redis.call('DEL', KEYS[1], KEYS[2], KEYS[3]); return 2
 end
 redis.call('HSET', KEYS[1], 'cancel', '1')
@@ -142,7 +144,8 @@ if s == 'queued' then
   redis.call('HSET', KEYS[1], 'state', 'cancelled', 'finished_ms', ARGV[1], 'error', ARGV[2])
   redis.call('HDEL', KEYS[1], 'request')
   redis.call('EXPIRE', KEYS[1], ARGV[3]); redis.call('DEL', KEYS[2])
-  )lua" + idempotency_key_follows("KEYS[1]", "'EXPIRE', idem, ARGV[3]") + R"lua(
+  )lua" + idempotency_key_follows("KEYS[1]", "'EXPIRE', idem, ARGV[3]") +
+                            R"lua(
 end
 return 1
 )lua";

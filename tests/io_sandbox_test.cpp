@@ -66,7 +66,7 @@ std::vector<std::uint8_t> draco_bomb() {
 }
 
 TEST(IoSandbox, DracoBombFailsFastAndSmall) {
-  if (!sandbox_caps_memory()) GTEST_SKIP() << "RLIMIT_AS is not applied under AddressSanitizer";
+  if (!sandbox_caps_memory()) GTEST_SKIP() << "RLIMIT_AS is not applied under AddressSanitizer or ThreadSanitizer";
   const auto bomb = draco_bomb();
   ASSERT_LT(bomb.size(), 200u);
   InputLimits limits;
@@ -120,7 +120,7 @@ TEST(IoSandbox, CrashesBecomeInvalidInput) {
 }
 
 TEST(IoSandbox, OutOfMemoryBecomesTooLarge) {
-  if (!sandbox_caps_memory()) GTEST_SKIP() << "RLIMIT_AS is not applied under AddressSanitizer";
+  if (!sandbox_caps_memory()) GTEST_SKIP() << "RLIMIT_AS is not applied under AddressSanitizer or ThreadSanitizer";
   InputLimits limits;
   limits.max_decode_memory_bytes = 256ull << 20;
   try {

@@ -274,7 +274,7 @@ TEST_F(ServerApi, TooLargeIsDecidedBeforeTheBody) {
 // Draco bomb (header claims 715M faces, as google/draco#1169): the sandboxed decode's memory cap
 // turns it into 413 within seconds, and the service keeps serving.
 TEST_F(ServerApi, DecoderBombIsContained) {
-  if (!io::sandbox_caps_memory()) GTEST_SKIP() << "RLIMIT_AS is not applied under AddressSanitizer";
+  if (!io::sandbox_caps_memory()) GTEST_SKIP() << "RLIMIT_AS is not applied under AddressSanitizer or ThreadSanitizer";
   const auto tet = io::write_mesh(icosphere(1.0, 0), io::MeshFormat::Draco);
   const auto varint = [](std::vector<std::uint8_t>& out, std::uint64_t v) {
     do {

@@ -1,10 +1,18 @@
 #include "test_support.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <map>
 #include <random>
 
+#include <thread>
+
+#include "medmesh/parallel.hpp"
+
 namespace medmesh::test {
+
+// Every core, or one thread under ThreadSanitizer, as in the programs the tests start.
+const auto test_parallelism = parallelism_limit(std::max(1u, std::thread::hardware_concurrency()));
 
 ErrorKind thrown_kind(const std::function<void()>& f, std::string* message) {
   try {

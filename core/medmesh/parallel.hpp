@@ -4,9 +4,20 @@
 #include <cstddef>
 
 #include <tbb/blocked_range.h>
+#include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
 namespace medmesh {
+
+// How many threads all parallel loops of the process may use together: `wanted`, or 1 in a
+// ThreadSanitizer build (CMakeLists.txt: TSan cannot see TBB's joins). Programs hold one of these
+// for their lifetime.
+inline tbb::global_control parallelism_limit(std::size_t wanted) {
+#ifdef MEDMESH_TBB_SERIAL
+  wanted = 1;
+#endif
+  return tbb::global_control(tbb::global_control::max_allowed_parallelism, wanted);
+}
 
 // Calls body(i) for i in [0, n). Grain keeps tiny meshes on one thread.
 template <class Body>

@@ -19,11 +19,13 @@
 #include <cmath>
 #include <new>
 
-#if defined(__SANITIZE_ADDRESS__)
-#define MEDMESH_ASAN 1
+// AddressSanitizer and ThreadSanitizer reserve terabytes of shadow address space, and their
+// operator new aborts instead of throwing std::bad_alloc when a cap is hit.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define MEDMESH_SHADOW_SANITIZER 1
 #elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define MEDMESH_ASAN 1
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define MEDMESH_SHADOW_SANITIZER 1
 #endif
 #endif
 
@@ -148,7 +150,7 @@ std::optional<std::size_t> read_until(int fd, std::uint8_t* out, std::size_t siz
 }  // namespace
 
 bool sandbox_caps_memory() noexcept {
-#ifdef MEDMESH_ASAN
+#ifdef MEDMESH_SHADOW_SANITIZER
   return false;
 #else
   return true;

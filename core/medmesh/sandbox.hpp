@@ -24,8 +24,8 @@ struct DecodeOptions {
   bool sandboxed = true;
 };
 
-// Whether RLIMIT_AS is applied in this build (false under AddressSanitizer, whose shadow memory
-// needs terabytes of address space).
+// Whether RLIMIT_AS is applied in this build (false under AddressSanitizer and ThreadSanitizer,
+// whose shadow memory needs terabytes of address space).
 bool sandbox_caps_memory() noexcept;
 
 // Written by the child: raw bytes to the pipe; failures are ignored (the parent sees a short
