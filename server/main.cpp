@@ -88,8 +88,8 @@ int main(int argc, char** argv) {
   for (const auto& p : problems) log_event("warn", {{"msg", "model rejected"}, {"detail", p}});
 
   // Compute threads of all jobs together stay within the budget even if an arena were misused.
-  const auto parallelism =
-      medmesh::parallelism_limit(static_cast<std::size_t>(config->workers * config->threads_per_job));
+  const auto parallelism = medmesh::parallelism_limit(static_cast<std::size_t>(config->workers) *
+                                                      static_cast<std::size_t>(config->threads_per_job));
   Service service(*config, std::move(*models));
   Router router;
   register_optimize_routes(router, service);

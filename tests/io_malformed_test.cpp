@@ -189,6 +189,39 @@ std::vector<Malformed> corpus() {
       "\x20\x31";
   c.push_back({"drc_bool_positions", Bytes(kDracoBoolPositions, kDracoBoolPositions + sizeof kDracoBoolPositions - 1),
                std::nullopt, std::nullopt});
+  // Found by tests/fuzz (read_mesh_fuzzer, 3.6 M runs): a bitstream-1.1 header whose raw 32-bit
+  // counts made Draco reserve 11.5 GB for its corner table; legacy bitstreams are refused.
+  static const char kDracoLegacyCounts[] =
+      "DRACO\x01\x01\x01\x01\x01\x01\x01\x05OFF\n0 4294962527\x01\x01\x01\x01\x01\x01\x01\x01"
+      "900000 0\n\x00vn";
+  c.push_back({"drc_legacy_bitstream_counts",
+               Bytes(kDracoLegacyCounts, kDracoLegacyCounts + sizeof kDracoLegacyCounts - 1), std::nullopt,
+               ErrorKind::UnsupportedFormat});
+  // A 2.2 edgebreaker header declaring 100 M faces (over the 60 M default): refused from the header.
+  const Bytes drc_face_bomb = {'D',
+                               'R',
+                               'A',
+                               'C',
+                               'O',
+                               2,
+                               2,
+                               1,
+                               1,
+                               0,
+                               0,
+                               /*traversal*/ 0,
+                               /*vertices*/ 4,
+                               /*faces 100 M*/ 0x80,
+                               0xc2,
+                               0xd7,
+                               0x2f,
+                               /*attribute data*/ 0,
+                               /*symbols 100 M*/ 0x80,
+                               0xc2,
+                               0xd7,
+                               0x2f,
+                               /*split symbols*/ 0};
+  c.push_back({"drc_declared_face_bomb", drc_face_bomb, std::nullopt, ErrorKind::TooLarge});
   return c;
 }
 
@@ -219,6 +252,23 @@ TEST(IoMalformed, EveryCaseGivesAnError) {
 TEST(IoMalformed, EveryCaseGivesAnErrorSandboxed) {
   const auto cases = corpus();
   for (const Malformed& m : cases) expect_error(m, true);
+}
+
+// The header check reads past metadata: a labelled mesh (an attribute metadata entry) still decodes.
+TEST(IoMalformed, DracoWithMetadataStillDecodes) {
+  const Mesh tet = test::icosphere(1.0, 1);
+  MeshWriteOptions labelled;
+  labelled.vertex_labels.assign(tet.num_vertices(), 7);
+  const Mesh back =
+      read_mesh(write_mesh(tet, MeshFormat::Draco, labelled), std::nullopt, {}, DecodeOptions{.sandboxed = false});
+  EXPECT_EQ(back.num_faces(), tet.num_faces());
+  InputLimits few;
+  few.max_faces = tet.num_faces() - 1;
+  EXPECT_EQ(test::thrown_kind([&] {
+              read_mesh(write_mesh(tet, MeshFormat::Draco, labelled), std::nullopt, few,
+                        DecodeOptions{.sandboxed = false});
+            }),
+            ErrorKind::TooLarge);
 }
 
 TEST(IoMalformed, DumpCorpusWhenAsked) {

@@ -2,8 +2,9 @@
 // sandbox). The first byte picks the format (or sniffing), the rest is the file. Any exception
 // other than medmesh::Error, and any crash or sanitizer report, is a finding. Run e.g.
 //   ./read_mesh_fuzzer -rss_limit_mb=2048 -max_len=65536 corpus/
-// Draco's decoder has known unbounded allocations (google/draco#1169): those show up as OOM
-// reports here and are why production decodes run in sandboxed_decode.
+// Draco's decoder reserves what a stream declares (google/draco#1169); medmesh reads the declared
+// counts from the header first (draco_codec.cpp), and production decodes still run capped in
+// sandboxed_decode.
 #include <cstddef>
 #include <cstdint>
 

@@ -11,6 +11,92 @@
 #include "medmesh/io/codecs.hpp"
 
 namespace medmesh::io::detail {
+namespace {
+
+// The few fields of a Draco 2.2 stream ahead of its connectivity (Draco bitstream specification:
+// header, metadata, sequential / edgebreaker connectivity data). Draco sizes its corner table
+// from the declared face count before it reads a face (google/draco#1169: a 50-byte stream asked
+// for 11 GB in tests/fuzz), and no decoder option bounds it, so the counts are read and held to
+// the limits here first.
+class DracoHeaderReader {
+ public:
+  explicit DracoHeaderReader(std::span<const std::uint8_t> bytes) : bytes_(bytes) {}
+  std::uint8_t byte() {
+    if (at_ >= bytes_.size()) truncated();
+    return bytes_[at_++];
+  }
+  std::uint64_t varint() {  // LEB128, at most 5 bytes for a uint32 as Draco decodes it
+    std::uint64_t value = 0;
+    for (int shift = 0; shift < 35; shift += 7) {
+      const std::uint8_t b = byte();
+      value |= static_cast<std::uint64_t>(b & 0x7f) << shift;
+      if (!(b & 0x80)) return value;
+    }
+    throw Error(ErrorKind::InvalidInput, "malformed Draco header: a count longer than 5 bytes");
+  }
+  void skip(std::uint64_t n) {
+    if (n > bytes_.size() - at_) truncated();
+    at_ += static_cast<std::size_t>(n);
+  }
+  // Attribute and geometry metadata: entries (name, value) and named sub-metadata, any depth.
+  void skip_metadata() {
+    const std::uint64_t attribute_metadata = varint();
+    for (std::uint64_t i = 0; i <= attribute_metadata; ++i) {  // the last one is the geometry's
+      if (i < attribute_metadata) varint();                    // attribute unique id
+      for (std::uint64_t pending = 1, named = 0; pending > 0; --pending, named = 1) {
+        if (named) skip(byte());
+        for (std::uint64_t entries = varint(); entries > 0; --entries) {
+          skip(byte());
+          skip(varint());
+        }
+        const std::uint64_t children = varint();
+        if (children > bytes_.size() - at_) truncated();
+        pending += children;
+      }
+    }
+  }
+
+ private:
+  [[noreturn]] static void truncated() { throw Error(ErrorKind::InvalidInput, "Draco stream truncated in its header"); }
+  std::span<const std::uint8_t> bytes_;
+  std::size_t at_ = 0;
+};
+
+void check_declared_counts(std::span<const std::uint8_t> bytes, const InputLimits& limits) {
+  DracoHeaderReader in(bytes);
+  in.skip(5);  // "DRACO", checked by Draco
+  const int major = in.byte(), minor = in.byte();
+  const int geometry = in.byte(), method = in.byte();
+  const int flags = in.byte() | (in.byte() << 8);
+  if (major < 2 || (major == 2 && minor < 2))
+    throw Error(ErrorKind::UnsupportedFormat,
+                "Draco bitstream " + std::to_string(major) + "." + std::to_string(minor) +
+                    " predates bitstream 2.2 (Draco 1.3, 2018); re-encode it with a current Draco");
+  if (major > 2 || minor > 2 || geometry != 1) return;  // Draco refuses these itself
+  if (flags & 0x8000) in.skip_metadata();
+  std::uint64_t faces = 0, vertices = 0;
+  if (method == 1) {  // edgebreaker
+    in.byte();        // traversal
+    vertices = in.varint();
+    faces = in.varint();
+    in.byte();  // attribute data
+    const std::uint64_t symbols = in.varint(), split_symbols = in.varint();
+    if (symbols > faces || split_symbols > symbols)
+      throw Error(ErrorKind::InvalidInput, "malformed Draco header: more traversal symbols than faces");
+  } else if (method == 0) {  // sequential
+    faces = in.varint();
+    vertices = in.varint();
+  } else {
+    return;
+  }
+  if (faces > limits.max_faces || vertices > limits.max_vertices)
+    throw Error(ErrorKind::TooLarge, "Draco header declares " + std::to_string(vertices) + " vertices and " +
+                                         std::to_string(faces) + " faces, over the limits (" +
+                                         std::to_string(limits.max_vertices) + " vertices, " +
+                                         std::to_string(limits.max_faces) + " faces)");
+}
+
+}  // namespace
 
 Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits) {
   draco::DecoderBuffer buffer;
@@ -21,6 +107,7 @@ Mesh decode_draco(std::span<const std::uint8_t> bytes, const InputLimits& limits
     if (!type.ok()) throw Error(ErrorKind::InvalidInput, "not a Draco stream: " + type.status().error_msg_string());
     if (type.value() != draco::TRIANGULAR_MESH)
       throw Error(ErrorKind::Unusable, "Draco stream holds a point cloud, not a triangle mesh");
+    check_declared_counts(bytes, limits);
     draco::Decoder decoder;
     auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
     if (!decoded.ok())
