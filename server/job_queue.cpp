@@ -59,7 +59,7 @@ void Job::run() {
       finish(JobState::Failed, nullptr, problem_from_error(e));
   } catch (const std::bad_alloc&) {
     finish(JobState::Failed, nullptr, make_problem(413, "the job ran out of memory"));
-  } catch (const std::exception&) {
+  } catch (...) {  // std::exception or anything a library throws: the job fails, the worker goes on
     finish(JobState::Failed, nullptr, make_problem(500, "internal error; see the service log"));
   }
 }

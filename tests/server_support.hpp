@@ -8,16 +8,19 @@
 #include <netinet/in.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <yaml.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <functional>
 #include <future>
+#include <optional>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -199,9 +202,15 @@ inline RawResponse raw_exchange(int port, const std::string& request) {
   return r;
 }
 
+// How the process is started beyond its flags, for fault injection.
+struct LaunchFaults {
+  std::vector<std::string> environment;  // NAME=VALUE entries added to (or replacing in) the test's
+  std::optional<rlim_t> max_file_bytes;  // RLIMIT_FSIZE: writes past it fail with EFBIG (a full disk)
+};
+
 class Medmeshd {
  public:
-  explicit Medmeshd(const std::vector<std::string>& args, bool wait_ready = true) {
+  explicit Medmeshd(const std::vector<std::string>& args, bool wait_ready = true, const LaunchFaults& faults = {}) {
     static int counter = 0;
     const auto dir = temp_dir() / ("medmeshd-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
     std::filesystem::create_directories(dir);
@@ -213,6 +222,16 @@ class Medmeshd {
     std::vector<char*> cargs;
     for (auto& a : argv) cargs.push_back(a.data());
     cargs.push_back(nullptr);
+    std::vector<std::string> env = faults.environment;
+    for (char** e = environ; *e; ++e) {
+      const std::string entry(*e);
+      const auto name = entry.substr(0, entry.find('=') + 1);
+      if (std::none_of(env.begin(), env.end(), [&](const std::string& f) { return f.rfind(name, 0) == 0; }))
+        env.push_back(entry);
+    }
+    std::vector<char*> cenv;
+    for (auto& e : env) cenv.push_back(e.data());
+    cenv.push_back(nullptr);
     const int log_fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     pid_ = ::fork();
     if (pid_ == 0) {
@@ -220,7 +239,12 @@ class Medmeshd {
       ::prctl(PR_SET_PDEATHSIG, SIGKILL);
       ::dup2(log_fd, 1);
       ::dup2(log_fd, 2);
-      ::execv(cargs[0], cargs.data());
+      if (faults.max_file_bytes) {
+        ::signal(SIGXFSZ, SIG_IGN);  // kept across exec: a write past the limit fails instead of killing
+        const rlimit limit{*faults.max_file_bytes, *faults.max_file_bytes};
+        ::setrlimit(RLIMIT_FSIZE, &limit);
+      }
+      ::execve(cargs[0], cargs.data(), cenv.data());
       ::_exit(127);
     }
     ::close(log_fd);

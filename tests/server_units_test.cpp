@@ -334,5 +334,36 @@ TEST(WorkerPool, AFullQueueIsRefusedAtOnceAndDrainRunsWhatWasAdmitted) {
   EXPECT_EQ(pool.submit(blocking("4")), WorkerPool::Admission::Draining);
 }
 
+// Fault injection: work that throws (a library's exception, out of memory, something that is not
+// a std::exception at all) fails its own job with a problem; the worker takes the next job.
+TEST(WorkerPool, AJobThatThrowsFailsAloneAndTheWorkerGoesOn) {
+  WorkerPool pool(1, 1, 8);
+  const auto job = [](const std::string& id, std::function<void()> fault) {
+    return std::make_shared<Job>(id, "r", Clock::now() + 30s, [fault](const Progress&) {
+      fault();
+      JobResult r;
+      r.body = "mesh";
+      return r;
+    });
+  };
+  const std::vector<std::shared_ptr<Job>> faulty{
+      job("library", [] { throw std::logic_error("vector::_M_range_check"); }),
+      job("memory", [] { throw std::bad_alloc(); }), job("not-std", [] { throw 42; })};
+  for (const auto& j : faulty) ASSERT_EQ(pool.submit(j), WorkerPool::Admission::Accepted);
+  const auto healthy = job("healthy", [] {});
+  ASSERT_EQ(pool.submit(healthy), WorkerPool::Admission::Accepted);
+  ASSERT_TRUE(healthy->wait_until(Clock::now() + 10s));
+  EXPECT_EQ(healthy->snapshot().state, JobState::Succeeded);
+  EXPECT_EQ(healthy->result()->body, "mesh");
+  for (const auto& j : faulty) {
+    ASSERT_TRUE(j->finished()) << j->id();
+    EXPECT_EQ(j->snapshot().state, JobState::Failed) << j->id();
+  }
+  EXPECT_EQ(faulty[0]->snapshot().error->status, 500);
+  EXPECT_EQ(faulty[1]->snapshot().error->status, 413);
+  EXPECT_EQ(faulty[2]->snapshot().error->status, 500);
+  pool.drain(1s);
+}
+
 }  // namespace
 }  // namespace medmesh::server
