@@ -114,6 +114,8 @@ paths:
           $ref: '#/components/responses/Problem'
         '422':
           $ref: '#/components/responses/Problem'
+        '429':
+          $ref: '#/components/responses/Unavailable'
         '500':
           $ref: '#/components/responses/Problem'
         '503':
@@ -188,6 +190,8 @@ paths:
           $ref: '#/components/responses/Problem'
         '422':
           $ref: '#/components/responses/Problem'
+        '429':
+          $ref: '#/components/responses/Unavailable'
         '503':
           $ref: '#/components/responses/Unavailable'
   /v1/jobs/{id}:

@@ -166,6 +166,9 @@ std::optional<ServerConfig> parse_config(int argc, char** argv) {
   opt("token", c.token, "bearer token required on /v1/* (empty: none)");
   opt("token-file", token_file, "read the bearer token from this file's first line (e.g. a mounted secret)")
       ->excludes("--token");
+  opt("token-requests-per-min", c.token_requests_per_min,
+      "uploads (optimize, jobs) one token may send per minute, in bursts of up to that many (0: no limit)")
+      ->check(CLI::NonNegativeNumber);
   opt("log-level", c.log_level, "trace|debug|info|warn|error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   opt("redis", c.redis_url,

@@ -42,6 +42,7 @@ struct ServerConfig {
   std::vector<std::string> web_api_origins;       // other medmeshd origins the page may call (CSP connect-src)
   std::string token;                              // non-empty: /v1/* need "Authorization: Bearer <token>"
                                                   // (--token, or --token-file: the file's first line)
+  double token_requests_per_min = 0;              // uploads (optimize, jobs) per token and minute; 0: no limit
   std::string log_level = "info";
   // Jobs shared by replicas (docs/scaling.md); an empty URL keeps them in this process.
   std::string redis_url;                 // redis://host[:port][/db]

@@ -13,7 +13,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <regex>
+#include <sstream>
 
 #include "connection_gate.hpp"
 #include "logging.hpp"
@@ -236,7 +238,10 @@ struct HttpServer::Impl {
   }
 
   // The checks shared by the expect-100 handler and pre-routing. Returns a problem to answer with.
-  std::optional<Problem> admission_checks(const httplib::Request& req, const Router::Match& match) const {
+  // `count_upload`: this call spends the token's upload allowance (pre-routing; the expect-100
+  // check of the same request only looks).
+  std::optional<Problem> admission_checks(const httplib::Request& req, const Router::Match& match,
+                                          bool count_upload) const {
     const bool is_options = req.method == "OPTIONS";
     // The token guards the whole API space, so that without it not even the routes and their
     // methods can be listed by probing for 404s and 405s.
@@ -282,6 +287,17 @@ struct HttpServer::Impl {
                           "application/x-www-form-urlencoded bodies are not accepted; send the file with its "
                           "own Content-Type or application/octet-stream (curl: -H 'Content-Type: "
                           "application/octet-stream')");
+    // After every other check, so that a refused request costs no allowance.
+    if (const double wait = service.uploads_per_token.wait_s(req.get_header_value("Authorization"), count_upload);
+        wait > 0) {
+      const int retry_s = static_cast<int>(std::ceil(wait));
+      std::ostringstream detail;
+      detail << "this token may send " << service.config.token_requests_per_min
+             << " uploads per minute; the next one is allowed in " << retry_s << " s";
+      Problem p = make_problem(429, detail.str());
+      p.retry_after_s = retry_s;
+      return p;
+    }
     return std::nullopt;
   }
 
@@ -307,7 +323,7 @@ struct HttpServer::Impl {
     }
     const Router::Match m = match(req);
     if (m.route) current.route = m.route->path;
-    if (const auto p = admission_checks(req, m)) {
+    if (const auto p = admission_checks(req, m, /*count_upload=*/true)) {
       if (p->status == 415 && m.route && m.route->reads_body && req.method == "POST") {
         current.after_body = *p;
         return httplib::Server::HandlerResponse::Unhandled;
@@ -495,7 +511,7 @@ struct HttpServer::Impl {
     server.set_pre_routing_handler(
         [this](const httplib::Request& req, httplib::Response& res) { return pre_routing(req, res); });
     server.set_expect_100_continue_handler([this](const httplib::Request& req, httplib::Response& res) {
-      if (const auto p = admission_checks(req, match(req))) {
+      if (const auto p = admission_checks(req, match(req), /*count_upload=*/false)) {
         res.set_header("X-Request-Id", random_id());
         problem(res, req, *p);
         return res.status;  // 0.11.4 writes res.status: it must be set as well as returned

@@ -26,7 +26,7 @@ constexpr StatusInfo kStatuses[] = {
     {413, "payload-too-large", "Input too large", "Content Too Large"},
     {415, "unsupported-media-type", "Unsupported media type", "Unsupported Media Type"},
     {422, "unprocessable", "Valid input that cannot be processed", "Unprocessable Content"},
-    {429, "too-many-connections", "Too many connections from this client", "Too Many Requests"},
+    {429, "too-many-requests", "Too many requests or connections from this client", "Too Many Requests"},
     {431, "headers-too-large", "Request headers too large", "Request Header Fields Too Large"},
     {500, "internal", "Internal error", "Internal Server Error"},
     {503, "unavailable", "Service saturated, shutting down or without its job store", "Service Unavailable"},

@@ -15,7 +15,8 @@ Service::Service(ServerConfig c, ModelRegistry m)
     : config(std::move(c)),
       models(std::move(m)),
       limits(config.input_limits()),
-      pool(config.workers, config.threads_per_job, static_cast<std::size_t>(config.queue)) {
+      pool(config.workers, config.threads_per_job, static_cast<std::size_t>(config.queue)),
+      uploads_per_token(config.token_requests_per_min) {
   if (config.redis_url.empty())
     jobs = std::make_unique<MemoryJobBackend>(*this);
   else

@@ -11,6 +11,7 @@
 #include "job_queue.hpp"
 #include "metrics.hpp"
 #include "model_registry.hpp"
+#include "rate_limiter.hpp"
 #include "request_parsing.hpp"
 #include "worker_pool.hpp"
 
@@ -26,6 +27,7 @@ struct Service {
   Metrics metrics;
   WorkerPool pool;
   std::unique_ptr<JobBackend> jobs;  // in memory, or Redis with --redis; runs its work on `pool`
+  RateLimiter uploads_per_token;
   std::atomic<bool> draining{false};
 
   // Queued at or above this depth /readyz answers 503 (load balancers move traffic elsewhere).

@@ -202,5 +202,28 @@ TEST(ServerHostileClients, TokenComesFromAFileAndNeverFromTheCommandLineToo) {
   EXPECT_NE(missing.log().find("--token-file"), std::string::npos) << missing.log();
 }
 
+// --token-requests-per-min: a burst of that many uploads, then 429 with Retry-After; reads, and
+// uploads refused before their body (a wrong token here), do not spend the allowance.
+TEST(ServerHostileClients, ATokenIsHeldToItsUploadsPerMinute) {
+  Medmeshd server({"--models", tiny_models_dir().string(), "--token", "s3cret", "--token-requests-per-min", "3"});
+  const httplib::Headers auth{{"Authorization", "Bearer s3cret"}};
+  const std::string body = as_string(io::write_mesh(staircase_sphere(5.0), io::MeshFormat::Ply));
+  auto c = server.client();
+  EXPECT_EQ(c.Post("/v1/optimize", {{"Authorization", "Bearer wrong"}}, body, "application/x-ply")->status, 401);
+  for (int i = 0; i < 3; ++i) {
+    const auto ok = c.Post("/v1/optimize", auth, body, "application/x-ply");
+    ASSERT_TRUE(ok);
+    ASSERT_EQ(ok->status, 200) << i << ": " << ok->body;
+  }
+  const auto limited = c.Post("/v1/jobs", auth, body, "application/x-ply");
+  expect_problem(Contract(), limited, 429, "/v1/jobs", "POST");
+  EXPECT_NE(limited->body.find("3 uploads per minute"), std::string::npos) << limited->body;
+  const int retry = std::atoi(limited->get_header_value("Retry-After").c_str());
+  EXPECT_GE(retry, 15);
+  EXPECT_LE(retry, 20);
+  EXPECT_EQ(c.Get("/v1/models", auth)->status, 200);
+  EXPECT_EQ(c.Get("/healthz")->status, 200);
+}
+
 }  // namespace
 }  // namespace medmesh::test
