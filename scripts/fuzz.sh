@@ -90,7 +90,7 @@ run_target() {
   # limits. -malloc_limit_mb: a single allocation may be as large as the decode sandbox's address
   # space (InputLimits::max_decode_memory_bytes, 8 GiB): DCMTK reserves an element's declared length
   # before reading it, which in the service costs address space in the sandboxed child, not memory
-  # (a 97-byte SEG claiming 3.5 GB: 0.04 s, 14 MB). -timeout: one input may take at most 10 s.
+  # (a 96-byte SEG claiming 3.5 GB: 0.04 s, 14 MB). -timeout: one input may take at most 10 s.
   # -seed: a fixed mutation sequence (FUZZ_SEED, default 1), so a CI failure reproduces; 0 draws one.
   local budget=(-runs="${runs[$t]}")
   [[ -n $SECONDS_EACH ]] && budget=(-max_total_time="$SECONDS_EACH")

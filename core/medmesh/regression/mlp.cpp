@@ -82,15 +82,8 @@ Mlp train_mlp(const Samples& rows, const Eigen::VectorXf& targets, const Eigen::
       split_train_validation(static_cast<std::size_t>(rows.rows()), params.validation_fraction, params.seed);
   const Samples train_rows = gather_rows(rows, split.train);
   const Samples validation_rows = gather_rows(rows, split.validation);
-  const auto pick = [](const Eigen::VectorXf& v, const std::vector<std::size_t>& index) {
-    Eigen::VectorXf out(static_cast<Eigen::Index>(index.size()));
-    for (std::size_t i = 0; i < index.size(); ++i)
-      out[static_cast<Eigen::Index>(i)] = v[static_cast<Eigen::Index>(index[i])];
-    return out;
-  };
-  const Eigen::VectorXf train_targets = pick(targets, split.train), train_gate = pick(gate, split.train);
-  const Eigen::VectorXf validation_targets = pick(targets, split.validation),
-                        validation_gate = pick(gate, split.validation);
+  const Eigen::VectorXf train_targets = targets(split.train), train_gate = gate(split.train);
+  const Eigen::VectorXf validation_targets = targets(split.validation), validation_gate = gate(split.validation);
 
   Mlp net;
   const Eigen::VectorXd mean = train_rows.cast<double>().colwise().mean().transpose();

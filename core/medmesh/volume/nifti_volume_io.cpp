@@ -195,7 +195,7 @@ MaskVolume read_nifti(std::span<const std::uint8_t> bytes, const InputLimits& li
     inflated.resize(had + got);
     if (got == 0) break;
   }
-  if (gz) file = inflated;
+  if (gz) file = inflated;  // again: growing may have moved the buffer
   check_data_length("nifti", file.size(), needed);
   if (gz) inflater->expect_end();  // also checks the CRC
 
