@@ -37,9 +37,10 @@ void append_varint(std::vector<std::uint8_t>& out, std::uint64_t v) {
   } while (v);
 }
 
-// A valid Edgebreaker tetrahedron whose connectivity header is rewritten to claim 715,827,882
-// faces and encoded symbols (the most Draco 1.5.5 accepts): the decoder sizes its corner table
-// from these counts before it reads a single symbol.
+// A valid Edgebreaker tetrahedron whose connectivity header is rewritten to claim 50 M faces and
+// encoded symbols: within the default face limit, so the header check lets it through, but the
+// corner table Draco sizes from these counts before it reads a symbol (150 M corners) is over the
+// test's 512 MiB decode cap. Counts over the face limit never reach Draco (io_malformed_test).
 std::vector<std::uint8_t> draco_bomb() {
   const auto tet = write_mesh(test::icosphere(1.0, 0), MeshFormat::Draco);
   // "DRACO", version 2.2, mesh, Edgebreaker, flags(2), traversal type, then varints:
@@ -55,7 +56,7 @@ std::vector<std::uint8_t> draco_bomb() {
   skip_varint();  // symbols
   skip_varint();  // split symbols
   std::vector<std::uint8_t> bomb(tet.begin(), tet.begin() + 12);
-  const std::uint64_t faces = 715'827'882;
+  const std::uint64_t faces = 50'000'000;
   append_varint(bomb, 1'000'000);
   append_varint(bomb, faces);
   bomb.push_back(attribute_data);
