@@ -11,7 +11,10 @@ namespace {
 // A loopback connection the test drives byte by byte.
 class RawConnection {
  public:
-  explicit RawConnection(int port) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+  // receive_buffer > 0: a small socket receive buffer, so that a client that stops reading holds
+  // the server's writes at once.
+  explicit RawConnection(int port, int receive_buffer = 0) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+    if (receive_buffer > 0) ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &receive_buffer, sizeof receive_buffer);
     sockaddr_in addr{};
     addr.sin_family = AF_INET;
     addr.sin_port = htons(static_cast<std::uint16_t>(port));
@@ -29,6 +32,11 @@ class RawConnection {
     return ::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(bytes.size());
   }
   RawResponse read_all() const { return read_raw_response(fd_); }
+  std::size_t read_some(std::size_t n) const {
+    std::string buffer(n, '\0');
+    const ssize_t got = ::recv(fd_, buffer.data(), n, 0);
+    return got > 0 ? static_cast<std::size_t>(got) : 0;
+  }
 
  private:
   int fd_;
@@ -181,6 +189,36 @@ TEST(ServerHostileClients, ProbesAnswerWhileEveryHttpThreadHoldsASlowUpload) {
   const auto r = server.client(30).Post("/v1/optimize", small_mesh(), "application/x-ply");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200) << r->body;
+}
+
+// Clients that stop reading a large result hold the HTTP threads writing to them (up to the write
+// timeout); when they hang up mid-download every thread is free at once.
+TEST(ServerHostileClients, ClientsThatHangUpMidDownloadFreeTheirThreadsAtOnce) {
+  Medmeshd server({"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--queue", "1",
+                   "--http-threads", "4"});
+  static const std::string big = as_string(io::write_mesh(staircase_sphere(70.0), io::MeshFormat::Ply));
+  const auto job = server.client().Post("/v1/jobs?pipeline=cascade&stages=1&format=stl", big, "application/x-ply");
+  ASSERT_EQ(job->status, 202) << job->body;
+  const std::string id = json::parse(job->body)["id"];
+  ASSERT_EQ(poll(server, id, finished)["state"], "succeeded");
+  std::vector<std::unique_ptr<RawConnection>> downloads;
+  for (int i = 0; i < 4; ++i) {
+    downloads.push_back(std::make_unique<RawConnection>(server.port(), 4096));
+    ASSERT_TRUE(downloads.back()->send("GET /v1/jobs/" + id + "/result HTTP/1.1\r\nHost: x\r\n\r\n"));
+    ASSERT_GT(downloads.back()->read_some(1024), 0u);  // the download has begun; then nothing is read
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  EXPECT_FALSE(server.client(1).Get("/v1/models")) << "the stalled downloads were expected to hold every HTTP thread";
+  downloads.clear();
+  const auto t = std::chrono::steady_clock::now();
+  std::vector<std::future<int>> next;
+  for (int i = 0; i < 4; ++i)
+    next.push_back(std::async(std::launch::async, [&] {
+      const auto r = server.client(10).Get("/v1/models");
+      return r ? r->status : 0;
+    }));
+  for (auto& f : next) EXPECT_EQ(f.get(), 200);
+  EXPECT_LT(seconds_since(t), 3.0) << "threads waited for the write timeout instead of the hang-up";
 }
 
 TEST(ServerHostileClients, TokenComesFromAFileAndNeverFromTheCommandLineToo) {
