@@ -74,8 +74,10 @@ def derived_uid(*parts):
     return "2.25." + str(int.from_bytes(digest[:16], "big"))
 
 
-def medmesh_request(method, path, body=None, content_type=None):
+def medmesh_request(method, path, body=None, content_type=None, idempotency_key=None):
     headers = {"Accept": "*/*"}
+    if idempotency_key:
+        headers["Idempotency-Key"] = idempotency_key
     if SETTINGS["Token"]:
         headers["Authorization"] = "Bearer " + SETTINGS["Token"]
     if content_type:
@@ -107,13 +109,16 @@ def model_checksum():
     raise JobFailed("medmeshd has no model named " + name)
 
 
-def run_job(seg_bytes, segment_number):
+def run_job(seg_bytes, segment_number, surface_uid):
+    # The surface's own derived UID keys the submission: a POST retried after a lost answer (a
+    # timeout, a restart of this worker) gets the job the first one queued instead of a second.
     query = {"label": segment_number, "format": "stl", "frame": "lps"}
     if SETTINGS["Model"]:
         query["model"] = SETTINGS["Model"]
     if SETTINGS["Stages"] != "":
         query["stages"] = SETTINGS["Stages"]
-    _, body = medmesh_request("POST", "/v1/jobs?" + urllib.parse.urlencode(query), seg_bytes, "application/dicom")
+    _, body = medmesh_request("POST", "/v1/jobs?" + urllib.parse.urlencode(query), seg_bytes, "application/dicom",
+                              idempotency_key=surface_uid)
     job = json.loads(body)
     deadline = time.monotonic() + float(SETTINGS["JobTimeoutSeconds"])
     while job["state"] in ("queued", "running"):
@@ -181,7 +186,7 @@ def process_instance(instance_id, model, checksum):
                 seg_bytes = orthanc.RestApiGet("/instances/%s/file" % instance_id)
                 with open(seg_path, "wb") as f:
                     f.write(seg_bytes)
-            job_id, stl = run_job(seg_bytes, number)
+            job_id, stl = run_job(seg_bytes, number, sop_uid)
             dicom = encapsulate(stl, seg_path, frame_of_reference, series_uid, sop_uid, number, workdir)
             answer = json.loads(orthanc.RestApiPost("/instances", dicom))
             stored.append({"segment": number, "job": job_id, "instance": answer["ID"], "status": answer["Status"]})
