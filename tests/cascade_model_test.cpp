@@ -1,9 +1,12 @@
 // Model files (versioned, checksummed, rejected clearly when bad) and the uFND descriptor's invariances.
 #include <fstream>
+#include <functional>
 #include <random>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
+#include "medmesh/byte_encoding.hpp"
 #include "medmesh/cascade/cascade_model.hpp"
 #include "medmesh/cascade/optimize.hpp"
 #include "medmesh/error.hpp"
@@ -105,6 +108,36 @@ TEST(CascadeModel, RejectsCorruptTruncatedAndForeignFiles) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos) << e.what();
   }
+}
+
+// Fuzzer find (model_file_fuzzer): a matrix's row count of 3.2e32 reached nlohmann's float-to-
+// integer cast (undefined behaviour). The documents are re-checksummed so the body's checks run.
+TEST(CascadeModel, IntegerFieldsMustHoldIntegersInRange) {
+  CascadeModel model = sample_model();
+  const nlohmann::json good = nlohmann::json::parse(serialize_model(model));
+  const auto with = [&](const std::function<void(nlohmann::json&)>& edit) {
+    nlohmann::json doc = good;
+    edit(doc);
+    doc.erase("checksum");
+    doc["checksum"] = "sha256:" + to_hex(sha256_digest(doc.dump()));
+    std::string message;
+    const ErrorKind kind = test::thrown_kind([&] { parse_model(doc.dump()); }, &message);
+    return std::make_pair(kind, message);
+  };
+  const auto rows = [](nlohmann::json& d) -> nlohmann::json& { return d["stages"][0]["centroids"]["rows"]; };
+  for (const nlohmann::json& bad :
+       {nlohmann::json(3.2e32), nlohmann::json(1.5), nlohmann::json(-1e300), nlohmann::json("7")}) {
+    const auto [kind, message] = with([&](nlohmann::json& d) { rows(d) = bad; });
+    EXPECT_EQ(kind, ErrorKind::InvalidInput) << bad;
+    EXPECT_NE(message.find("rows must be an integer"), std::string::npos) << message;
+  }
+  const auto [kind, message] = with([](nlohmann::json& d) { d["settings"]["laplacian"]["iterations"] = 1e20; });
+  EXPECT_EQ(kind, ErrorKind::InvalidInput);
+  EXPECT_NE(message.find("iterations must be an integer"), std::string::npos) << message;
+  const auto [big_kind, big_message] =
+      with([](nlohmann::json& d) { d["settings"]["laplacian"]["iterations"] = std::uint64_t{1} << 40; });
+  EXPECT_EQ(big_kind, ErrorKind::InvalidInput);
+  EXPECT_NE(big_message.find("out of range"), std::string::npos) << big_message;
 }
 
 volume::SlicePrior random_slice_prior(int inputs, unsigned seed) {

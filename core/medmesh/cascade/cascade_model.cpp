@@ -13,6 +13,8 @@
 #include <fstream>
 #include <functional>
 #include <sstream>
+#include <type_traits>
+#include <utility>
 
 #include "medmesh/error.hpp"
 
@@ -23,6 +25,22 @@ using nlohmann::json;
 constexpr const char* kFormatName = "medmesh-cascade";
 
 [[noreturn]] void invalid(const std::string& what) { throw Error(ErrorKind::InvalidInput, "model file: " + what); }
+
+// nlohmann converts a floating-point number to an integer type with a plain cast, undefined
+// behaviour out of range (found by model_file_fuzzer: 3.2e32 as a matrix's row count), and
+// narrows a large integer silently: integer fields must hold integers within the type's range.
+template <class T>
+T integer(const json& v, const std::string& what) {
+  if (!v.is_number_integer()) invalid(what + " must be an integer");
+  if (v.is_number_unsigned()) {
+    const auto u = v.get<std::uint64_t>();
+    if (!std::in_range<T>(u)) invalid(what + " is out of range");
+    return static_cast<T>(u);
+  }
+  const auto i = v.get<std::int64_t>();
+  if (!std::in_range<T>(i)) invalid(what + " is out of range");
+  return static_cast<T>(i);
+}
 
 // Matrices travel as base64 of little-endian float32 (exact and compact; schema: "matrix").
 json encode_matrix(const Eigen::MatrixXd& m) {
@@ -37,7 +55,8 @@ json encode_matrix(const Eigen::MatrixXd& m) {
 Eigen::MatrixXd decode_matrix(const json& j, const std::string& where) {
   if (!j.is_object() || !j.contains("rows") || !j.contains("cols") || !j.contains("float32_base64"))
     invalid(where + ": expected {rows, cols, float32_base64}");
-  const auto rows = j.at("rows").get<std::int64_t>(), cols = j.at("cols").get<std::int64_t>();
+  const auto rows = integer<std::int64_t>(j.at("rows"), where + ".rows");
+  const auto cols = integer<std::int64_t>(j.at("cols"), where + ".cols");
   if (rows < 0 || cols < 0 || rows > 1'000'000 || cols > 10'000) invalid(where + ": absurd shape");
   const auto& text = j.at("float32_base64").get_ref<const std::string&>();
   const auto expected = static_cast<std::size_t>(rows * cols) * sizeof(float);
@@ -68,10 +87,14 @@ Eigen::VectorXd decode_vector(const json& j, const std::string& where) {
 template <class T>
 T get(const json& j, const char* key, const std::string& where) {
   if (!j.contains(key)) invalid(where + "." + key + " is missing");
-  try {
-    return j.at(key).get<T>();
-  } catch (const json::exception&) {
-    invalid(where + "." + key + " has the wrong type");
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    return integer<T>(j.at(key), where + "." + key);
+  } else {
+    try {
+      return j.at(key).get<T>();
+    } catch (const json::exception&) {
+      invalid(where + "." + key + " has the wrong type");
+    }
   }
 }
 
@@ -278,7 +301,7 @@ CascadeModel parse_model(std::string_view text) {
     invalid("not a medmesh cascade model");
   if (!body.contains("format_version") || !body["format_version"].is_number_integer())
     invalid("format_version is missing");
-  const int version = body["format_version"].get<int>();
+  const int version = integer<int>(body["format_version"], "format_version");
   if (version != kModelFormatVersion)
     throw Error(ErrorKind::UnsupportedFormat, "model file: format_version " + std::to_string(version) +
                                                   " is not supported (this medmesh reads version " +
