@@ -189,7 +189,7 @@ std::vector<Malformed> corpus() {
       "\x20\x31";
   c.push_back({"drc_bool_positions", Bytes(kDracoBoolPositions, kDracoBoolPositions + sizeof kDracoBoolPositions - 1),
                std::nullopt, std::nullopt});
-  // Found by tests/fuzz (read_mesh_fuzzer, 3.6 M runs): a bitstream-1.1 header whose raw 32-bit
+  // Found by tests/fuzz (read_mesh_fuzzer, 4.5 M runs): a bitstream-1.1 header whose raw 32-bit
   // counts made Draco reserve 11.5 GB for its corner table; legacy bitstreams are refused.
   static const char kDracoLegacyCounts[] =
       "DRACO\x01\x01\x01\x01\x01\x01\x01\x05OFF\n0 4294962527\x01\x01\x01\x01\x01\x01\x01\x01"
