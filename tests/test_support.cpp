@@ -1,18 +1,18 @@
 #include "test_support.hpp"
 
-#include <algorithm>
 #include <cstdlib>
 #include <map>
 #include <random>
-
-#include <thread>
 
 #include "medmesh/parallel.hpp"
 
 namespace medmesh::test {
 
-// Every core, or one thread under ThreadSanitizer, as in the programs the tests start.
-const auto test_parallelism = parallelism_limit(std::max(1u, std::thread::hardware_concurrency()));
+#ifdef MEDMESH_TBB_SERIAL
+// ThreadSanitizer build: one thread for parallel loops, as in the programs the tests start. (Other
+// builds leave TBB's default alone, initialised on first use.)
+const auto test_parallelism = parallelism_limit(1);
+#endif
 
 ErrorKind thrown_kind(const std::function<void()>& f, std::string* message) {
   try {
