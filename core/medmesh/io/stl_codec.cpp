@@ -1,18 +1,19 @@
 // Binary STL read without OpenMesh: its reader welds corners through a std::map and builds a
-// half-edge mesh (4.4 s per 1M faces); here the corners are welded by one parallel sort.
+// half-edge mesh (4.4 s per 1M faces); here the corners are welded by one sort. Serial on purpose:
+// decoders run in the sandbox's forked child, where TBB must not be used (its scheduler state is a
+// copy of the parent's, whose worker threads may have held its locks at fork: one such decode
+// hung until its timeout in the ASan CI run).
 // Same result as OpenMesh's reader: exact float equality welds, vertices in order of first
 // appearance, facets degenerate after welding dropped.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
 
-#include <tbb/parallel_sort.h>
-
 #include "medmesh/error.hpp"
 #include "medmesh/io/codecs.hpp"
-#include "medmesh/parallel.hpp"
 
 namespace medmesh::io::detail {
 namespace {
@@ -44,19 +45,19 @@ Mesh decode_binary_stl(std::span<const std::uint8_t> bytes) {
     throw Error(ErrorKind::TooLarge,
                 "binary STL of " + std::to_string(facets) + " facets exceeds 32-bit vertex indices");
   std::vector<Corner> sorted(corners);
-  parallel_for(facets, [&](std::size_t f) {
+  for (std::size_t f = 0; f < facets; ++f) {
     const std::uint8_t* record = bytes.data() + kHeaderBytes + f * kFacetBytes + 12;  // skip the normal
     for (std::size_t k = 0; k < 3; ++k) {
       Corner& c = sorted[3 * f + k];
       std::memcpy(c.p, record + 12 * k, sizeof c.p);
       c.index = static_cast<std::uint32_t>(3 * f + k);
     }
-  });
+  }
   // A NaN would break the sort's ordering, so finiteness is checked first.
   for (const Corner& c : sorted)
     if (!std::isfinite(c.p[0]) || !std::isfinite(c.p[1]) || !std::isfinite(c.p[2]))
       throw Error(ErrorKind::InvalidInput, "binary STL input has non-finite coordinates");
-  tbb::parallel_sort(sorted.begin(), sorted.end(), before);
+  std::sort(sorted.begin(), sorted.end(), before);
 
   // first[c]: the earliest corner at c's position (the head of c's run in sorted order).
   std::vector<std::uint32_t> first(corners);
