@@ -287,9 +287,10 @@ struct HttpServer::Impl {
                           "application/x-www-form-urlencoded bodies are not accepted; send the file with its "
                           "own Content-Type or application/octet-stream (curl: -H 'Content-Type: "
                           "application/octet-stream')");
-    // After every other check, so that a refused request costs no allowance.
-    if (const double wait = service.uploads_per_token.wait_s(req.get_header_value("Authorization"), count_upload);
-        wait > 0) {
+    // After every other check, so that a refused request costs no allowance. Keyed by the configured
+    // token, which the request has just proved it holds: a header a client chose would let it mint
+    // fresh allowances (and buckets) at will.
+    if (const double wait = service.uploads_per_token.wait_s(service.config.token, count_upload); wait > 0) {
       const int retry_s = static_cast<int>(std::ceil(wait));
       std::ostringstream detail;
       detail << "this token may send " << service.config.token_requests_per_min
