@@ -1,14 +1,16 @@
 // Surface distances, sampling and the triangle index on shapes with analytic answers.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <limits>
 #include <numeric>
+#include <random>
 #include <vector>
 
 #include "medmesh/error.hpp"
 #include "medmesh/metrics/surface_distance.hpp"
 #include "medmesh/metrics/surface_sampling.hpp"
 #include "medmesh/metrics/triangle_index.hpp"
-#include "medmesh/parallel.hpp"
 #include "test_support.hpp"
 
 using namespace medmesh;
@@ -24,20 +26,43 @@ Mesh single_triangle() {
   m.faces << 0, 1, 2;
   return m;
 }
+
+Positions rows(std::initializer_list<Vec3> points) {
+  Positions p(static_cast<Eigen::Index>(points.size()), 3);
+  Eigen::Index i = 0;
+  for (const Vec3& q : points) p.row(i++) = q.transpose();
+  return p;
+}
+
+// Exact distance from p to triangle abc (the plane's foot when it lies inside, else the nearest
+// edge point), written without CGAL to check the index against.
+double brute_distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 n = (b - a).cross(c - a).normalized();
+  const Vec3 foot = p - n * n.dot(p - a);
+  // Inside test of the projected foot by same-side signs.
+  const auto side = [&](const Vec3& u, const Vec3& v) { return (v - u).cross(foot - u).dot(n); };
+  if (side(a, b) >= 0 && side(b, c) >= 0 && side(c, a) >= 0) return std::abs(n.dot(p - a));
+  const auto to_segment = [&](const Vec3& u, const Vec3& v) {
+    const double t = std::clamp((p - u).dot(v - u) / (v - u).squaredNorm(), 0.0, 1.0);
+    return (p - (u + t * (v - u))).norm();
+  };
+  return std::min({to_segment(a, b), to_segment(b, c), to_segment(c, a)});
+}
 }  // namespace
 
 TEST(TriangleIndex, ClosestPointInEveryVoronoiRegionOfATriangle) {
   const TriangleIndex index(single_triangle());
-  auto interior = index.closest_point(Vec3(0.2, 0.3, 2.0));
-  EXPECT_NEAR((interior.point - Vec3(0.2, 0.3, 0)).norm(), 0, 1e-12);
-  EXPECT_NEAR(interior.distance, 2.0, 1e-12);
-  EXPECT_EQ(interior.face, 0);
-  auto vertex = index.closest_point(Vec3(-1, -1, 0));
-  EXPECT_NEAR(vertex.point.norm(), 0, 1e-12);
-  EXPECT_NEAR(vertex.distance, std::sqrt(2.0), 1e-12);
-  auto edge = index.closest_point(Vec3(1, 1, 1));  // nearest to the hypotenuse midpoint
-  EXPECT_NEAR((edge.point - Vec3(0.5, 0.5, 0)).norm(), 0, 1e-12);
-  EXPECT_NEAR(edge.distance, std::sqrt(0.5 + 1.0), 1e-12);
+  const auto hits = index.closest_points(rows({{0.2, 0.3, 2.0}, {-1, -1, 0}, {1, 1, 1}}));
+  ASSERT_EQ(hits.size(), 3u);
+  EXPECT_NEAR((hits[0].point - Vec3(0.2, 0.3, 0)).norm(), 0, 1e-12);
+  EXPECT_NEAR(hits[0].distance, 2.0, 1e-12);
+  EXPECT_EQ(hits[0].face, 0);
+  EXPECT_NEAR(hits[1].point.norm(), 0, 1e-12);
+  EXPECT_NEAR(hits[1].distance, std::sqrt(2.0), 1e-12);
+  // Nearest to the hypotenuse midpoint.
+  EXPECT_NEAR((hits[2].point - Vec3(0.5, 0.5, 0)).norm(), 0, 1e-12);
+  EXPECT_NEAR(hits[2].distance, std::sqrt(0.5 + 1.0), 1e-12);
+  EXPECT_TRUE(index.closest_points(Positions(0, 3)).empty());
 }
 
 TEST(TriangleIndex, ReportsOriginalFaceIndexSkippingZeroAreaFaces) {
@@ -49,25 +74,47 @@ TEST(TriangleIndex, ReportsOriginalFaceIndexSkippingZeroAreaFaces) {
   m.faces = faces;
   const TriangleIndex index(m);
   EXPECT_EQ(index.num_indexed_faces(), m.num_faces() - 1);
-  const Positions c = face_centroids(m);
+  Positions queries = face_centroids(m).bottomRows(m.faces.rows() - 1);
+  queries.col(2).array() += 0.25;
+  const auto hits = index.closest_points(queries);
   for (Eigen::Index f = 1; f < m.faces.rows(); ++f) {
-    const auto hit = index.closest_point(Vec3(c.row(f)) + Vec3(0, 0, 0.25));
-    EXPECT_EQ(hit.face, f);
-    EXPECT_NEAR(hit.distance, 0.25, 1e-12);
+    EXPECT_EQ(hits[f - 1].face, f);
+    EXPECT_NEAR(hits[f - 1].distance, 0.25, 1e-12);
   }
 }
 
-TEST(TriangleIndex, ParallelQueriesMatchSequentialOnes) {
+// The hinted batch must give exact answers whatever the order of the queries: random samples on a
+// larger and a smaller sphere, far points, repeated points and the mesh's own vertices, shuffled,
+// against a brute-force minimum over all triangles.
+TEST(TriangleIndex, BatchQueriesMatchBruteForceInAnyOrder) {
   const Mesh sphere = test::icosphere(1.0, 3);
   const TriangleIndex index(sphere);
-  const Positions points = sample_surface(test::icosphere(1.3, 2), 2000, 7);
-  std::vector<ClosestPoint> parallel(points.rows());
-  parallel_for(
-      parallel.size(), [&](std::size_t i) { parallel[i] = index.closest_point(points.row(i).transpose()); }, 16);
-  for (Eigen::Index i = 0; i < points.rows(); ++i) {
-    const auto sequential = index.closest_point(points.row(i).transpose());
-    ASSERT_EQ(parallel[i].face, sequential.face);
-    ASSERT_EQ(parallel[i].distance, sequential.distance);
+  Positions points(2000 + 1000 + 4 + sphere.vertices.rows(), 3);
+  points.topRows(2000) = sample_surface(test::icosphere(1.3, 2), 2000, 7);
+  points.middleRows(2000, 1000) = sample_surface(test::icosphere(0.6, 2), 1000, 8);
+  points.middleRows(3000, 4) = rows({{50, 0, 0}, {0, -80, 3}, {50, 0, 0}, {0, 0, 0}});
+  points.bottomRows(sphere.vertices.rows()) = sphere.vertices;
+  std::vector<Eigen::Index> shuffled(points.rows());
+  std::iota(shuffled.begin(), shuffled.end(), 0);
+  std::shuffle(shuffled.begin(), shuffled.end(), std::mt19937(3));
+  const Positions queries = points(shuffled, Eigen::all);
+  const auto hits = index.closest_points(queries);
+  ASSERT_EQ(hits.size(), static_cast<std::size_t>(queries.rows()));
+  for (Eigen::Index i = 0; i < queries.rows(); ++i) {
+    const Vec3 q = queries.row(i).transpose();
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index f = 0; f < sphere.faces.rows(); ++f)
+      best = std::min(best, brute_distance_to_triangle(q, sphere.vertices.row(sphere.faces(f, 0)),
+                                                       sphere.vertices.row(sphere.faces(f, 1)),
+                                                       sphere.vertices.row(sphere.faces(f, 2))));
+    ASSERT_NEAR(hits[i].distance, best, 1e-9) << "query " << i;
+    ASSERT_NEAR((hits[i].point - q).norm(), best, 1e-9);
+    const auto& F = sphere.faces;
+    ASSERT_NEAR(
+        brute_distance_to_triangle(q, sphere.vertices.row(F(hits[i].face, 0)), sphere.vertices.row(F(hits[i].face, 1)),
+                                   sphere.vertices.row(F(hits[i].face, 2))),
+        best, 1e-9)
+        << "the reported face holds the closest point";
   }
 }
 
@@ -97,9 +144,10 @@ TEST(SurfaceSampling, DeterministicOnTheSurfaceAndAreaUniform) {
   EXPECT_EQ(a, b);
   EXPECT_NE(a, sample_surface(m, 40000, 4));
   const TriangleIndex index(m);
+  const auto hits = index.closest_points(a);
   std::size_t on_first = 0;
   for (Eigen::Index i = 0; i < a.rows(); ++i) {
-    EXPECT_LT(index.closest_point(a.row(i).transpose()).distance, 1e-12);
+    EXPECT_LT(hits[i].distance, 1e-12);
     on_first += a(i, 2) == 0.0;
   }
   EXPECT_NEAR(static_cast<double>(on_first) / a.rows(), 0.25, 0.01);

@@ -2,10 +2,12 @@
 // The one parallel-loop mechanism of the project: TBB. The service bounds every request with a
 // tbb::task_arena sized to its worker share, so loops here never oversubscribe the pool.
 #include <cstddef>
+#include <utility>
 
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 
 namespace medmesh {
 
@@ -25,6 +27,12 @@ void parallel_for(std::size_t n, Body&& body, std::size_t grain = 2048) {
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t i = r.begin(); i != r.end(); ++i) body(i);
   });
+}
+
+// Runs a() and b() at the same time (two independent halves of one stage).
+template <class A, class B>
+void parallel_invoke(A&& a, B&& b) {
+  tbb::parallel_invoke(std::forward<A>(a), std::forward<B>(b));
 }
 
 }  // namespace medmesh

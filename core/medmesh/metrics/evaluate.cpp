@@ -6,6 +6,7 @@
 #include "medmesh/metrics/flipped_faces.hpp"
 #include "medmesh/metrics/mean_curvature.hpp"
 #include "medmesh/metrics/triangle_index.hpp"
+#include "medmesh/parallel.hpp"
 
 namespace medmesh::metrics {
 
@@ -19,28 +20,32 @@ EvalReport evaluate(const Mesh& result, const Mesh& reference, const EvalParams&
   r.reference_vertices = reference.num_vertices();
   r.reference_faces = reference.num_faces();
 
-  progress.report("evaluate: indexing", 0.0);
-  const TriangleIndex result_index(result);
-  const TriangleIndex reference_index(reference);
-  const Progress distance_progress([&](std::string_view stage, double fraction) {
-    progress.report(stage, 0.05 + 0.6 * fraction);
-    return true;
-  });
-  r.distance = surface_distance(result, result_index, reference, reference_index, params.distance, distance_progress);
-  r.volume = volume_ratio(result, reference);
-  progress.report("evaluate: normals", 0.65);
-  r.normals = normal_error(result, reference, reference_index);
-  if (params.same_connectivity_normals && result.num_faces() == reference.num_faces())
-    r.normals_same_connectivity = normal_error_same_connectivity(result, reference);
-  progress.report("evaluate: quality", 0.75);
-  r.aspect = aspect_ratio(result);
-  r.smoothness = smoothness_rms(result);
-  r.reference_smoothness = smoothness_rms(reference);
-  if (input) r.flipped_faces = count_flipped_faces(result, *input);
-  if (params.self_intersections) {
-    progress.report("evaluate: self-intersections", 0.8);
-    r.self_intersections = self_intersections(result, params.self_intersection);
-  }
+  // The self-intersection test is serial (CGAL's parallel box intersection is slower on few cores):
+  // it runs beside everything else, which is parallel and reports the progress.
+  parallel_invoke(
+      [&] {
+        if (params.self_intersections) r.self_intersections = self_intersections(result, params.self_intersection);
+      },
+      [&] {
+        progress.report("evaluate: indexing", 0.0);
+        const auto [result_index, reference_index] = triangle_indexes(result, reference);
+        const Progress distance_progress([&](std::string_view stage, double fraction) {
+          progress.report(stage, 0.05 + 0.6 * fraction);
+          return true;
+        });
+        r.distance =
+            surface_distance(result, result_index, reference, reference_index, params.distance, distance_progress);
+        r.volume = volume_ratio(result, reference);
+        progress.report("evaluate: normals", 0.65);
+        r.normals = normal_error(result, reference, reference_index);
+        if (params.same_connectivity_normals && result.num_faces() == reference.num_faces())
+          r.normals_same_connectivity = normal_error_same_connectivity(result, reference);
+        progress.report("evaluate: quality", 0.75);
+        r.aspect = aspect_ratio(result);
+        parallel_invoke([&] { r.smoothness = smoothness_rms(result); },
+                        [&] { r.reference_smoothness = smoothness_rms(reference); });
+        if (input) r.flipped_faces = count_flipped_faces(result, *input);
+      });
   progress.report("evaluate: done", 1.0);
   return r;
 }

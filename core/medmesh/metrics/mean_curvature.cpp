@@ -8,6 +8,8 @@
 #include <limits>
 #include <vector>
 
+#include <tbb/parallel_sort.h>
+
 namespace medmesh::metrics {
 
 namespace {
@@ -22,7 +24,7 @@ std::vector<std::uint8_t> open_or_nonmanifold_vertices(const Mesh& mesh) {
       const auto b = static_cast<std::uint32_t>(mesh.faces(f, (k + 1) % 3));
       edges.push_back(std::uint64_t{std::min(a, b)} << 32 | std::max(a, b));
     }
-  std::sort(edges.begin(), edges.end());
+  tbb::parallel_sort(edges.begin(), edges.end());
   std::vector<std::uint8_t> flagged(mesh.num_vertices(), 0);
   for (std::size_t i = 0; i < edges.size();) {
     std::size_t j = i;

@@ -45,14 +45,11 @@ NormalErrorStats normal_error(const Mesh& result, const Mesh& reference, const T
   const Positions n = face_normals(result);
   const Positions c = face_centroids(result);
   const Positions n_ref = face_normals(reference);
+  const std::vector<ClosestPoint> nearest = reference_index.closest_points(c);
   std::vector<double> angles(result.num_faces());
-  parallel_for(
-      angles.size(),
-      [&](std::size_t f) {
-        const auto nearest = reference_index.closest_point(c.row(static_cast<Eigen::Index>(f)).transpose());
-        angles[f] = angle_deg(n.row(static_cast<Eigen::Index>(f)), n_ref.row(nearest.face));
-      },
-      256);
+  parallel_for(angles.size(), [&](std::size_t f) {
+    angles[f] = angle_deg(n.row(static_cast<Eigen::Index>(f)), n_ref.row(nearest[f].face));
+  });
   return summarize(angles);
 }
 

@@ -1,11 +1,9 @@
 // Error binned by slice height and orientation: one closest-point query per reference vertex
-// (CGAL AABB tree), in parallel, accumulated per bin.
+// (CGAL AABB tree, TriangleIndex::closest_points), accumulated per bin.
 #include "medmesh/metrics/slice_error_bins.hpp"
 
 #include <algorithm>
 #include <cmath>
-
-#include "medmesh/parallel.hpp"
 
 namespace medmesh::metrics {
 
@@ -21,10 +19,7 @@ SliceGrid slice_grid(const MaskVolume& mask) {
 SliceErrorBins slice_error_bins(const TriangleIndex& result_index, const Mesh& reference, const SliceGrid& grid) {
   const Positions normals = vertex_normals(reference);
   const std::size_t n = reference.num_vertices();
-  std::vector<double> distance(n);
-  parallel_for(n, [&](std::size_t v) {
-    distance[v] = result_index.closest_point(reference.vertices.row(static_cast<Eigen::Index>(v)).transpose()).distance;
-  });
+  const std::vector<ClosestPoint> hits = result_index.closest_points(reference.vertices);
   SliceErrorBins bins;
   std::array<double, SliceErrorBins::kHeightBins> height_sum{};
   std::array<double, 4> orientation_sum{};
@@ -34,12 +29,12 @@ SliceErrorBins slice_error_bins(const TriangleIndex& result_index, const Mesh& r
     const double t = std::abs(s - std::round(s));  // 0 on a kept slice, 0.5 half-way
     const auto hb = std::min<std::size_t>(static_cast<std::size_t>(t / 0.5 * SliceErrorBins::kHeightBins),
                                           SliceErrorBins::kHeightBins - 1);
-    height_sum[hb] += distance[v];
+    height_sum[hb] += hits[v].distance;
     ++bins.height_count[hb];
     const double c = std::abs(normals.row(static_cast<Eigen::Index>(v)).dot(grid.direction.transpose()));
     std::size_t ob = 0;
     while (ob + 1 < 4 && c >= SliceErrorBins::kOrientationEdges[ob + 1]) ++ob;
-    orientation_sum[ob] += distance[v];
+    orientation_sum[ob] += hits[v].distance;
     ++bins.orientation_count[ob];
   }
   for (std::size_t b = 0; b < SliceErrorBins::kHeightBins; ++b)

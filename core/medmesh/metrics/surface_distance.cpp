@@ -12,13 +12,9 @@
 namespace medmesh::metrics {
 
 std::vector<double> distances_to(const Positions& points, const TriangleIndex& surface) {
-  std::vector<double> d(static_cast<std::size_t>(points.rows()));
-  parallel_for(
-      d.size(),
-      [&](std::size_t i) {
-        d[i] = surface.closest_point(points.row(static_cast<Eigen::Index>(i)).transpose()).distance;
-      },
-      256);
+  const std::vector<ClosestPoint> hits = surface.closest_points(points);
+  std::vector<double> d(hits.size());
+  for (std::size_t i = 0; i < hits.size(); ++i) d[i] = hits[i].distance;
   return d;
 }
 
@@ -85,8 +81,7 @@ Positions distance_points(const Mesh& mesh, const SurfaceDistanceParams& params,
 SurfaceDistanceReport surface_distance(const Mesh& result, const Mesh& reference, const SurfaceDistanceParams& params,
                                        const Progress& progress) {
   progress.report("distance: indexing", 0.0);
-  const TriangleIndex result_index(result);
-  const TriangleIndex reference_index(reference);
+  const auto [result_index, reference_index] = triangle_indexes(result, reference);
   return surface_distance(result, result_index, reference, reference_index, params, progress);
 }
 

@@ -2,7 +2,13 @@
 // The only TU that instantiates the tree: CGAL compiles slowly, everything else uses TriangleIndex.
 #include "medmesh/metrics/triangle_index.hpp"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <optional>
 #include <vector>
+
+#include <tbb/parallel_sort.h>
 
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
@@ -10,6 +16,7 @@
 #include <CGAL/Simple_cartesian.h>
 
 #include "medmesh/error.hpp"
+#include "medmesh/parallel.hpp"
 
 namespace medmesh::metrics {
 
@@ -51,21 +58,82 @@ TriangleIndex::TriangleIndex(const Mesh& mesh) : impl_(std::make_unique<Impl>())
   if (impl_->triangles.empty())
     throw Error(ErrorKind::Unusable, "cannot index a surface without triangles of non-zero area");
   impl_->tree.insert(impl_->triangles.cbegin(), impl_->triangles.cend());
-  // Both builds happen here so that const queries never build lazily (thread safety).
+  // Built here so that const queries never build lazily (thread safety).
   impl_->tree.build();
-  impl_->tree.accelerate_distance_queries();
+  impl_->tree.do_not_accelerate_distance_queries();
 }
 
 TriangleIndex::~TriangleIndex() = default;
 TriangleIndex::TriangleIndex(TriangleIndex&&) noexcept = default;
 TriangleIndex& TriangleIndex::operator=(TriangleIndex&&) noexcept = default;
 
-ClosestPoint TriangleIndex::closest_point(const Vec3& query) const {
-  const Point q(query.x(), query.y(), query.z());
-  const auto [point, primitive] = impl_->tree.closest_point_and_primitive(q);
-  const Vec3 p(point.x(), point.y(), point.z());
-  const auto i = static_cast<std::size_t>(primitive - impl_->triangles.cbegin());
-  return {p, impl_->face_of[i], (p - query).norm()};
+namespace {
+// Spreads the low 21 bits of x to every third bit (the Morton interleave of one coordinate).
+std::uint64_t spread_bits(std::uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffULL;
+  x = (x | x << 16) & 0x1f0000ff0000ffULL;
+  x = (x | x << 8) & 0x100f00f00f00f00fULL;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+  x = (x | x << 2) & 0x1249249249249249ULL;
+  return x;
+}
+
+// Row indices of `points` along a Z-order curve over their bounding box: neighbours in the order
+// are neighbours in space, whatever order the caller's points come in.
+std::vector<std::uint32_t> morton_order(const Positions& points) {
+  const Vec3 lo = points.colwise().minCoeff().transpose();
+  const Vec3 extent = (points.colwise().maxCoeff().transpose() - lo).cwiseMax(1e-12);
+  const double cells = (1 << 21) - 1;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(static_cast<std::size_t>(points.rows()));
+  parallel_for(keyed.size(), [&](std::size_t i) {
+    const Vec3 u = (points.row(static_cast<Eigen::Index>(i)).transpose() - lo).cwiseQuotient(extent) * cells;
+    std::uint64_t key = 0;
+    for (int k = 0; k < 3; ++k)  // a non-finite coordinate sorts first instead of being cast (undefined)
+      key |= spread_bits(static_cast<std::uint64_t>(std::isfinite(u[k]) ? std::clamp(u[k], 0.0, cells) : 0.0)) << k;
+    keyed[i] = {key, static_cast<std::uint32_t>(i)};
+  });
+  tbb::parallel_sort(keyed.begin(), keyed.end());
+  std::vector<std::uint32_t> order(keyed.size());
+  for (std::size_t i = 0; i < keyed.size(); ++i) order[i] = keyed[i].second;
+  return order;
+}
+}  // namespace
+
+std::vector<ClosestPoint> TriangleIndex::closest_points(const Positions& queries) const {
+  std::vector<ClosestPoint> out(static_cast<std::size_t>(queries.rows()));
+  if (out.empty()) return out;
+  const std::vector<std::uint32_t> order = morton_order(queries);
+  const auto& tree = impl_->tree;
+  using Hit = Tree::Point_and_primitive_id;
+  const auto point_of = [&](std::uint32_t i) {
+    const auto row = queries.row(static_cast<Eigen::Index>(i));
+    return Point(row(0), row(1), row(2));
+  };
+  // The first query of every run, chained serially (they are neighbours along the curve too), then
+  // every run in parallel, each query seeded with its predecessor's answer.
+  constexpr std::size_t kRun = 256;
+  const std::size_t runs = (order.size() + kRun - 1) / kRun;
+  std::vector<Hit> run_start(runs);
+  Hit previous = tree.any_reference_point_and_id();
+  for (std::size_t r = 0; r < runs; ++r)
+    run_start[r] = previous = tree.closest_point_and_primitive(point_of(order[r * kRun]), previous);
+  parallel_for(
+      runs,
+      [&](std::size_t run) {
+        const std::size_t end = std::min(order.size(), (run + 1) * kRun);
+        Hit hit = run_start[run];
+        for (std::size_t j = run * kRun; j < end; ++j) {
+          const auto i = order[j];
+          const Point q = point_of(i);
+          if (j != run * kRun) hit = tree.closest_point_and_primitive(q, hit);
+          const Vec3 p(hit.first.x(), hit.first.y(), hit.first.z());
+          const auto t = static_cast<std::size_t>(hit.second - impl_->triangles.cbegin());
+          out[i] = {p, impl_->face_of[t], std::sqrt(CGAL::squared_distance(hit.first, q))};
+        }
+      },
+      1);
+  return out;
 }
 
 bool TriangleIndex::encloses(const Vec3& query) const {
@@ -77,6 +145,12 @@ bool TriangleIndex::encloses(const Vec3& query) const {
   int odd = 0;
   for (const auto& d : directions) odd += impl_->tree.number_of_intersected_primitives(Kernel::Ray_3(q, d)) % 2;
   return odd >= 2;
+}
+
+std::pair<TriangleIndex, TriangleIndex> triangle_indexes(const Mesh& a, const Mesh& b) {
+  std::optional<TriangleIndex> index_a, index_b;
+  parallel_invoke([&] { index_a.emplace(a); }, [&] { index_b.emplace(b); });
+  return {std::move(*index_a), std::move(*index_b)};
 }
 
 std::size_t TriangleIndex::num_indexed_faces() const { return impl_->triangles.size(); }

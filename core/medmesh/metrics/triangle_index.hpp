@@ -3,6 +3,8 @@
 // the spatial index behind every distance metric (docs/algorithms.md, "Metrics") and training pairs.
 #include <cstdint>
 #include <memory>
+#include <utility>
+#include <vector>
 
 #include "medmesh/mesh.hpp"
 
@@ -16,8 +18,8 @@ struct ClosestPoint {
 
 // Holds its own copy of the geometry, so the mesh may change or go away afterwards. Zero-area
 // triangles are left out: their points lie on neighbouring edges and CGAL cannot project onto
-// them. closest_point() is const and safe to call from many threads at once (the tree and its
-// distance-acceleration structure are built in the constructor).
+// them. Queries are const and safe to call from many threads at once (the tree is built in the
+// constructor).
 class TriangleIndex {
  public:
   explicit TriangleIndex(const Mesh& mesh);  // throws Unusable when no triangle has area
@@ -25,7 +27,10 @@ class TriangleIndex {
   TriangleIndex(TriangleIndex&&) noexcept;
   TriangleIndex& operator=(TriangleIndex&&) noexcept;
 
-  ClosestPoint closest_point(const Vec3& query) const;
+  // The closest point of every row of `queries`, in parallel. Queries run along a Morton curve,
+  // each seeded with its predecessor's answer: that tight first bound prunes the tree better than
+  // CGAL's kd-tree hint, which is not built (half the build time on 1M faces).
+  std::vector<ClosestPoint> closest_points(const Positions& queries) const;
   // Whether a closed surface encloses the point (ray-crossing parity, majority of three rays).
   bool encloses(const Vec3& query) const;
   std::size_t num_indexed_faces() const;
@@ -34,5 +39,8 @@ class TriangleIndex {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The indexes of two meshes, built at the same time.
+std::pair<TriangleIndex, TriangleIndex> triangle_indexes(const Mesh& a, const Mesh& b);
 
 }  // namespace medmesh::metrics

@@ -22,10 +22,11 @@ FacetPairs match_reference_normals(const Mesh& coarse, const ReferenceSurface& r
   Positions normals(static_cast<Eigen::Index>(faces), 3);
   std::vector<double> distances(faces);
   std::vector<std::uint8_t> keep(faces, 0);
+  const std::vector<metrics::ClosestPoint> hits = reference.index.closest_points(centroids);
   parallel_for(
       faces,
       [&](std::size_t f) {
-        const auto hit = reference.index.closest_point(centroids.row(static_cast<Eigen::Index>(f)));
+        const auto& hit = hits[f];
         distances[f] = hit.distance;
         if (hit.distance > max_distance) return;
         // Breadth-first over edge neighbours of the hit face, keeping faces whose centroid lies within radius.
@@ -62,16 +63,10 @@ FacetPairs match_reference_normals(const Mesh& coarse, const ReferenceSurface& r
 }
 
 double mean_vertex_distance(const Mesh& mesh, const ReferenceSurface& reference) {
-  std::vector<double> d(mesh.num_vertices());
-  parallel_for(
-      d.size(),
-      [&](std::size_t v) {
-        d[v] = reference.index.closest_point(mesh.vertices.row(static_cast<Eigen::Index>(v))).distance;
-      },
-      512);
+  const std::vector<metrics::ClosestPoint> hits = reference.index.closest_points(mesh.vertices);
   double sum = 0.0;
-  for (const double x : d) sum += x;  // fixed order: deterministic
-  return d.empty() ? 0.0 : sum / static_cast<double>(d.size());
+  for (const auto& hit : hits) sum += hit.distance;  // fixed order: deterministic
+  return hits.empty() ? 0.0 : sum / static_cast<double>(hits.size());
 }
 
 }  // namespace medmesh::training
