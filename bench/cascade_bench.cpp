@@ -6,6 +6,7 @@
 #include <tbb/info.h>
 
 #include "medmesh/cascade/optimize.hpp"
+#include "medmesh/cascade/ufnd_descriptor.hpp"
 #include "medmesh/smoothing/smoothing_registry.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 
@@ -73,6 +74,17 @@ void BM_WindowedSincSameMesh(benchmark::State& state) {
   state.counters["faces"] = static_cast<double>(staircase_mesh().num_faces());
 }
 
+// The cascade's descriptor alone (eight unilateral filters and the frames) on the same mesh.
+void BM_UfndDescriptors(benchmark::State& state) {
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads_of(state));
+  const Mesh& mesh = staircase_mesh();
+  const MeshTopology topo = MeshTopology::build(mesh);
+  const Positions normals = face_normals(mesh);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(cascade::ufnd_descriptors(mesh, topo, normals, {}, Vec3::UnitZ()).features.data());
+  state.counters["faces"] = static_cast<double>(mesh.num_faces());
+}
+
 // Arg 1: one thread, 0: all cores; one run each, medians of 3.
 void all_cores_and_one(benchmark::internal::Benchmark* b) {
   b->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
@@ -81,5 +93,6 @@ void all_cores_and_one(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_DefaultCascade)->Apply(all_cores_and_one);
 BENCHMARK(BM_WindowedSincSameMesh)->Apply(all_cores_and_one);
+BENCHMARK(BM_UfndDescriptors)->Apply(all_cores_and_one);
 
 }  // namespace

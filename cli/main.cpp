@@ -8,6 +8,7 @@
 
 #include "commands.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/huge_pages.hpp"
 #include "medmesh/parallel.hpp"
 #include "medmesh/parameter_text.hpp"
 
@@ -33,6 +34,7 @@ void print_progress(std::string_view stage, double fraction) {
 
 int main(int argc, char** argv) {
   using namespace medmesh::cli;
+  medmesh::reexec_with_huge_page_malloc(argv);
   const auto parallelism = medmesh::parallelism_limit(std::max(1u, std::thread::hardware_concurrency()));
   CLI::App app{"medmesh: staircase-aware optimization of medical Marching Cubes meshes"};
   app.set_version_flag("--version", std::string(MEDMESH_VERSION));

@@ -17,6 +17,7 @@
 #include "http_server.hpp"
 #include "logging.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/huge_pages.hpp"
 #include "medmesh/parallel.hpp"
 #include "model_registry.hpp"
 #include "service.hpp"
@@ -46,6 +47,7 @@ void raise_descriptor_limit() {
 
 int main(int argc, char** argv) {
   using namespace medmesh::server;
+  medmesh::reexec_with_huge_page_malloc(argv);
   raise_descriptor_limit();
   // Uploads and results (0.1–250 MB) are allocated and freed by many threads. glibc raises its mmap
   // threshold after each large free, so later buffers of that size land in the per-thread arenas,

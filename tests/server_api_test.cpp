@@ -1,8 +1,11 @@
 // medmeshd over loopback: every input format gives the geometry `medmesh optimize` gives, raw and
 // multipart bodies agree, query options act as documented, every error status comes back as
 // problem+json listed in proto/openapi.yaml, and bad requests leave the service healthy.
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 
 #include "server_support.hpp"
 
@@ -456,6 +459,24 @@ TEST(ServerStart, TokenIsRequiredOnV1) {
   EXPECT_EQ(c.Put("/v1/models", "x", "text/plain")->status, 401);
   EXPECT_EQ(c.Get("/v1/no-such-thing")->status, 401);
   EXPECT_EQ(c.Put("/v1/models", {{"Authorization", "Bearer s3cret"}}, "x", "text/plain")->status, 405);
+}
+
+// medmeshd re-executes itself once with glibc's huge-page malloc tunable (core/medmesh/huge_pages.hpp);
+// MEDMESH_HUGE_PAGES=0 keeps the environment as it was.
+std::string environment_of(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/environ", std::ios::binary);
+  std::string env((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::replace(env.begin(), env.end(), '\0', '\n');
+  return env;
+}
+
+TEST(ServerStart, RunsOnHugePageMallocUnlessTurnedOff) {
+  Medmeshd with({});
+  EXPECT_NE(environment_of(with.pid()).find("GLIBC_TUNABLES=glibc.malloc.hugetlb=1\n"), std::string::npos);
+  EXPECT_EQ(with.client().Get("/healthz")->status, 200);
+  Medmeshd without({}, true, LaunchFaults{.environment = {"MEDMESH_HUGE_PAGES=0"}, .max_file_bytes = std::nullopt});
+  EXPECT_EQ(environment_of(without.pid()).find("glibc.malloc.hugetlb"), std::string::npos);
+  EXPECT_EQ(without.client().Get("/healthz")->status, 200);
 }
 
 TEST(ServerStart, FailsFastWithoutAValidModel) {
