@@ -50,6 +50,51 @@ void neighbourhood_faces(const MeshTopology& topo, std::size_t v, int hops, Scra
       }
 }
 
+// An upper bound on the angle between unit vectors a and b from their chord c: 2·asin(c/2) ≤
+// c/√(1 − c²/4), a square root where the angle itself would take an acos.
+double angle_bound(const Vec3& a, const Vec3& b) {
+  const double c2 = (a - b).squaredNorm();
+  return c2 >= 4.0 ? kPi : std::sqrt(c2 / (1.0 - 0.25 * c2));
+}
+
+// Per vertex, a cone (axis, half-angle bound) holding the normals of every face incident to the
+// vertices within `hops` edges: the cone of each vertex's own faces, then `hops` times the union with
+// its neighbours' cones (each widened by the angle between the axes). Zero normals are left out:
+// they add nothing to the tensor.
+struct NormalCones {
+  Positions axis;
+  Eigen::VectorXd angle;
+};
+
+NormalCones hop_normal_cones(const MeshTopology& topo, const Positions& normals, int hops, std::size_t n) {
+  NormalCones cones{Positions(static_cast<Eigen::Index>(n), 3), Eigen::VectorXd(static_cast<Eigen::Index>(n))};
+  parallel_for(n, [&](std::size_t v) {
+    const auto i = static_cast<Eigen::Index>(v);
+    Vec3 sum = Vec3::Zero();
+    for (const auto f : topo.vertex_faces.row(v)) sum += Vec3(normals.row(f));
+    const double len = sum.norm();
+    const Vec3 axis = len > 0.0 ? Vec3(sum / len) : Vec3::UnitZ();
+    double angle = 0.0;
+    for (const auto f : topo.vertex_faces.row(v))
+      if (!normals.row(f).isZero()) angle = std::max(angle, angle_bound(axis, Vec3(normals.row(f))));
+    cones.axis.row(i) = axis.transpose();
+    cones.angle(i) = angle;
+  });
+  Eigen::VectorXd widened(static_cast<Eigen::Index>(n));
+  for (int h = 0; h < hops; ++h) {
+    parallel_for(n, [&](std::size_t v) {
+      const auto i = static_cast<Eigen::Index>(v);
+      const Vec3 axis = cones.axis.row(i);
+      double angle = cones.angle(i);
+      for (const auto w : topo.vertex_vertices.row(v))
+        angle = std::max(angle, angle_bound(axis, Vec3(cones.axis.row(w))) + cones.angle(w));
+      widened(i) = std::min(angle, kPi);
+    });
+    cones.angle.swap(widened);
+  }
+  return cones;
+}
+
 }  // namespace
 
 std::vector<std::uint8_t> detect_slice_creases(const Mesh& mesh, const MeshTopology& topo, const Positions& normals,
@@ -73,9 +118,15 @@ std::vector<std::uint8_t> detect_slice_creases(const Mesh& mesh, const MeshTopol
   const double min_alignment = std::cos(params.max_axis_angle_deg * kPi / 180.0);
   const Positions centroids = face_centroids(mesh);
   const Eigen::VectorXd areas = face_areas(mesh);
+  // Normals within θ of one axis bound λ2/λ1 by tan²θ (λ1 ≥ W cos²θ, λ2 ≤ W sin²θ for the weight
+  // sum W): where that bound is under the ratio with a 10 % margin for round-off, the vertex is no
+  // crease and its neighbourhood is never walked (most of a smooth surface).
+  const NormalCones cones = hop_normal_cones(topo, normals, params.hops, n);
+  const double max_spread = std::atan(std::sqrt(0.9 * min_ratio));
   tbb::enumerable_thread_specific<Scratch> scratch;
   parallel_for(n, [&](std::size_t v) {
     if (!skip.empty() && skip[v]) return;
+    if (cones.angle(static_cast<Eigen::Index>(v)) < max_spread) return;
     Scratch& s = scratch.local();
     if (s.vertex_mark.empty()) s.vertex_mark.assign(n, 0), s.face_mark.assign(mesh.num_faces(), 0);
     neighbourhood_faces(topo, v, params.hops, s);
