@@ -8,6 +8,7 @@
 #include <sys/resource.h>
 
 #include <cmath>
+#include <cstdlib>
 
 #include "medmesh/cascade/cascade_model.hpp"
 #include "medmesh/io/mesh_io.hpp"
@@ -15,6 +16,7 @@
 #include "medmesh/reconstruction/mc_grid_recovery.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
+#include "medmesh/volume/volume_io.hpp"
 
 namespace {
 
@@ -63,6 +65,18 @@ void BM_MarchingCubesBlob512x512x128(benchmark::State& state) {
   state.counters["faces"] = static_cast<double>(faces);
 }
 BENCHMARK(BM_MarchingCubesBlob512x512x128)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+
+// Marching Cubes of the mask file named by $MEDMESH_BENCH_MASK (bench/mc_vs_vtk.sh runs it beside
+// VTK's discrete flying edges on the same file); skipped without it.
+void BM_MarchingCubesOfMaskFile(benchmark::State& state) {
+  const char* path = std::getenv("MEDMESH_BENCH_MASK");
+  if (!path) return state.SkipWithError("MEDMESH_BENCH_MASK is not set");
+  const medmesh::MaskVolume v = medmesh::volume::read_volume_file(path);
+  std::size_t faces = 0;
+  for (auto _ : state) faces = medmesh::volume::marching_cubes(v).num_faces();
+  state.counters["faces"] = static_cast<double>(faces);
+}
+BENCHMARK(BM_MarchingCubesOfMaskFile)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 
 void BM_RecoverGridOfBlob512x512x128Mesh(benchmark::State& state) {
   static const medmesh::Mesh mesh = medmesh::volume::marching_cubes(blob512());

@@ -189,6 +189,15 @@ constexpr double kMinCrossing = 1e-3;
 // Cube layers per work item; fixed (not thread dependent) so the output never depends on the pool.
 constexpr std::int64_t kSlabLayers = 8;
 
+// Where a grid row of one layer changes side: cells [first, last] hold every change between
+// neighbours along x (first > last: none), `first_in` / `last_in` the side at its two ends. Outside
+// the range the row is constant, so a row of cubes needs visiting only where one of its four grid
+// rows changes, or where the four disagree at an end (Flying Edges' trimming, Schroeder et al. 2015).
+struct RowExtent {
+  std::int32_t first, last;
+  bool first_in, last_in;
+};
+
 struct SlabOutput {
   std::vector<double> xyz;                // world positions
   std::vector<std::int32_t> tri;          // local vertex ids
@@ -227,34 +236,57 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
           const double t = (level - v0) / (double(v1) - v0);
           return std::clamp(t, kMinCrossing, 1 - kMinCrossing);
         };
-        const auto layer_vertices = [&](const std::vector<float>& v, std::int64_t kp, std::vector<std::int32_t>& ids) {
-          std::fill(ids.begin(), ids.end(), -1);
-          for (std::int64_t j = 0; j < P1; ++j)
+        // Only the entries of crossing edges are ever read, and those are written for every layer,
+        // so the id arrays need no clearing between layers.
+        const auto layer_vertices = [&](const std::vector<float>& v, std::int64_t kp, std::vector<std::int32_t>& ids,
+                                        std::vector<RowExtent>& extents) {
+          for (std::int64_t j = 0; j < P1; ++j) {
+            RowExtent extent{static_cast<std::int32_t>(P0), -1, false, false};
             for (std::int64_t i = 0; i < P0; ++i) {
               const std::size_t p = static_cast<std::size_t>(i + P0 * j);
               const bool in = v[p] > level;
-              if (i + 1 < P0 && in != (v[p + 1] > level))
+              if (i + 1 < P0 && in != (v[p + 1] > level)) {
                 ids[2 * p] = add_vertex(double(i) + crossing(v[p], v[p + 1]), double(j), double(kp));
+                extent.first = std::min(extent.first, static_cast<std::int32_t>(i));
+                extent.last = static_cast<std::int32_t>(i);
+              }
               if (j + 1 < P1 && in != (v[p + P0] > level))
                 ids[2 * p + 1] = add_vertex(double(i), double(j) + crossing(v[p], v[p + P0]), double(kp));
             }
+            extent.first_in = v[static_cast<std::size_t>(P0 * j)] > level;
+            extent.last_in = v[static_cast<std::size_t>(P0 * j + P0 - 1)] > level;
+            extents[static_cast<std::size_t>(j)] = extent;
+          }
         };
+        std::vector<RowExtent> extents_lo(static_cast<std::size_t>(P1)), extents_hi(static_cast<std::size_t>(P1));
         fill(k0, val_lo.data());
-        layer_vertices(val_lo, k0, ids_lo);
+        layer_vertices(val_lo, k0, ids_lo, extents_lo);
         out.first_layer_vertices = count;
         for (std::int64_t kc = k0; kc < k1; ++kc) {
           fill(kc + 1, val_hi.data());
-          std::fill(ids_z.begin(), ids_z.end(), -1);
           for (std::size_t p = 0; p < layer; ++p) {
             if ((val_lo[p] > level) == (val_hi[p] > level)) continue;
             const std::int64_t column = std::int64_t(p) % P0, row = std::int64_t(p) / P0;
             ids_z[p] = add_vertex(double(column), double(row), double(kc) + crossing(val_lo[p], val_hi[p]));
           }
-          layer_vertices(val_hi, kc + 1, ids_hi);
+          layer_vertices(val_hi, kc + 1, ids_hi, extents_hi);
           const float* vals[2] = {val_lo.data(), val_hi.data()};
           const std::int32_t* xy[2] = {ids_lo.data(), ids_hi.data()};
-          for (std::int64_t j = 0; j + 1 < P1; ++j)
-            for (std::int64_t i = 0; i + 1 < P0; ++i) {
+          for (std::int64_t j = 0; j + 1 < P1; ++j) {
+            const auto row = static_cast<std::size_t>(j);
+            const RowExtent rows[4] = {extents_lo[row], extents_lo[row + 1], extents_hi[row], extents_hi[row + 1]};
+            std::int32_t first = static_cast<std::int32_t>(P0), last = -1;
+            bool same_first = true, same_last = true;
+            for (const RowExtent& r : rows) {
+              first = std::min(first, r.first);
+              last = std::max(last, r.last);
+              same_first = same_first && r.first_in == rows[0].first_in;
+              same_last = same_last && r.last_in == rows[0].last_in;
+            }
+            if (last < 0 && same_first) continue;  // four constant rows on one side: no cube crosses
+            const std::int64_t i_begin = last < 0 || !same_first ? 0 : first;
+            const std::int64_t i_end = last < 0 || !same_last ? P0 - 1 : last + 1;
+            for (std::int64_t i = i_begin; i < i_end; ++i) {
               const std::size_t p = static_cast<std::size_t>(i + P0 * j);
               int cs = 0;
               for (int c = 0; c < 8; ++c) {
@@ -273,6 +305,8 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
                 out.tri.insert(out.tri.end(), v.begin(), v.end());
               }
             }
+          }
+          std::swap(extents_lo, extents_hi);
           std::swap(val_lo, val_hi);
           std::swap(ids_lo, ids_hi);
         }
