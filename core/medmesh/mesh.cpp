@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <numeric>
+#include <vector>
+
+#include <tbb/enumerable_thread_specific.h>
 
 #include "medmesh/parallel.hpp"
 
@@ -51,33 +54,49 @@ Csr build_csr(std::size_t rows, ForEachPair&& for_each_pair) {
   return csr;
 }
 
-// Sorts each row and removes repeated entries (and `self` when asked).
-void sort_unique_rows(Csr& csr, bool drop_self) {
-  std::vector<std::int32_t> offsets(csr.offsets.size(), 0);
-  std::size_t out = 0;
-  for (std::size_t r = 0; r < csr.rows(); ++r) {
-    auto begin = csr.indices.begin() + csr.offsets[r];
-    auto end = csr.indices.begin() + csr.offsets[r + 1];
-    std::sort(begin, end);
-    end = std::unique(begin, end);
-    offsets[r] = static_cast<std::int32_t>(out);
-    for (auto it = begin; it != end; ++it) {
-      if (drop_self && *it == static_cast<std::int32_t>(r)) continue;
-      csr.indices[out++] = *it;
-    }
-  }
-  offsets.back() = static_cast<std::int32_t>(out);
-  csr.indices.resize(out);
-  csr.offsets = std::move(offsets);
+// A CSR whose rows are computed independently, in parallel: row(r, out) appends row r's entries to
+// `out`. Each row is computed twice (once to size the CSR, once to fill it): the rows are short
+// and this keeps both passes free of shared writes.
+template <class Row>
+Csr build_csr_by_rows(std::size_t rows, const Row& row) {
+  Csr csr;
+  csr.offsets.assign(rows + 1, 0);
+  tbb::enumerable_thread_specific<std::vector<std::int32_t>> scratch;
+  parallel_for(rows, [&](std::size_t r) {
+    auto& entries = scratch.local();
+    entries.clear();
+    row(r, entries);
+    csr.offsets[r + 1] = static_cast<std::int32_t>(entries.size());
+  });
+  std::partial_sum(csr.offsets.begin(), csr.offsets.end(), csr.offsets.begin());
+  csr.indices.resize(static_cast<std::size_t>(csr.offsets.back()));
+  parallel_for(rows, [&](std::size_t r) {
+    auto& entries = scratch.local();
+    entries.clear();
+    row(r, entries);
+    std::copy(entries.begin(), entries.end(), csr.indices.begin() + csr.offsets[r]);
+  });
+  return csr;
 }
 
-}  // namespace
+// Sorts `entries`, drops repeats and `self`.
+void sort_unique_without(std::vector<std::int32_t>& entries, std::int32_t self) {
+  std::sort(entries.begin(), entries.end());
+  entries.erase(std::unique(entries.begin(), entries.end()), entries.end());
+  entries.erase(std::remove(entries.begin(), entries.end(), self), entries.end());
+}
 
-namespace {
+// The faces other than f holding both a and b (with repeats where a face repeats a corner).
+template <class Emit>
+void faces_sharing_edge(const MeshTopology& topo, std::int32_t f, std::int32_t a, std::int32_t b, Emit&& emit) {
+  const auto ring_b = topo.vertex_faces.row(static_cast<std::size_t>(b));
+  for (const auto g : topo.vertex_faces.row(static_cast<std::size_t>(a)))
+    if (g != f && std::find(ring_b.begin(), ring_b.end(), g) != ring_b.end()) emit(g);
+}
 
-// Vertex rings and boundary flags; `edge_neighbours` (optional) receives N_E(f) per face from the
-// same pass: an edge (a,b) is shared by the faces present in both vertex lists.
-MeshTopology vertex_rings(const Mesh& mesh, std::vector<std::vector<std::int32_t>>* edge_neighbours) {
+// Vertex rings and boundary flags (a vertex is on the boundary when one of its faces' edges has
+// no other face).
+MeshTopology vertex_rings(const Mesh& mesh) {
   const auto nv = mesh.num_vertices();
   const auto nf = mesh.num_faces();
   const auto& F = mesh.faces;
@@ -86,55 +105,49 @@ MeshTopology vertex_rings(const Mesh& mesh, std::vector<std::vector<std::int32_t
     for (std::size_t f = 0; f < nf; ++f)
       for (int k = 0; k < 3; ++k) emit(F(f, k), static_cast<std::int32_t>(f));
   });
-  topo.vertex_vertices = build_csr(nv, [&](auto&& emit) {
-    for (std::size_t f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k) {
-        emit(F(f, k), F(f, (k + 1) % 3));
-        emit(F(f, k), F(f, (k + 2) % 3));
-      }
+  topo.vertex_vertices = build_csr_by_rows(nv, [&](std::size_t v, std::vector<std::int32_t>& out) {
+    for (const auto f : topo.vertex_faces.row(v))
+      for (int k = 0; k < 3; ++k) out.push_back(F(f, k));
+    sort_unique_without(out, static_cast<std::int32_t>(v));
   });
-  sort_unique_rows(topo.vertex_vertices, true);
-  topo.boundary_vertex.assign(nv, 0);
-  if (edge_neighbours) edge_neighbours->assign(nf, {});
-  for (std::size_t f = 0; f < nf; ++f) {
+  std::vector<std::uint8_t> open_edges(nf, 0);  // bit k: edge (k, k+1) of the face has no other face
+  parallel_for(nf, [&](std::size_t f) {
     for (int k = 0; k < 3; ++k) {
-      const auto a = F(f, k), b = F(f, (k + 1) % 3);
-      int shared = 0;
-      for (auto g : topo.vertex_faces.row(a)) {
-        if (g == static_cast<std::int32_t>(f)) continue;
-        const auto r = topo.vertex_faces.row(b);
-        if (std::find(r.begin(), r.end(), g) != r.end()) {
-          if (edge_neighbours) (*edge_neighbours)[f].push_back(g);
-          ++shared;
-        }
-      }
-      if (shared == 0) topo.boundary_vertex[a] = topo.boundary_vertex[b] = 1;
+      bool shared = false;
+      faces_sharing_edge(topo, static_cast<std::int32_t>(f), F(f, k), F(f, (k + 1) % 3),
+                         [&](std::int32_t) { shared = true; });
+      if (!shared) open_edges[f] |= static_cast<std::uint8_t>(1 << k);
     }
-  }
+  });
+  topo.boundary_vertex.assign(nv, 0);
+  for (std::size_t f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k)
+      if (open_edges[f] & (1 << k)) topo.boundary_vertex[F(f, k)] = topo.boundary_vertex[F(f, (k + 1) % 3)] = 1;
   return topo;
 }
 
 }  // namespace
 
-MeshTopology MeshTopology::build_vertex_rings(const Mesh& mesh) { return vertex_rings(mesh, nullptr); }
+MeshTopology MeshTopology::build_vertex_rings(const Mesh& mesh) { return vertex_rings(mesh); }
 
 MeshTopology MeshTopology::build(const Mesh& mesh) {
-  const auto nf = mesh.num_faces();
   const auto& F = mesh.faces;
-  std::vector<std::vector<std::int32_t>> edge_neighbours;
-  MeshTopology topo = vertex_rings(mesh, &edge_neighbours);
+  MeshTopology topo = vertex_rings(mesh);
   // N_V(f): union of the incident-face lists of f's three vertices.
-  topo.face_faces = build_csr(nf, [&](auto&& emit) {
-    for (std::size_t f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k)
-        for (auto g : topo.vertex_faces.row(F(f, k))) emit(static_cast<std::int32_t>(f), g);
+  topo.face_faces = build_csr_by_rows(mesh.num_faces(), [&](std::size_t f, std::vector<std::int32_t>& out) {
+    for (int k = 0; k < 3; ++k) {
+      const auto ring = topo.vertex_faces.row(static_cast<std::size_t>(F(f, k)));
+      out.insert(out.end(), ring.begin(), ring.end());
+    }
+    sort_unique_without(out, static_cast<std::int32_t>(f));
   });
-  sort_unique_rows(topo.face_faces, true);
-  topo.face_edge_faces = build_csr(nf, [&](auto&& emit) {
-    for (std::size_t f = 0; f < nf; ++f)
-      for (auto g : edge_neighbours[f]) emit(static_cast<std::int32_t>(f), g);
+  // N_E(f): the faces sharing an edge with f.
+  topo.face_edge_faces = build_csr_by_rows(mesh.num_faces(), [&](std::size_t f, std::vector<std::int32_t>& out) {
+    for (int k = 0; k < 3; ++k)
+      faces_sharing_edge(topo, static_cast<std::int32_t>(f), F(f, k), F(f, (k + 1) % 3),
+                         [&](std::int32_t g) { out.push_back(g); });
+    sort_unique_without(out, static_cast<std::int32_t>(f));
   });
-  sort_unique_rows(topo.face_edge_faces, true);
   return topo;
 }
 
