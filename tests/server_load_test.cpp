@@ -102,11 +102,13 @@ TEST(ServerLoad, DeadlineAnswers504AndCancelsTheWork) {
       {"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--deadline-s", "0.3"});
   Contract contract;
   const auto t0 = std::chrono::steady_clock::now();
-  // The paper's cascade on the big staircase sphere: past the deadline, with stage boundaries to stop
-  // at (its slice-aware path took about the deadline itself here, so it sometimes finished in time).
-  const auto late = server.client().Post("/v1/optimize?pipeline=cascade", big_input(), "application/x-ply");
+  // The paper's cascade on a staircase sphere of ~100k faces: several times the deadline, with stage
+  // boundaries to stop at (the 45 mm sphere took about the deadline itself once the cascade got faster,
+  // and sometimes finished in time).
+  static const std::string late_input = as_string(io::write_mesh(staircase_sphere(80.0), io::MeshFormat::Ply));
+  const auto late = server.client().Post("/v1/optimize?pipeline=cascade", late_input, "application/x-ply");
   ASSERT_TRUE(late);
-  EXPECT_EQ(late->status, 504) << late->body;
+  ASSERT_EQ(late->status, 504) << (late->status == 200 ? "a mesh in time" : late->body);
   contract.check("POST", "/v1/optimize", late);
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.5);
   // The cancelled work stops at its next stage boundary, freeing the worker for the next request.
