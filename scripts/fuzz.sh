@@ -82,15 +82,17 @@ request "application/x-draco" "decimate=0.5&decimate_error=0.2" "" examples/blob
 
 declare -A dict=([read_mesh_fuzzer]=mesh [read_volume_fuzzer]=volume [model_file_fuzzer]=model [optimize_request_fuzzer]=request)
 # Inputs per target in the fixed-count mode: about 60 s each here (two at a time, ASan + UBSan).
-declare -A runs=([read_mesh_fuzzer]=350000 [read_volume_fuzzer]=2500 [model_file_fuzzer]=50000 [optimize_request_fuzzer]=1000000)
+declare -A runs=([read_mesh_fuzzer]=350000 [read_volume_fuzzer]=60000 [model_file_fuzzer]=50000 [optimize_request_fuzzer]=1000000)
 run_target() {
   local t=$1 kind=${dict[$1]}
   mkdir -p "$BUILD/corpus/$kind"
   # -rss_limit_mb: 2 GiB of memory actually used catches any bomb that gets past the header-first
   # limits. -malloc_limit_mb: a single allocation may be as large as the decode sandbox's address
   # space (InputLimits::max_decode_memory_bytes, 8 GiB): DCMTK reserves an element's declared length
-  # before reading it, which in the service costs address space in the sandboxed child, not memory
-  # (a 96-byte SEG claiming 3.5 GB: 0.04 s, 14 MB). -timeout: one input may take at most 10 s.
+  # before reading it. Element lengths past the end of the file are refused before DCMTK sees them
+  # (core/medmesh/volume/dicom_element_lengths.hpp), but a deflated data set is not walked, and there
+  # such a reservation costs address space in the sandboxed child, not memory. -timeout: one input
+  # may take at most 10 s.
   # -seed: a fixed mutation sequence (FUZZ_SEED, default 1), so a CI failure reproduces; 0 draws one.
   local budget=(-runs="${runs[$t]}")
   [[ -n $SECONDS_EACH ]] && budget=(-max_total_time="$SECONDS_EACH")

@@ -7,8 +7,12 @@
 #include <numbers>
 #include <random>
 
+#include "dcmtk/config/osconfig.h"
+#include "dcmtk/dcmdata/dcxfer.h"
+
 #include "dicom_seg_fixture.hpp"
 #include "medmesh/error.hpp"
+#include "medmesh/volume/dicom_element_lengths.hpp"
 #include "medmesh/volume/label_surfaces.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/volume_io.hpp"
@@ -257,7 +261,97 @@ TEST(DicomSeg, AnElementDeclaringGigabytesIsRefusedAsUnreadable) {
   std::string message;
   EXPECT_EQ(test::thrown_kind([&] { volume::read_volume_layers(bytes, volume::VolumeFormat::DicomSeg); }, &message),
             ErrorKind::InvalidInput);
-  EXPECT_NE(message.find("not a readable DICOM file"), std::string::npos) << message;
+  // Refused from the element header itself, before DCMTK sees the file (implicit VR: no meta group).
+  EXPECT_NE(message.find("DICOM element (5204,045C) declares 3486497874 bytes where only 88 remain in its file"),
+            std::string::npos)
+      << message;
+}
+
+// Hand-written DICOM (PS3.10 preamble, a meta group naming explicit VR little endian, then the data
+// set given as bytes): the element-length pass over nested items and sequences.
+std::string le16(unsigned v) { return {char(v & 0xFF), char(v >> 8 & 0xFF)}; }
+std::string le32(std::uint32_t v) { return le16(v & 0xFFFF) + le16(v >> 16); }
+std::string tag(unsigned group, unsigned element) { return le16(group) + le16(element); }
+std::string short_element(unsigned group, unsigned element, const std::string& vr, const std::string& value) {
+  return tag(group, element) + vr + le16(unsigned(value.size())) + value;
+}
+std::string sequence(const std::string& items, std::uint32_t length) {  // (0040,A730) Content Sequence
+  return tag(0x0040, 0xA730) + "SQ" + le16(0) + le32(length) + items;
+}
+std::string item(const std::string& data_set, std::uint32_t length) {
+  return tag(0xFFFE, 0xE000) + le32(length) + data_set;
+}
+const std::string kItemEnd = tag(0xFFFE, 0xE00D) + le32(0);
+const std::string kSequenceEnd = tag(0xFFFE, 0xE0DD) + le32(0);
+constexpr std::uint32_t kUndefined = 0xFFFFFFFF;
+// A sequence of one item, both of undefined length (as DCMTK writes them).
+std::string undefined_sequence(const std::string& data_set) {
+  return sequence(item(data_set, kUndefined) + kItemEnd, kUndefined) + kSequenceEnd;
+}
+
+std::string dicom_file(const std::string& data_set) {
+  return std::string(128, '\0') + "DICM" + short_element(0x0002, 0x0010, "UI", "1.2.840.10008.1.2.1\0") + data_set;
+}
+
+std::string walk_message(const std::string& file) {
+  std::string message;
+  EXPECT_EQ(test::thrown_kind([&] { volume::check_dicom_element_lengths(bytes_of(file)); }, &message),
+            ErrorKind::InvalidInput);
+  return message;
+}
+
+TEST(DicomElementLengths, AnElementPastTheEndOfItsItemOrFileIsRefused) {
+  const std::string label = short_element(0x0070, 0x0080, "CS", "LIVER ");
+  // Within a defined-length item: the label claims 40 bytes of a 14-byte item.
+  const std::string lying_label = tag(0x0070, 0x0080) + "CS" + le16(40) + "LIVER ";
+  const std::string defined = dicom_file(sequence(item(lying_label, 14), 22) + label);
+  EXPECT_NE(walk_message(defined).find("(0070,0080) declares 40 bytes where only 6 remain in its item or sequence"),
+            std::string::npos)
+      << walk_message(defined);
+  // Undefined lengths all the way down: the item's end is the file's.
+  const std::string huge_value = tag(0x0042, 0x0011) + "OB" + le16(0) + le32(0xC0000000u) + "%PDF";
+  const std::string undefined = dicom_file(undefined_sequence(undefined_sequence(huge_value)));
+  EXPECT_NE(walk_message(undefined).find("(0042,0011) declares 3221225472 bytes"), std::string::npos)
+      << walk_message(undefined);
+  // The same shapes with honest lengths pass.
+  const std::string honest = dicom_file(sequence(item(label, 14), 22) + label + undefined_sequence(label));
+  EXPECT_NO_THROW(volume::check_dicom_element_lengths(bytes_of(honest)));
+}
+
+TEST(DicomElementLengths, NestingIsBounded) {
+  std::string nested = short_element(0x0070, 0x0080, "CS", "LIVER ");
+  for (int depth = 0; depth < 40; ++depth) nested = undefined_sequence(nested);
+  EXPECT_NE(walk_message(dicom_file(nested)).find("nest more than 32 deep"), std::string::npos);
+  std::string shallow = short_element(0x0070, 0x0080, "CS", "LIVER ");
+  for (int depth = 0; depth < 6; ++depth) shallow = undefined_sequence(shallow);
+  EXPECT_NO_THROW(volume::check_dicom_element_lengths(bytes_of(dicom_file(shallow))));
+}
+
+// Segmentations DCMTK writes in every transfer syntax the reader takes pass the walk untouched, and
+// one whose nested Segment Label (in an undefined-length item of the Segment Sequence) is made to
+// declare 64 KB is refused by it.
+TEST(DicomElementLengths, RealSegmentationsPassInEverySyntax) {
+  SegFixture fx;
+  fx.add_segment(1, 0, 4, ball(fx, grid_centre(fx, 5), 9.0));
+  for (const E_TransferSyntax transfer :
+       {EXS_LittleEndianExplicit, EXS_LittleEndianImplicit, EXS_BigEndianExplicit, EXS_DeflatedLittleEndianExplicit}) {
+    fx.transfer = transfer;
+    const std::string file = test::write_seg(fx);
+    EXPECT_NO_THROW(volume::check_dicom_element_lengths(bytes_of(file))) << DcmXfer(transfer).getXferName();
+    EXPECT_NO_THROW(volume::read_volume_layers(bytes_of(file), volume::VolumeFormat::DicomSeg))
+        << DcmXfer(transfer).getXferName();
+  }
+  fx.transfer = EXS_LittleEndianExplicit;
+  std::string file = test::write_seg(fx, [](DcmDataset& d) {
+    DcmItem* segment = nullptr;
+    d.findAndGetSequenceItem(DCM_SegmentSequence, segment, 0);
+    segment->putAndInsertString(DCM_SegmentLabel, "UNIQUELABEL1");
+  });
+  const std::string header = tag(0x0062, 0x0005) + "LO" + le16(12);
+  const auto at = file.find(header + "UNIQUELABEL1");
+  ASSERT_NE(at, std::string::npos);
+  file.replace(at + 6, 2, le16(0xFFFF));
+  EXPECT_NE(walk_message(file).find("(0062,0005) declares 65535 bytes"), std::string::npos) << walk_message(file);
 }
 
 TEST(DicomSeg, CorruptedBytesOnlyEverThrowErrors) {

@@ -20,6 +20,7 @@
 #include "dcmtk/dcmseg/segment.h"
 #include "dcmtk/oflog/oflog.h"
 
+#include "medmesh/volume/dicom_element_lengths.hpp"
 #include "medmesh/volume/volume_io_internal.hpp"
 
 namespace medmesh::volume {
@@ -232,6 +233,7 @@ namespace detail {
 
 LabelLayers read_dicom_seg(std::span<const std::uint8_t> bytes, const InputLimits& limits) {
   silence_dcmtk();
+  check_dicom_element_lengths(bytes);  // before DCMTK reserves what the headers declare
   DcmInputBufferStream stream;
   stream.setBuffer(bytes.data(), static_cast<offile_off_t>(bytes.size()));
   stream.setEos();
