@@ -318,6 +318,19 @@ TEST(DicomElementLengths, AnElementPastTheEndOfItsItemOrFileIsRefused) {
   EXPECT_NO_THROW(volume::check_dicom_element_lengths(bytes_of(honest)));
 }
 
+// read_volume_fuzzer (a timeout): a meta group without VRs, which DCMTK reads as implicit VR, whose
+// first element claims 1.8 GB. The walk once left such a meta group to DCMTK; the fuzzer's 342-byte
+// input is cut to its first 16 bytes here.
+TEST(DicomElementLengths, AMetaGroupInImplicitVrIsWalkedToo) {
+  const std::string bytes{
+      "\x02\x00\x73\x73"
+      "encoding:(0,",
+      16};
+  EXPECT_NE(walk_message(bytes).find("DICOM element (0002,7373) declares 1868787301 bytes where only 8 remain"),
+            std::string::npos)
+      << walk_message(bytes);
+}
+
 TEST(DicomElementLengths, NestingIsBounded) {
   std::string nested = short_element(0x0070, 0x0080, "CS", "LIVER ");
   for (int depth = 0; depth < 40; ++depth) nested = undefined_sequence(nested);

@@ -48,15 +48,18 @@ class ElementWalk {
     std::size_t pos =
         bytes_.size() >= 132 && std::string_view(reinterpret_cast<const char*>(bytes_.data()) + 128, 4) == "DICM" ? 132
                                                                                                                   : 0;
-    // The file meta information (group 0002) is explicit VR little endian; it names the data set's syntax.
+    // The file meta information (group 0002) is little endian and should be explicit VR; DCMTK also
+    // reads it in implicit VR when the first element has no VR, and so does this walk.
     std::optional<std::string> transfer_syntax;
-    const Syntax meta{true, true};
+    const Syntax meta{pos + 6 <= bytes_.size() && looks_like_vr(bytes_.data() + pos + 4), true};
     while (pos + 8 <= bytes_.size() && read16(pos, meta) == 0x0002) {
-      if (!looks_like_vr(bytes_.data() + pos + 4)) return;  // a meta group in implicit VR: DCMTK's call
       const auto header = element_header(pos, meta);
       if (!header) return;
-      if (header->length == kUndefinedLength) return;  // not valid in the meta group: DCMTK's call
       require_fits(*header, pos, bytes_.size());
+      if (header->length == kUndefinedLength) {
+        pos = walk_items(pos, bytes_.size(), meta, 1, false);
+        continue;
+      }
       if (header->element == 0x0010) {
         std::string uid(reinterpret_cast<const char*>(bytes_.data()) + pos, header->length);
         while (!uid.empty() && (uid.back() == '\0' || uid.back() == ' ')) uid.pop_back();
