@@ -2,7 +2,8 @@
 # medmeshd under wrk: requests/s and p50/p95/p99 latency of POST /v1/optimize with a ~100k-face
 # Draco upload at 1, 2, 4 and 8 connections, and the service's overhead against `medmesh optimize`
 # on the same input and model (same thread count: --workers 1 --threads-per-job = all cores).
-# Set BENCH_CONNECTIONS="" to measure only the overhead.
+# Set BENCH_CONNECTIONS="" to measure only the overhead; BENCH_PIPELINE=cascade runs the paper's
+# cascade (?pipeline=cascade, --pipeline cascade) instead of the default pipeline.
 #   bench/server_wrk.sh [BUILD_DIR] [SECONDS_PER_RUN]     (BENCH_WORKERS=2: two workers of nproc/2 threads)
 # wrk counts only requests that finish within the run, so runs should last many request latencies.
 set -euo pipefail
@@ -14,6 +15,8 @@ server="$build/server/medmeshd"
 model="${MEDMESH_MODEL:-$root/models/default.mmodel.json}"
 command -v wrk >/dev/null || { echo "wrk is not installed (apt-get install wrk)" >&2; exit 1; }
 [[ -x "$cli" && -x "$server" && -f "$model" ]] || { echo "need $cli, $server and $model" >&2; exit 1; }
+pipeline="${BENCH_PIPELINE:-}"
+query="${pipeline:+?pipeline=$pipeline}"
 work="$(mktemp -d)"
 trap 'kill "$pid" 2>/dev/null || true; rm -rf "$work"' EXIT
 
@@ -21,7 +24,8 @@ trap 'kill "$pid" 2>/dev/null || true; rm -rf "$work"' EXIT
 "$cli" synth "$work/synth" --count 1 --kinds blob --hr-spacing 0.33 --seed 3 >/dev/null 2>&1
 "$cli" convert "$work/synth/synth_blob_000/coarse.ply" "$work/in.drc" >/dev/null 2>&1
 faces=$("$cli" inspect --json "$work/in.drc" 2>/dev/null | jq -r '.faces // empty' || true)
-echo "input: $(stat -c %s "$work/in.drc") bytes of Draco${faces:+, $faces faces}; model $(basename "$model"); $(nproc) cores"
+echo "input: $(stat -c %s "$work/in.drc") bytes of Draco${faces:+, $faces faces}; model $(basename "$model");" \
+  "pipeline ${pipeline:-default}; $(nproc) cores"
 
 models="$work/models"
 mkdir -p "$models" && cp "$model" "$models/"
@@ -32,6 +36,8 @@ echo "medmeshd: --workers $workers --threads-per-job $(($(nproc) / workers))"
 pid=$!
 for _ in $(seq 200); do [[ -s "$work/port" ]] && break; sleep 0.05; done
 port=$(cat "$work/port")
+rss_mib() { awk -v key="$1:" '$1 == key { printf "%.0f", $2 / 1024 }' "/proc/$pid/status"; }
+echo "medmeshd idle RSS $(rss_mib VmRSS) MiB (models loaded, no request yet)"
 
 cat >"$work/post.lua" <<LUA
 local f = assert(io.open("$work/in.drc", "rb"))
@@ -48,7 +54,7 @@ end
 LUA
 post() {
   curl -fsS -o /dev/null -w '%{time_total}' -H 'Content-Type: application/x-draco' --data-binary @"$work/in.drc" \
-    "http://127.0.0.1:$port/v1/optimize"
+    "http://127.0.0.1:$port/v1/optimize$query"
 }
 post >/dev/null  # warm-up
 
@@ -56,7 +62,7 @@ post >/dev/null  # warm-up
 # service (curl's total), alternated so that both see the same background load; medians of 7.
 cli_times=() server_times=()
 for _ in 1 2 3 4 5 6 7; do
-  cli_times+=("$("$cli" optimize "$work/in.drc" "$work/cli.drc" --model "$model" --json 2>/dev/null | jq -r .total_seconds)")
+  cli_times+=("$("$cli" optimize "$work/in.drc" "$work/cli.drc" --model "$model" ${pipeline:+--pipeline "$pipeline"} --json 2>/dev/null | jq -r .total_seconds)")
   server_times+=("$(post)")
 done
 cli_median=$(printf '%s\n' "${cli_times[@]}" | sort -g | sed -n 4p)
@@ -66,7 +72,8 @@ echo "medmesh optimize median ${cli_median} s; POST /v1/optimize median ${server
 
 printf '%-12s %9s %8s %9s %9s %9s %s\n' connections requests req/s p50_s p95_s p99_s errors
 for c in ${BENCH_CONNECTIONS-1 2 4 8}; do
-  line=$(wrk -t1 -c"$c" -d"${seconds}s" --timeout 120s -s "$work/post.lua" "http://127.0.0.1:$port/v1/optimize" | grep '^RESULT')
+  line=$(wrk -t1 -c"$c" -d"${seconds}s" --timeout 120s -s "$work/post.lua" "http://127.0.0.1:$port/v1/optimize$query" | grep '^RESULT')
   read -r _ n rps p50 p95 p99 status_err sock_err <<<"$line"
   printf '%-12s %9s %8s %9s %9s %9s %s\n' "$c" "$n" "$rps" "$p50" "$p95" "$p99" "status=$status_err socket=$sock_err"
 done
+echo "medmeshd peak RSS $(rss_mib VmHWM) MiB, RSS after the runs $(rss_mib VmRSS) MiB"

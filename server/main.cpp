@@ -52,9 +52,11 @@ int main(int argc, char** argv) {
   // Uploads and results (0.1–250 MB) are allocated and freed by many threads. glibc raises its mmap
   // threshold after each large free, so later buffers of that size land in the per-thread arenas,
   // which rarely shrink: a soak of mixed jobs grew RSS from 76 to 98 MiB in five minutes. A fixed
-  // threshold keeps every buffer above 128 KiB mapped and returned on free (RSS flat at ~37 MiB;
-  // bench/README.md, "Replicas on Redis").
-  mallopt(M_MMAP_THRESHOLD, 128 * 1024);
+  // threshold keeps every buffer above it mapped and returned on free. At 128 KiB every array of a
+  // 100k-face job was a fresh mapping, faulted in page by page (13 % of a request's time); at 4 MiB
+  // those come from the arenas again, and RSS still stays flat (bench/README.md, "Service
+  // overhead").
+  mallopt(M_MMAP_THRESHOLD, 4 * 1024 * 1024);
   // A peer that closes a socket (a client, Redis) must give EPIPE, not kill the process; set before
   // any thread starts, not left to the HTTP library's constructor.
   ::signal(SIGPIPE, SIG_IGN);

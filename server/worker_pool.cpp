@@ -2,6 +2,8 @@
 // core (medmesh::parallel_for) stay inside the job's share of the cores.
 #include "worker_pool.hpp"
 
+#include <malloc.h>
+
 #include <algorithm>
 
 #include <tbb/task_arena.h>
@@ -55,12 +57,17 @@ void WorkerPool::loop() {
       ++busy_;
     }
     if (job->start()) arena.execute([&] { job->run(); });
+    bool pool_idle = false;
     {
       std::lock_guard lock(mutex_);
       running_.erase(std::find(running_.begin(), running_.end(), job));
       --busy_;
+      pool_idle = busy_ == 0 && queue_.empty();
     }
     idle_.notify_all();
+    // Freed job arrays below the mmap threshold (server/main.cpp) stay in glibc's arenas, warm for
+    // the next job; once no work is left they go back to the system (a 1M-face job left 409 MiB).
+    if (pool_idle) malloc_trim(0);
   }
 }
 
