@@ -318,17 +318,37 @@ TEST(DicomElementLengths, AnElementPastTheEndOfItsItemOrFileIsRefused) {
   EXPECT_NO_THROW(volume::check_dicom_element_lengths(bytes_of(honest)));
 }
 
-// read_volume_fuzzer (a timeout): a meta group without VRs, which DCMTK reads as implicit VR, whose
-// first element claims 1.8 GB. The walk once left such a meta group to DCMTK; the fuzzer's 342-byte
-// input is cut to its first 16 bytes here.
-TEST(DicomElementLengths, AMetaGroupInImplicitVrIsWalkedToo) {
-  const std::string bytes{
+// read_volume_fuzzer's two finds (timeouts under ASan, each input cut to its first 16 bytes here):
+// a meta group without VRs, which DCMTK reads as implicit VR, whose first element claims 1.8 GB (the
+// walk once left such a group to DCMTK), and a meta element of undefined length (once walked as a
+// sequence, which gave up at its first non-item and left the rest to DCMTK).
+TEST(DicomElementLengths, TheFuzzersFindsAreRefusedFromTheirHeaders) {
+  const std::string implicit_meta{
       "\x02\x00\x73\x73"
       "encoding:(0,",
       16};
-  EXPECT_NE(walk_message(bytes).find("DICOM element (0002,7373) declares 1868787301 bytes where only 8 remain"),
+  EXPECT_NE(walk_message(implicit_meta).find("DICOM element (0002,7373) declares 1868787301 bytes where only 8 remain"),
             std::string::npos)
-      << walk_message(bytes);
+      << walk_message(implicit_meta);
+  const std::string undefined_meta{
+      "\x02\x00\x73\x75OD"
+      "do\xff\xff\xff\xff\xff\xff\xff\xff",
+      16};
+  EXPECT_NE(walk_message(undefined_meta).find("the file meta element (0002,7573) has no defined length"),
+            std::string::npos)
+      << walk_message(undefined_meta);
+}
+
+// Structures no valid file has are refused by name.
+TEST(DicomElementLengths, StrayItemsAndNonItemsInSequencesAreRefused) {
+  const std::string label = short_element(0x0070, 0x0080, "CS", "LIVER ");
+  EXPECT_NE(walk_message(dicom_file(label + kItemEnd)).find("an item tag (FFFE,E00D) stands among the elements"),
+            std::string::npos);
+  EXPECT_NE(walk_message(dicom_file(sequence(label, kUndefined) + kSequenceEnd))
+                .find("a sequence holds (0070,0080) where an item or its end belongs"),
+            std::string::npos);
+  const std::string fragments = tag(0x7FE0, 0x0010) + "OB" + le16(0) + le32(kUndefined) + item("", kUndefined);
+  EXPECT_NE(walk_message(dicom_file(fragments)).find("a Pixel Data fragment has no defined length"), std::string::npos);
 }
 
 TEST(DicomElementLengths, NestingIsBounded) {

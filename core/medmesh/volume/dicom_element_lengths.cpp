@@ -56,10 +56,8 @@ class ElementWalk {
       const auto header = element_header(pos, meta);
       if (!header) return;
       require_fits(*header, pos, bytes_.size());
-      if (header->length == kUndefinedLength) {
-        pos = walk_items(pos, bytes_.size(), meta, 1, false);
-        continue;
-      }
+      if (header->length == kUndefinedLength)
+        corrupt("the file meta element " + tag_text(header->group, header->element) + " has no defined length");
       if (header->element == 0x0010) {
         std::string uid(reinterpret_cast<const char*>(bytes_.data()) + pos, header->length);
         while (!uid.empty() && (uid.back() == '\0' || uid.back() == ' ')) uid.pop_back();
@@ -127,6 +125,10 @@ class ElementWalk {
                       (end == bytes_.size() ? "file" : "item or sequence") + "; the file is corrupt or forged");
   }
 
+  [[noreturn]] static void corrupt(const std::string& what) {
+    throw Error(ErrorKind::InvalidInput, "not a well-formed DICOM file: " + what);
+  }
+
   void require_depth(int depth) const {
     if (depth > limits_.max_nesting)
       throw Error(ErrorKind::InvalidInput, "DICOM sequences nest more than " + std::to_string(limits_.max_nesting) +
@@ -143,10 +145,12 @@ class ElementWalk {
   std::size_t walk_data_set(std::size_t pos, std::size_t end, const Syntax& s, int depth, bool in_undefined_item) {
     while (pos < end) {
       const auto header = element_header(pos, s);
-      if (!header || pos > end) return end;
+      if (!header) return end;  // cut off: DCMTK reports the truncation
+      if (pos > end)
+        corrupt("the header of " + tag_text(header->group, header->element) + " crosses the end of its item");
       if (header->group == kItemGroup) {
         if (header->element == kItemEnd && in_undefined_item) return pos;
-        return end;  // a stray delimiter: DCMTK's call
+        corrupt("an item tag " + tag_text(header->group, header->element) + " stands among the elements of a data set");
       }
       require_fits(*header, pos, end);
       if (header->length == kUndefinedLength) {
@@ -170,13 +174,15 @@ class ElementWalk {
     require_depth(depth);
     while (pos < end) {
       const auto header = element_header(pos, s);
-      if (!header || pos > end) return end;
-      if (header->group != kItemGroup) return end;  // not an item: DCMTK's call
+      if (!header) return end;  // cut off: DCMTK reports the truncation
+      if (pos > end)
+        corrupt("the header of " + tag_text(header->group, header->element) + " crosses the end of its sequence");
+      if (header->group != kItemGroup || (header->element != kItem && header->element != kSequenceEnd))
+        corrupt("a sequence holds " + tag_text(header->group, header->element) + " where an item or its end belongs");
       if (header->element == kSequenceEnd) return pos;
-      if (header->element != kItem) return end;
       require_fits(*header, pos, end);
       if (header->length == kUndefinedLength) {
-        if (fragments) return end;  // fragments always have a length: DCMTK's call
+        if (fragments) corrupt("a Pixel Data fragment has no defined length");
         pos = walk_data_set(pos, end, s, depth, true);
         continue;
       }

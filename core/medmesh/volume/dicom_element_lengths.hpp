@@ -14,8 +14,10 @@ struct DicomElementLimits {
 };
 
 // Throws Error(InvalidInput) naming the first element whose declared length passes the end of its
-// container, or the nesting depth. Truncated headers, unknown syntaxes and deflated data sets (not
-// walkable without inflating, the decode sandbox's caps bound them) are left for DCMTK to judge.
+// container, the nesting depth, or a structure no valid file has (an item tag among elements, a
+// non-item in a sequence, a meta element or fragment without a length). A file cut off inside a
+// header and a deflated data set (not walkable without inflating; the decode sandbox's caps bound
+// it) are left for DCMTK to judge.
 void check_dicom_element_lengths(std::span<const std::uint8_t> bytes, const DicomElementLimits& limits = {});
 
 }  // namespace medmesh::volume
