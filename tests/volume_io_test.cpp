@@ -450,6 +450,29 @@ TEST(VolumeHardening, NiftiVoxOffsetFarPastTheHeaderIsRefusedFromTheHeader) {
             ErrorKind::InvalidInput);
 }
 
+// read_volume_fuzzer (a stack overflow in nifti_clib): a NIfTI-2 dim[0] of 0x7474747474747474 made
+// nifti_convert_n2hdr2nim loop over dim[1..dim[0]] of its stack copy of the header. dim[0] is now
+// checked, in both byte orders, before the library sees the header (NIfTI-1 likewise).
+TEST(VolumeHardening, NiftiDimensionCountIsCheckedBeforeTheLibrary) {
+  const MaskVolume v = test_volume(1);
+  for (const int version : {1, 2}) {
+    const auto path = medmesh::test::temp_dir() / ("dims" + std::to_string(version) + ".nii");
+    medmesh::volume::NiftiWriteOptions options;
+    options.version = version;
+    medmesh::volume::write_nifti_file(v, path, options);
+    std::vector<std::uint8_t> nii = file_bytes(path);
+    ASSERT_NO_THROW(medmesh::volume::read_volume(nii, std::nullopt));
+    std::vector<std::uint8_t> lying = nii;
+    const std::size_t dim0_at = version == 1 ? 40 : 16;  // short dim[8] / int64 dim[8]
+    std::memset(lying.data() + dim0_at, 0x74, version == 1 ? 2 : 8);
+    std::string message;
+    EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(lying, std::nullopt); }, &message),
+              ErrorKind::InvalidInput)
+        << "NIfTI-" << version;
+    EXPECT_NE(message.find("dim[0] outside 1..7"), std::string::npos) << message;
+  }
+}
+
 TEST(VolumeHardening, NiftiIsDecodedWithoutTemporaryFiles) {
   // The decompressed upload used to go to $TMPDIR/medmesh-volume-*/upload.nii, which a SIGKILL
   // left behind. With TMPDIR pointing nowhere, reading must still work.

@@ -71,6 +71,17 @@ int nifti_datatype(VoxelType type) {
   throw Error(ErrorKind::InvalidArgument, "nifti: unknown voxel type");
 }
 
+// dim[0] (the number of dimensions) in 1..7 in one of the two byte orders. nifti_clib's header
+// conversion loops over dim[1..dim[0]] of its stack copy before it checks dim[0]: a NIfTI-2 dim[0]
+// of 0x7474747474747474 wrote past the header until the stack overflowed (read_volume_fuzzer).
+template <class Int>
+void require_dimension_count(Int dim0) {
+  const auto in_range = [](Int n) { return n >= 1 && n <= 7; };
+  Int swapped = 0;
+  for (std::size_t b = 0; b < sizeof(Int); ++b) swapped = static_cast<Int>(swapped << 8 | ((dim0 >> (8 * b)) & 0xFF));
+  if (!in_range(dim0) && !in_range(swapped)) throw Error(ErrorKind::InvalidInput, "nifti: dim[0] outside 1..7");
+}
+
 // The image description from a single-file NIfTI-1 ("n+1") or NIfTI-2 ("n+2") header in memory,
 // either byte order. Two-file pairs (.hdr/.img) and ANALYZE have no voxels here and are refused.
 nifti_image* header_image(std::span<const std::uint8_t> file) {
@@ -85,6 +96,7 @@ nifti_image* header_image(std::span<const std::uint8_t> file) {
       throw Error(ErrorKind::UnsupportedFormat, "nifti: a two-file header (.hdr/.img, magic ni1); send one .nii");
     if (std::memcmp(h.magic, "n+1", 4) != 0)
       throw Error(ErrorKind::InvalidInput, "nifti: the NIfTI-1 magic is not \"n+1\" (ANALYZE or a damaged header)");
+    require_dimension_count(h.dim[0]);
     nim = nifti_convert_n1hdr2nim(h, "upload.nii");
   } else if (version == 2 && file.size() >= sizeof(nifti_2_header)) {
     nifti_2_header h;
@@ -93,6 +105,7 @@ nifti_image* header_image(std::span<const std::uint8_t> file) {
       throw Error(ErrorKind::UnsupportedFormat, "nifti: a two-file header (.hdr/.img, magic ni2); send one .nii");
     if (std::memcmp(h.magic, "n+2\0\r\n\032\n", 8) != 0)
       throw Error(ErrorKind::InvalidInput, "nifti: the NIfTI-2 magic is not \"n+2\" with its line-end check bytes");
+    require_dimension_count(h.dim[0]);
     nim = nifti_convert_n2hdr2nim(h, "upload.nii");
   }
   if (!nim) throw Error(ErrorKind::InvalidInput, "nifti: not a valid NIfTI-1/-2 header");
