@@ -323,20 +323,17 @@ TEST(DicomElementLengths, AnElementPastTheEndOfItsItemOrFileIsRefused) {
 // walk once left such a group to DCMTK), and a meta element of undefined length (once walked as a
 // sequence, which gave up at its first non-item and left the rest to DCMTK).
 TEST(DicomElementLengths, TheFuzzersFindsAreRefusedFromTheirHeaders) {
-  const std::string implicit_meta{
-      "\x02\x00\x73\x73"
-      "encoding:(0,",
-      16};
-  EXPECT_NE(walk_message(implicit_meta).find("DICOM element (0002,7373) declares 1868787301 bytes where only 8 remain"),
-            std::string::npos)
-      << walk_message(implicit_meta);
-  const std::string undefined_meta{
-      "\x02\x00\x73\x75OD"
-      "do\xff\xff\xff\xff\xff\xff\xff\xff",
-      16};
-  EXPECT_NE(walk_message(undefined_meta).find("the file meta element (0002,7573) has no defined length"),
-            std::string::npos)
-      << walk_message(undefined_meta);
+  const std::pair<std::string, std::string> finds[] = {
+      {std::string("\x02\x00\x73\x73"
+                   "encoding:(0,",
+                   16),
+       "DICOM element (0002,7373) declares 1868787301 bytes where only 8 remain"},
+      {std::string("\x02\x00\x73\x75OD"
+                   "do\xff\xff\xff\xff\xff\xff\xff\xff",
+                   16),
+       "the file meta element (0002,7573) has no defined length"}};
+  for (const auto& [bytes, refusal] : finds)
+    EXPECT_NE(walk_message(bytes).find(refusal), std::string::npos) << walk_message(bytes);
 }
 
 // Structures no valid file has are refused by name.
