@@ -101,11 +101,11 @@ TEST(ServerLoad, DeadlineAnswers504AndCancelsTheWork) {
   Medmeshd server(
       {"--models", tiny_models_dir().string(), "--workers", "1", "--threads-per-job", "1", "--deadline-s", "0.3"});
   Contract contract;
-  const auto t0 = std::chrono::steady_clock::now();
   // The paper's cascade on a staircase sphere of ~100k faces: several times the deadline, with stage
   // boundaries to stop at (the 45 mm sphere took about the deadline itself once the cascade got faster,
-  // and sometimes finished in time).
-  static const std::string late_input = as_string(io::write_mesh(staircase_sphere(80.0), io::MeshFormat::Ply));
+  // and sometimes finished in time). Made before the clock starts: under TSan making it took ~1 s.
+  const std::string late_input = as_string(io::write_mesh(staircase_sphere(80.0), io::MeshFormat::Ply));
+  const auto t0 = std::chrono::steady_clock::now();
   const auto late = server.client().Post("/v1/optimize?pipeline=cascade", late_input, "application/x-ply");
   ASSERT_TRUE(late);
   ASSERT_EQ(late->status, 504) << (late->status == 200 ? "a mesh in time" : late->body);
