@@ -77,8 +77,8 @@ int nifti_datatype(VoxelType type) {
 template <class Int>
 void require_dimension_count(Int dim0) {
   const auto in_range = [](Int n) { return n >= 1 && n <= 7; };
-  Int swapped = 0;
-  for (std::size_t b = 0; b < sizeof(Int); ++b) swapped = static_cast<Int>(swapped << 8 | ((dim0 >> (8 * b)) & 0xFF));
+  Int swapped = dim0;
+  nifti_swap_Nbytes(1, sizeof(Int), &swapped);
   if (!in_range(dim0) && !in_range(swapped)) throw Error(ErrorKind::InvalidInput, "nifti: dim[0] outside 1..7");
 }
 
