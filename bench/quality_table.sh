@@ -3,7 +3,8 @@
 # (folders written by `medmesh synth`, never used in training), both ways a user calls medmesh:
 #   mesh mode: medmesh optimize coarse.ply   vs the mesh filters on the same MC mesh
 #   mask mode: medmesh optimize coarse_mask.nii.gz (the slice-aware default; "medmesh cascade" is
-#              --pipeline cascade)   vs the filters and mask-side shape interpolation (linear and cubic)
+#              --pipeline cascade)   vs the filters, mask-side shape interpolation (linear and cubic) and
+#              the constrained higher-order implicit alone (`medmesh mc --interpolate implicit`)
 # and an oracle row: the pair's high-resolution mask through Marching Cubes and the same windowed
 # sinc, i.e. what is left when nothing is missing between the slices. In mesh mode "medmesh" is the
 # default (the slice-aware path when the MC mesh's grid is recovered), "medmesh cascade" the paper's.
@@ -71,6 +72,8 @@ for dir in "${dirs[@]}"; do
       run_eval mask "$name" "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/$name.ply"
     done
   done
+  t0=$(now); "$BIN" mc "$dir/coarse_mask.nii.gz" "$WORK/$c/constrained-implicit.ply" --interpolate implicit 2>/dev/null; t1=$(now)
+  run_eval mask "constrained-implicit" "$c" "$(echo "$t1 - $t0" | bc -l)" "$WORK/$c/constrained-implicit.ply"
   if [[ -f $dir/hr_mask.nii.gz ]]; then
     "$BIN" mc "$dir/hr_mask.nii.gz" "$WORK/$c/oracle.ply" --smooth windowed-sinc 2>/dev/null
     run_eval mask "oracle (high-res mask)" "$c" 0 "$WORK/$c/oracle.ply"

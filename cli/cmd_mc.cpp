@@ -14,6 +14,7 @@
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/reconstruction/slice_aware_surface.hpp"
 #include "medmesh/smoothing/smoothing_registry.hpp"
+#include "medmesh/volume/constrained_implicit.hpp"
 #include "medmesh/volume/label_surfaces.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
@@ -66,6 +67,14 @@ void run(const McArgs& args) {
           p.interpolation.target_spacing_mm = args.interp_spacing;
           p.clamp_in_plane_pixels = args.clamp_pixels;
           medmesh::Mesh m = medmesh::reconstruction::slice_aware_surface(layer, p);
+          if (direction) m.slice_direction = direction;
+          return m;
+        }
+        if (args.interpolate == "implicit") {
+          medmesh::volume::ShapeInterpolationParams p = medmesh::reconstruction::SliceAwareParams{}.interpolation;
+          p.label = label;
+          p.target_spacing_mm = args.interp_spacing;
+          medmesh::Mesh m = medmesh::volume::constrained_implicit_surface(layer, p);
           if (direction) m.slice_direction = direction;
           return m;
         }
@@ -165,13 +174,15 @@ const medmesh::cli::CommandRegistration mc_command{
           app.add_option("--label", args->label, "extract voxels with this label (DICOM SEG: segment number)");
       app.add_flag("--all", args->all, "extract all non-zero voxels (default; a DICOM SEG: every segment)")
           ->excludes(label);
-      app.add_option("--interpolate", args->interpolate,
-                     "none: MC of the mask; sdf: shape-based slice interpolation (Raya & Udupa 1990), linear "
-                     "between slices, then MC; pchip: the same with a monotone cubic over four slices; catmull-rom: a "
-                     "cubic with "
-                     "central-difference slopes; spline: a natural cubic spline; slice-aware: medmesh's "
-                     "slice-aware reconstruction (Catmull-Rom, domed caps, windowed sinc, consistency clamp)")
-          ->check(CLI::IsMember({"none", "sdf", "pchip", "catmull-rom", "spline", "slice-aware"}));
+      app.add_option(
+             "--interpolate", args->interpolate,
+             "none: MC of the mask; sdf: shape-based slice interpolation (Raya & Udupa 1990), linear "
+             "between slices, then MC; pchip: the same with a monotone cubic over four slices; catmull-rom: a "
+             "cubic with "
+             "central-difference slopes; spline: a natural cubic spline; slice-aware: medmesh's "
+             "slice-aware reconstruction (Catmull-Rom, domed caps, windowed sinc, consistency clamp); implicit: "
+             "the constrained higher-order implicit (Lempitsky 2010) started from slice-aware's interpolant")
+          ->check(CLI::IsMember({"none", "sdf", "pchip", "catmull-rom", "spline", "slice-aware", "implicit"}));
       app.add_option("--clamp-slices", args->clamp_slices,
                      "clamp of the slice distance maps, in slice spacings (default 1)")
           ->check(CLI::PositiveNumber);

@@ -15,37 +15,6 @@
 namespace medmesh {
 namespace {
 
-// Ellipsoid (semi-axes in mm) centred in a 0.5 x 0.5 x `slice_mm` grid, voxel centres inside -> 1.
-MaskVolume ellipsoid_mask(const Vec3& semi_axes, double slice_mm, const Vec3& centre) {
-  MaskVolume v;
-  v.dims = {static_cast<std::int64_t>(std::ceil(2 * centre[0] / 0.5)),
-            static_cast<std::int64_t>(std::ceil(2 * centre[1] / 0.5)),
-            static_cast<std::int64_t>(std::ceil(2 * centre[2] / slice_mm))};
-  v.voxel_to_world = Eigen::Vector4d(0.5, 0.5, slice_mm, 1).asDiagonal();
-  v.voxel_to_world(2, 3) = 0.37;  // kept slices off the centre: no symmetric luck
-  v.frame = WorldFrame::RAS;
-  v.labels.resize(v.num_voxels());
-  for (std::int64_t k = 0; k < v.dims[2]; ++k)
-    for (std::int64_t j = 0; j < v.dims[1]; ++j)
-      for (std::int64_t i = 0; i < v.dims[0]; ++i) {
-        const Vec3 p = (v.voxel_to_world * Eigen::Vector4d(double(i), double(j), double(k), 1)).head<3>();
-        v.labels[v.index(i, j, k)] = (p - centre).cwiseQuotient(semi_axes).squaredNorm() < 1.0;
-      }
-  return v;
-}
-
-// Mean distance of the vertices to the ellipsoid, by the radial approximation |r - r_surface(dir)|
-// (exact for a sphere, within a few per cent of the distance for these mild ellipsoids).
-double mean_error(const Mesh& m, const Vec3& semi_axes, const Vec3& centre) {
-  double sum = 0;
-  for (Eigen::Index v = 0; v < m.vertices.rows(); ++v) {
-    const Vec3 d = m.vertices.row(v).transpose() - centre;
-    const double scale = 1.0 / d.cwiseQuotient(semi_axes).norm();  // surface point = centre + scale * d
-    sum += std::abs(1.0 - scale) * d.norm();
-  }
-  return sum / double(m.vertices.rows());
-}
-
 // Generalised winding number (sum of solid angles / 4π): 1 inside a closed outward mesh, 0 outside.
 double winding_number(const Mesh& m, const Vec3& q) {
   double total = 0;
@@ -68,18 +37,32 @@ TEST(SliceAware, CloserToTheTrueSurfaceThanLinearInterpolation) {
   for (const Vec3& semi : {Vec3(9, 9, 9), Vec3(11, 8, 7)}) {
     SCOPED_TRACE(semi.transpose());
     const Vec3 centre(13, 13, 13);
-    const MaskVolume mask = ellipsoid_mask(semi, 3.0, centre);
+    const MaskVolume mask = test::ellipsoid_mask(semi, 3.0, centre);
     const Mesh ours = reconstruction::slice_aware_surface(mask);
-    const double e_ours = mean_error(ours, semi, centre);
-    const double e_linear = mean_error(linear_with_same_smoothing(mask), semi, centre);
+    const double e_ours = test::mean_ellipsoid_error(ours, semi, centre);
+    const double e_linear = test::mean_ellipsoid_error(linear_with_same_smoothing(mask), semi, centre);
     EXPECT_LT(e_ours, 0.85 * e_linear) << "slice-aware " << e_ours << " mm, linear " << e_linear << " mm";
     EXPECT_LT(e_ours, 0.2);  // a sixth of the 3 mm slice spacing, half a pixel
   }
 }
 
+TEST(SliceAware, TheConstrainedImplicitStageEarnsItsPlace) {
+  for (const Vec3& semi : {Vec3(9, 9, 9), Vec3(11, 8, 7)}) {
+    SCOPED_TRACE(semi.transpose());
+    const Vec3 centre(13, 13, 13);
+    const MaskVolume mask = test::ellipsoid_mask(semi, 3.0, centre);
+    reconstruction::SliceAwareParams without;
+    without.implicit.reset();
+    const double e_with = test::mean_ellipsoid_error(reconstruction::slice_aware_surface(mask), semi, centre);
+    const double e_without =
+        test::mean_ellipsoid_error(reconstruction::slice_aware_surface(mask, without), semi, centre);
+    EXPECT_LT(e_with, 0.96 * e_without) << "with " << e_with << " mm, without " << e_without << " mm";
+  }
+}
+
 TEST(SliceAware, ClosedAndConsistentWithTheKeptSlices) {
   const Vec3 semi(10, 7, 8), centre(12, 12, 12);
-  const MaskVolume mask = ellipsoid_mask(semi, 3.0, centre);
+  const MaskVolume mask = test::ellipsoid_mask(semi, 3.0, centre);
   const Mesh m = reconstruction::slice_aware_surface(mask);
   const MeshTopology topo = MeshTopology::build(m);
   EXPECT_EQ(std::count(topo.boundary_vertex.begin(), topo.boundary_vertex.end(), 1), 0) << "open edges";

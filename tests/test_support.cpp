@@ -1,5 +1,6 @@
 #include "test_support.hpp"
 
+#include <cmath>
 #include <cstdlib>
 #include <map>
 #include <random>
@@ -81,6 +82,34 @@ void add_normal_noise(Mesh& mesh, double sigma, unsigned seed) {
   std::normal_distribution<double> noise(0.0, sigma);
   const Positions n = vertex_normals(mesh);
   for (Eigen::Index i = 0; i < mesh.vertices.rows(); ++i) mesh.vertices.row(i) += noise(rng) * n.row(i);
+}
+
+MaskVolume ellipsoid_mask(const Vec3& semi_axes, double slice_mm, const Vec3& centre) {
+  MaskVolume v;
+  v.dims = {static_cast<std::int64_t>(std::ceil(2 * centre[0] / 0.5)),
+            static_cast<std::int64_t>(std::ceil(2 * centre[1] / 0.5)),
+            static_cast<std::int64_t>(std::ceil(2 * centre[2] / slice_mm))};
+  v.voxel_to_world = Eigen::Vector4d(0.5, 0.5, slice_mm, 1).asDiagonal();
+  v.voxel_to_world(2, 3) = 0.37;
+  v.frame = WorldFrame::RAS;
+  v.labels.resize(v.num_voxels());
+  for (std::int64_t k = 0; k < v.dims[2]; ++k)
+    for (std::int64_t j = 0; j < v.dims[1]; ++j)
+      for (std::int64_t i = 0; i < v.dims[0]; ++i) {
+        const Vec3 p = (v.voxel_to_world * Eigen::Vector4d(double(i), double(j), double(k), 1)).head<3>();
+        v.labels[v.index(i, j, k)] = (p - centre).cwiseQuotient(semi_axes).squaredNorm() < 1.0;
+      }
+  return v;
+}
+
+double mean_ellipsoid_error(const Mesh& m, const Vec3& semi_axes, const Vec3& centre) {
+  double sum = 0;
+  for (Eigen::Index v = 0; v < m.vertices.rows(); ++v) {
+    const Vec3 d = m.vertices.row(v).transpose() - centre;
+    const double scale = 1.0 / d.cwiseQuotient(semi_axes).norm();  // surface point = centre + scale * d
+    sum += std::abs(1.0 - scale) * d.norm();
+  }
+  return sum / double(m.vertices.rows());
 }
 
 std::optional<std::filesystem::path> shared_data_dir() {

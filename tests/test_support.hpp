@@ -6,6 +6,7 @@
 #include <string>
 
 #include "medmesh/error.hpp"
+#include "medmesh/mask_volume.hpp"
 #include "medmesh/mesh.hpp"
 
 namespace medmesh::test {
@@ -26,6 +27,14 @@ void add_normal_noise(Mesh& mesh, double sigma, unsigned seed);
 
 // Centroid of the solid a closed, outward mesh bounds (signed tetrahedra against the origin).
 Vec3 solid_centroid(const Mesh& mesh);
+
+// Ellipsoid (semi-axes in mm) centred in a 0.5 x 0.5 x `slice_mm` grid, voxel centres inside -> 1;
+// the kept slices sit 0.37 mm off the centre, so no result is helped by symmetry.
+MaskVolume ellipsoid_mask(const Vec3& semi_axes, double slice_mm, const Vec3& centre);
+
+// Mean distance of the vertices to that ellipsoid, by the radial approximation |r - r_surface(dir)|
+// (exact for a sphere, within a few per cent of the distance for mild ellipsoids).
+double mean_ellipsoid_error(const Mesh& m, const Vec3& semi_axes, const Vec3& centre);
 
 // ../shared/data when present; tests that need it call GTEST_SKIP with a message otherwise.
 std::optional<std::filesystem::path> shared_data_dir();

@@ -1,4 +1,5 @@
-// The slice-aware pipeline: shape_interpolated_surface → windowed_sinc → clamp_displacement.
+// The slice-aware pipeline: constrained_implicit_surface (or shape_interpolated_surface) →
+// windowed_sinc → clamp_displacement.
 #include "medmesh/reconstruction/slice_aware_surface.hpp"
 
 #include <algorithm>
@@ -29,7 +30,9 @@ Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& param
   const double in_plane = in_plane_spacing(volume);
   volume::ShapeInterpolationParams interpolation = params.interpolation;
   if (!interpolation.target_spacing_mm) interpolation.target_spacing_mm = params.axial_step_pixels * in_plane;
-  Mesh mesh = volume::shape_interpolated_surface(volume, interpolation);
+  Mesh mesh = params.implicit ? volume::constrained_implicit_surface(volume, interpolation, *params.implicit,
+                                                                     filters::sub_progress(progress, 0.05, 0.35))
+                              : volume::shape_interpolated_surface(volume, interpolation);
   if (!params.smooth) return mesh;
   progress.report("slice-aware: smoothing", 0.4);
   const Positions interpolated = mesh.vertices;

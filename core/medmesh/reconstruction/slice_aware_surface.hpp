@@ -1,14 +1,18 @@
 #pragma once
 // Slice-aware reconstruction of a thick-slice mask (docs/algorithms.md, "Slice-aware
 // reconstruction"): exact 2-D signed distances per kept slice, a cubic along the slice axis over
-// four slices with domed caps, Marching Cubes on a grid refined to 1.5 in-plane pixels, windowed
-// sinc in millimetres, then every vertex clamped back into its consistency box so the kept
-// slices' pixel centres stay on their side. Defaults chosen on held-out pairs (bench/README.md).
+// four slices with domed caps and the learned prior, the constrained implicit on a grid refined
+// to 1.5 in-plane pixels, Marching Cubes, windowed sinc in millimetres, then every vertex clamped
+// back into its consistency box so the kept slices' pixel centres stay on their side. Defaults
+// chosen on held-out pairs (bench/README.md).
+#include <optional>
+
 #include "medmesh/filters/displacement_clamp.hpp"
 #include "medmesh/filters/windowed_sinc.hpp"
 #include "medmesh/mask_volume.hpp"
 #include "medmesh/mesh.hpp"
 #include "medmesh/progress.hpp"
+#include "medmesh/volume/constrained_implicit.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
 
 namespace medmesh::reconstruction {
@@ -27,9 +31,19 @@ struct SliceAwareParams {
     p.pass_band = 0.05;
     return p;
   }();
+  // The constrained implicit (constrained_implicit.hpp) on the interpolant before Marching Cubes:
+  // a narrower band than Lempitsky's and a data term towards the interpolant (with the slice
+  // prior's correction) keep thin parts and folds; nullopt: MC of the interpolant directly.
+  std::optional<volume::ConstrainedImplicitParams> implicit = [] {
+    volume::ConstrainedImplicitParams p;
+    p.band_pixels = 2.0;
+    p.data_weight = 2.0;
+    return p;
+  }();
   // Fine grid step along the slice axis, in in-plane pixels, when interpolation.target_spacing_mm
   // is unset (rounded down to a whole number of steps per slab). 1.5 matched 1 pixel in distance
-  // on held-out pairs with better normals and two thirds of the faces (bench/README.md).
+  // with two thirds of the faces; with the implicit, 1 pixel is a little closer (bench/README.md,
+  // "Constrained implicit") but makes 1.3x the faces, more than twice the input MC's on a CT organ.
   double axial_step_pixels = 1.5;
   bool smooth = true;
   bool consistency_clamp = true;  // needs smooth

@@ -119,6 +119,7 @@ SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& p
                                          " samples exceeds the limit of " + std::to_string(params.max_field_voxels));
   const std::int64_t fine = static_cast<std::int64_t>(per_slab) * (n + 1) + 1;
   step_ = 1.0 / per_slab;
+  per_slab_ = static_cast<std::int64_t>(per_slab);
 
   const auto voxel_index = [&](std::array<std::int64_t, 3> idx) { return volume.index(idx[0], idx[1], idx[2]); };
   const std::size_t plane = static_cast<std::size_t>(na * nb);

@@ -33,6 +33,9 @@ class SliceStack {
   // Source voxel index of the crop's first voxel (the stack's slice 0 is the source's slice origin[axis]).
   const std::array<std::int64_t, 3>& origin() const { return origin_; }
   double slice_spacing() const { return slice_mm_; }
+  std::int64_t kept_slices() const { return n_; }
+  // Kept slice k is the fine grid's plane (k + 1) · steps_per_slice() along the slice axis.
+  std::int64_t steps_per_slice() const { return per_slab_; }
   double clamp() const { return -double(empty_); }
 
   // The interpolated field (without the prior) at slice coordinate c (kept slice k at c = k, within
@@ -48,7 +51,7 @@ class SliceStack {
   const std::vector<float>* slice_at(std::int64_t k) const;
 
   int axis_ = 2, a_ = 0, b_ = 1;
-  std::int64_t n_ = 0, na_ = 0;
+  std::int64_t n_ = 0, na_ = 0, per_slab_ = 1;
   std::array<std::int64_t, 3> origin_{};
   double step_ = 1.0, slice_mm_ = 1.0, pixel_mm_ = 1.0;
   float empty_ = 0.0f;
