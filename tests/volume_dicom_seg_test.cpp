@@ -336,6 +336,26 @@ TEST(DicomElementLengths, TheFuzzersFindsAreRefusedFromTheirHeaders) {
     EXPECT_NE(walk_message(bytes).find(refusal), std::string::npos) << walk_message(bytes);
 }
 
+// A file that ends inside an element header is cut short; within a sequence the walk says so (at
+// the top level DCMTK reports it).
+TEST(DicomElementLengths, AFileCutInsideANestedHeaderIsRefused) {
+  const std::string label = short_element(0x0070, 0x0080, "CS", "LIVER ");
+  const std::string whole = dicom_file(undefined_sequence(label));
+  const std::string cut = whole.substr(0, whole.size() - kSequenceEnd.size() - 3);  // into the item's end
+  EXPECT_NE(walk_message(cut).find("the file ends inside an element header within a sequence (5 bytes left"),
+            std::string::npos)
+      << walk_message(cut);
+  // An undefined-length UN holds implicit VR: its item's end header cut in half.
+  const std::string implicit_label = tag(0x0070, 0x0080) + le32(6) + "LIVER ";
+  const std::string un =
+      dicom_file(tag(0x0009, 0x1010) + "UN" + le16(0) + le32(kUndefined) + item(implicit_label, kUndefined) + kItemEnd);
+  EXPECT_NE(walk_message(un.substr(0, un.size() - 4)).find("the file ends inside an element header"), std::string::npos)
+      << walk_message(un.substr(0, un.size() - 4));
+  EXPECT_NO_THROW(volume::check_dicom_element_lengths(bytes_of(whole)));
+  // At the top level a cut header is DCMTK's to report.
+  EXPECT_NO_THROW(volume::check_dicom_element_lengths(bytes_of(dicom_file(label + tag(0x0070, 0x0081)))));
+}
+
 // Structures no valid file has are refused by name.
 TEST(DicomElementLengths, StrayItemsAndNonItemsInSequencesAreRefused) {
   const std::string label = short_element(0x0070, 0x0080, "CS", "LIVER ");

@@ -29,7 +29,8 @@ struct StepSums {
 
 ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, const MaskVolume& geometry,
                                                      const KeptPlanes& kept, double pixel_mm,
-                                                     const ConstrainedImplicitParams& params, const Progress& progress) {
+                                                     const ConstrainedImplicitParams& params,
+                                                     const Progress& progress) {
   if (field.size() != geometry.num_voxels())
     throw Error(ErrorKind::InvalidArgument, "constrained implicit: field does not match its grid");
   if (!(params.band_pixels > 0) || params.max_iterations < 0 || !(params.margin_pixels >= 0) ||
@@ -64,7 +65,8 @@ ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, 
     }
     for (std::size_t b = a + 1; b < 3; ++b)
       for (const int sa : {-1, 1})
-        for (const int sb : {-1, 1}) taps.push_back({sa * stride[a] + sb * stride[b], static_cast<float>(2 * c[a] * c[b])});
+        for (const int sb : {-1, 1})
+          taps.push_back({sa * stride[a] + sb * stride[b], static_cast<float>(2 * c[a] * c[b])});
   }
   taps.push_back({0, static_cast<float>(centre)});
   const auto biharmonic = [&taps](const float* f) {
@@ -89,7 +91,8 @@ ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, 
         const auto p = static_cast<std::int64_t>(geometry.index(i, j, k));
         const float f = field[static_cast<std::size_t>(p)];
         if (!(std::abs(f) < band)) continue;
-        const std::int64_t along = std::array<std::int64_t, 3>{i, j, k}[static_cast<std::size_t>(kept.axis)] - kept.first;
+        const std::int64_t along =
+            std::array<std::int64_t, 3>{i, j, k}[static_cast<std::size_t>(kept.axis)] - kept.first;
         const bool on_kept = along >= 0 && along % kept.stride == 0 && along / kept.stride < kept.count;
         free_set.push_back(p);
         lower.push_back(on_kept && f > 0 ? margin : -kInf);
@@ -156,8 +159,7 @@ ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, 
     parallel_for(n, [&](std::size_t i) { dense[free_set[i]] = done ? x[i] : x[i] + momentum * (x[i] - previous[i]); });
     if (done) break;
   }
-  if (report.iterations == params.max_iterations)
-    parallel_for(n, [&](std::size_t i) { dense[free_set[i]] = x[i]; });
+  if (report.iterations == params.max_iterations) parallel_for(n, [&](std::size_t i) { dense[free_set[i]] = x[i]; });
   report.energy_after = band_energy();
   return report;
 }

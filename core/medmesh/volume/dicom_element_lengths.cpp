@@ -129,6 +129,11 @@ class ElementWalk {
     throw Error(ErrorKind::InvalidInput, "not a well-formed DICOM file: " + what);
   }
 
+  [[noreturn]] void cut_off(std::size_t pos) const {
+    corrupt("the file ends inside an element header within a sequence (" + std::to_string(bytes_.size() - pos) +
+            " bytes left at offset " + std::to_string(pos) + ")");
+  }
+
   void require_depth(int depth) const {
     if (depth > limits_.max_nesting)
       throw Error(ErrorKind::InvalidInput, "DICOM sequences nest more than " + std::to_string(limits_.max_nesting) +
@@ -145,7 +150,12 @@ class ElementWalk {
   std::size_t walk_data_set(std::size_t pos, std::size_t end, const Syntax& s, int depth, bool in_undefined_item) {
     while (pos < end) {
       const auto header = element_header(pos, s);
-      if (!header) return end;  // cut off: DCMTK reports the truncation
+      if (!header) {
+        // A top-level cut is left to DCMTK, which reports the truncation (and some writers pad
+        // the file's end); inside a sequence it is always a file cut short.
+        if (depth > 0) cut_off(pos);
+        return end;
+      }
       if (pos > end)
         corrupt("the header of " + tag_text(header->group, header->element) + " crosses the end of its item");
       if (header->group == kItemGroup) {
@@ -174,7 +184,7 @@ class ElementWalk {
     require_depth(depth);
     while (pos < end) {
       const auto header = element_header(pos, s);
-      if (!header) return end;  // cut off: DCMTK reports the truncation
+      if (!header) cut_off(pos);
       if (pos > end)
         corrupt("the header of " + tag_text(header->group, header->element) + " crosses the end of its sequence");
       if (header->group != kItemGroup || (header->element != kItem && header->element != kSequenceEnd))
