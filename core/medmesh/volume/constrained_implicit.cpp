@@ -46,33 +46,28 @@ ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, 
   constexpr float kInf = std::numeric_limits<float>::infinity();
 
   // ∇E = 2 L²f + 2w (f − f₀), L = Σₐ cₐ Dₐ (cₐ = 1/hₐ², Dₐ the 3-point second difference along a).
-  // L² is the 25-point stencil below: Σₐ cₐ² (1, −4, 6, −4, 1) along each axis plus
-  // 2 cₐ c_b Dₐ D_b, a 3 × 3 cross in each coordinate plane.
-  struct Tap {
-    std::int64_t offset;
-    float weight;
-  };
-  std::vector<Tap> taps;
+  // L² is a 25-point stencil: Σₐ cₐ² (1, −4, 6, −4, 1) along each axis plus 2 cₐ c_b Dₐ D_b, a
+  // 3 × 3 cross in each coordinate plane; written out so that the compiler schedules its loads.
+  const double c_sum = c[0] + c[1] + c[2];
+  std::array<float, 3> near{}, far{};
   double centre = 0;
   for (std::size_t a = 0; a < 3; ++a) {
-    double others = 0;
-    for (std::size_t b = 0; b < 3; ++b)
-      if (b != a) others += c[b];
-    centre += 6 * c[a] * c[a] + 4 * c[a] * others;
-    for (const int sign : {-1, 1}) {
-      taps.push_back({sign * stride[a], static_cast<float>(-4 * c[a] * c[a] - 4 * c[a] * others)});
-      taps.push_back({2 * sign * stride[a], static_cast<float>(c[a] * c[a])});
-    }
-    for (std::size_t b = a + 1; b < 3; ++b)
-      for (const int sa : {-1, 1})
-        for (const int sb : {-1, 1})
-          taps.push_back({sa * stride[a] + sb * stride[b], static_cast<float>(2 * c[a] * c[b])});
+    near[a] = static_cast<float>(-4 * c[a] * c[a] - 4 * c[a] * (c_sum - c[a]));
+    far[a] = static_cast<float>(c[a] * c[a]);
+    centre += 6 * c[a] * c[a] + 4 * c[a] * (c_sum - c[a]);
   }
-  taps.push_back({0, static_cast<float>(centre)});
-  const auto biharmonic = [&taps](const float* f) {
-    float sum = 0;
-    for (const Tap& t : taps) sum += t.weight * f[t.offset];
-    return sum;
+  const std::array<float, 3> corner{static_cast<float>(2 * c[0] * c[1]), static_cast<float>(2 * c[0] * c[2]),
+                                    static_cast<float>(2 * c[1] * c[2])};
+  const auto centre_f = static_cast<float>(centre);
+  const std::int64_t sx = stride[0], sy = stride[1], sz = stride[2];
+  const auto biharmonic = [&](const float* f) {
+    const float axes = near[0] * (f[-sx] + f[sx]) + near[1] * (f[-sy] + f[sy]) + near[2] * (f[-sz] + f[sz]) +
+                       far[0] * (f[-2 * sx] + f[2 * sx]) + far[1] * (f[-2 * sy] + f[2 * sy]) +
+                       far[2] * (f[-2 * sz] + f[2 * sz]);
+    const float planes = corner[0] * (f[-sx - sy] + f[-sx + sy] + f[sx - sy] + f[sx + sy]) +
+                         corner[1] * (f[-sx - sz] + f[-sx + sz] + f[sx - sz] + f[sx + sz]) +
+                         corner[2] * (f[-sy - sz] + f[-sy + sz] + f[sy - sz] + f[sy + sz]);
+    return centre_f * f[0] + axes + planes;
   };
   const auto laplacian = [&](const float* f) {
     double sum = 0;
