@@ -16,30 +16,14 @@ echo "|---|---|---|---|---|---|"
 for spec in 128:2.5 400:0.8; do
   nz=${spec%%:*} dz=${spec##*:}
   mask="$WORK/blob_512x512x$nz.nii"
-  read -r vtk_ms vtk_faces < <("$PYTHON" - "$mask" "$nz" "$dz" <<'PY'
+  read -r vtk_ms vtk_faces < <("$PYTHON" - "$mask" "$nz" "$dz" "$(dirname "$0")" <<'PY'
 import sys, time
-import numpy as np
-from vtkmodules.util import numpy_support
-from vtkmodules.vtkCommonDataModel import vtkImageData
+sys.path.insert(0, sys.argv[4])
+from rippled_ellipsoid import rippled_ellipsoid, write_nifti
 from vtkmodules.vtkFiltersGeneral import vtkDiscreteFlyingEdges3D
-from vtkmodules.vtkIOImage import vtkNIFTIImageWriter
 path, nz, dz = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
-dims, spacing = np.array([512, 512, nz]), np.array([0.7, 0.7, dz])
-extent = dims * spacing
-k, j, i = np.meshgrid(np.arange(nz), np.arange(512), np.arange(512), indexing="ij")
-p = np.stack([i * spacing[0], j * spacing[1], k * spacing[2]], axis=-1) - extent / 2
-q = p / (extent / extent.min())
-r = 0.4 * extent.min()
-rr = r * (1 + 0.15 * np.sin(3 * np.arctan2(q[..., 1], q[..., 0])) * np.cos(2 * q[..., 2] / r))
-labels = (np.linalg.norm(q, axis=-1) < rr).astype(np.uint8)  # z-major, x fastest: VTK's order
-image = vtkImageData()
-image.SetDimensions(*dims.tolist())
-image.SetSpacing(*spacing.tolist())
-image.GetPointData().SetScalars(numpy_support.numpy_to_vtk(labels.ravel(), deep=True))
-writer = vtkNIFTIImageWriter()
-writer.SetFileName(path)
-writer.SetInputData(image)
-writer.Write()
+image = rippled_ellipsoid(nz, dz)
+write_nifti(image, path)
 times, faces = [], 0
 for _ in range(3):
     fe = vtkDiscreteFlyingEdges3D()
