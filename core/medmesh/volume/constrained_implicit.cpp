@@ -35,7 +35,9 @@ ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, 
     throw Error(ErrorKind::InvalidArgument, "constrained implicit: field does not match its grid");
   if (!(params.band_pixels > 0) || params.max_iterations < 0 || !(params.margin_pixels >= 0) ||
       !(params.data_weight >= 0) || !(pixel_mm > 0))
-    throw Error(ErrorKind::InvalidArgument, "constrained implicit: band, margin and pixel must be positive");
+    throw Error(ErrorKind::InvalidArgument,
+                "constrained implicit: band and pixel must be positive; margin, data weight and iterations "
+                "must not be negative");
   const Eigen::Vector3d spacing = geometry.spacing();
   const std::array<std::int64_t, 3> dims = geometry.dims;
   const std::array<std::int64_t, 3> stride{1, dims[0], dims[0] * dims[1]};
@@ -114,7 +116,7 @@ ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, 
   }
   report.energy_before = band_energy();
   const double data = params.data_weight / std::pow(pixel_mm, 4);
-  // ‖L‖ ≤ Σ 4cₐ, so L = 2 (Σ 4cₐ)² + 2w bounds the gradient's Lipschitz constant: step 1/L.
+  // ‖L‖ ≤ Σ 4cₐ, so 2 (Σ 4cₐ)² + 2w bounds the gradient's Lipschitz constant; the step is its inverse.
   const double l1 = 4 * (c[0] + c[1] + c[2]);
   const auto step = static_cast<float>(1.0 / (2 * l1 * l1 + 2 * data));
   const auto data_f = static_cast<float>(data);
