@@ -43,11 +43,13 @@ PY
 times=()
 for _ in 1 2 3; do
   t0=$(date +%s.%N)
-  report=$("$BIN" optimize "$WORK/mc.ply" "$WORK/out.drc" 2>&1 | tr '\r' '\n' | grep -v '^\[' | grep .)
+  report=$("$BIN" optimize "$WORK/mc.ply" "$WORK/out.drc" 2>&1) || { echo "$report" >&2; exit 1; }
   t1=$(date +%s.%N)
   times+=("$(echo "($t1 - $t0) * 1000" | bc -l)")
 done
 ours_ms=$(printf '%s\n' "${times[@]}" | sort -g | sed -n 2p)
+# The report without its progress fragments ("[stage] N%", carriage-return separated).
+report=$(tr '\r' '\n' <<< "$report" | sed -E 's/\[[^]]*\] +[0-9]+% *//g' | grep .)
 grep -q "grid recovered" <<< "$report" || echo "warning: the grid was not recovered: $report" >&2
 echo "| input faces | medmesh optimize ms (end to end) | VTK windowed sinc ms (filter only) | ratio |"
 echo "|---|---|---|---|"

@@ -78,7 +78,15 @@ TEST(ConstrainedImplicit, LowersTheEnergyWithinItsBoundsAndLeavesTheRestAlone) {
   const volume::ConstrainedImplicitParams params;
   const Solved s = solve(mask, params);
   EXPECT_GT(s.report.free_samples, 10'000u);
+  // Only the kept planes are constrained: their band samples, counted here, and no other.
+  std::size_t on_kept_planes = 0;
+  for (std::int64_t k = s.kept.first; k < s.grid.dims[2] - 2; k += s.kept.stride)
+    for (std::int64_t j = 2; j + 2 < s.grid.dims[1]; ++j)
+      for (std::int64_t i = 2; i + 2 < s.grid.dims[0]; ++i)
+        on_kept_planes += std::abs(s.start[s.grid.index(i, j, k)]) < static_cast<float>(params.band_pixels * 0.5);
   EXPECT_GT(s.report.constrained_samples, 1'000u);
+  EXPECT_EQ(s.report.constrained_samples, on_kept_planes);
+  EXPECT_LT(4 * s.report.constrained_samples, s.report.free_samples);
   EXPECT_LT(s.report.energy_after, 0.5 * s.report.energy_before);
   const float band = static_cast<float>(params.band_pixels * 0.5);
   const float margin = static_cast<float>(params.margin_pixels * 0.5);
@@ -102,19 +110,72 @@ TEST(ConstrainedImplicit, LowersTheEnergyWithinItsBoundsAndLeavesTheRestAlone) {
   EXPECT_GT(moved, s.report.free_samples / 2);
 }
 
-TEST(ConstrainedImplicit, AStrongDataTermKeepsTheStartField) {
+// A fixed number of steps (no early stop), so that each weight is compared at the same effort: the
+// heavier the data term, the closer the field stays to where it started.
+TEST(ConstrainedImplicit, TheDataTermHoldsTheFieldNearItsStart) {
   const MaskVolume mask = test::ellipsoid_mask(Vec3(9, 9, 9), 3.0, Vec3(13, 13, 13));
-  const auto largest_change = [&](double weight) {
+  const auto mean_change = [&](double weight) {
     volume::ConstrainedImplicitParams params;
     params.data_weight = weight;
+    params.tolerance_mm = 0;
+    params.max_iterations = 150;
     const Solved s = solve(mask, params);
-    float change = 0;
-    for (std::size_t p = 0; p < s.field.size(); ++p) change = std::max(change, std::abs(s.field[p] - s.start[p]));
-    return change;
+    double change = 0;
+    for (std::size_t p = 0; p < s.field.size(); ++p) change += std::abs(s.field[p] - s.start[p]);
+    return change / double(s.report.free_samples);
   };
-  const float free = largest_change(0.0), held = largest_change(1e6);
-  EXPECT_GT(free, 0.1f);  // mm: the pure energy moves the field by a fifth of a pixel or more
-  EXPECT_LT(held, 0.01f * free);
+  // Measured 0.103, 0.064 and 0.0009 mm. Weight 2 (the pipeline's) still lets the pixel ripple go;
+  // 2000 holds even one-pixel wavelengths.
+  const double free = mean_change(0.0), light = mean_change(2.0), heavy = mean_change(2000.0);
+  EXPECT_GT(free, 0.05);  // mm
+  EXPECT_LT(light, 0.8 * free) << free << " " << light;
+  EXPECT_LT(heavy, 0.05 * light) << light << " " << heavy;
+}
+
+// Every exit path leaves the iterate, not the extrapolated point, in the field: after three steps
+// (momentum already on) the bounds still hold.
+TEST(ConstrainedImplicit, StoppedEarlyTheBoundsStillHold) {
+  const MaskVolume mask = test::ellipsoid_mask(Vec3(9, 9, 9), 3.0, Vec3(13, 13, 13));
+  volume::ConstrainedImplicitParams params;
+  params.max_iterations = 3;
+  const Solved s = solve(mask, params);
+  EXPECT_EQ(s.report.iterations, 3);
+  const float margin = static_cast<float>(params.margin_pixels * 0.5);
+  std::size_t checked = 0;
+  for (std::int64_t k = s.kept.first; k < s.grid.dims[2]; k += s.kept.stride)
+    for (std::int64_t j = 0; j < s.grid.dims[1]; ++j)
+      for (std::int64_t i = 0; i < s.grid.dims[0]; ++i) {
+        const std::size_t p = s.grid.index(i, j, k);
+        if (s.field[p] == s.start[p]) continue;
+        ++checked;
+        if (s.start[p] > 0)
+          ASSERT_GE(s.field[p], margin);
+        else
+          ASSERT_LE(s.field[p], -margin);
+      }
+  EXPECT_GT(checked, 1000u);
+}
+
+// Slices along the first voxel axis: the same world-space mask with its voxel axes permuted gives
+// the same surface (up to the order of floating-point sums).
+TEST(ConstrainedImplicit, AnySliceAxisGivesTheSameSurface) {
+  const Vec3 semi(11, 8, 7), centre(13, 13, 13);
+  const MaskVolume mask = test::ellipsoid_mask(semi, 3.0, centre);
+  MaskVolume permuted = mask;  // voxel (i, j, k) of `mask` is voxel (k, i, j) here
+  permuted.dims = {mask.dims[2], mask.dims[0], mask.dims[1]};
+  permuted.voxel_to_world.col(0) = mask.voxel_to_world.col(2);
+  permuted.voxel_to_world.col(1) = mask.voxel_to_world.col(0);
+  permuted.voxel_to_world.col(2) = mask.voxel_to_world.col(1);
+  for (std::int64_t k = 0; k < mask.dims[2]; ++k)
+    for (std::int64_t j = 0; j < mask.dims[1]; ++j)
+      for (std::int64_t i = 0; i < mask.dims[0]; ++i) permuted.labels[permuted.index(k, i, j)] = mask.at(i, j, k);
+  ASSERT_EQ(permuted.slice_axis(), 0);
+  const Mesh along_z = volume::constrained_implicit_surface(mask, cubic());
+  const Mesh along_x = volume::constrained_implicit_surface(permuted, cubic());
+  EXPECT_EQ(along_x.num_faces(), along_z.num_faces());
+  EXPECT_NEAR(signed_volume(along_x), signed_volume(along_z), 1e-4 * signed_volume(along_z));
+  EXPECT_NEAR(test::mean_ellipsoid_error(along_x, semi, centre), test::mean_ellipsoid_error(along_z, semi, centre),
+              1e-4);
 }
 
 TEST(ConstrainedImplicit, SameBitsOnOneThreadAndOnAll) {

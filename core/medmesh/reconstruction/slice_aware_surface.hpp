@@ -1,7 +1,7 @@
 #pragma once
 // Slice-aware reconstruction of a thick-slice mask (docs/algorithms.md, "Slice-aware
 // reconstruction"): exact 2-D signed distances per kept slice, a cubic along the slice axis over
-// four slices with domed caps and the learned prior, the constrained implicit on a grid refined
+// four slices with domed caps and the model's learned prior, the constrained implicit on a grid refined
 // to 1.5 in-plane pixels, Marching Cubes, windowed sinc in millimetres, then every vertex clamped
 // back into its consistency box so the kept slices' pixel centres stay on their side. Defaults
 // chosen on held-out pairs (bench/README.md).

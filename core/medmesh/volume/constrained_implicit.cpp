@@ -38,6 +38,9 @@ ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, 
     throw Error(ErrorKind::InvalidArgument,
                 "constrained implicit: band and pixel must be positive; margin, data weight and iterations "
                 "must not be negative");
+  if (kept.axis < 0 || kept.axis > 2 || kept.stride <= 0 || kept.count < 0)
+    throw Error(ErrorKind::InvalidArgument,
+                "constrained implicit: kept planes need an axis 0..2 and a positive stride");
   const Eigen::Vector3d spacing = geometry.spacing();
   const std::array<std::int64_t, 3> dims = geometry.dims;
   const std::array<std::int64_t, 3> stride{1, dims[0], dims[0] * dims[1]};
@@ -123,6 +126,7 @@ ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, 
   const std::size_t blocks = (n + kBlock - 1) / kBlock;
   std::vector<StepSums> sums(blocks);
   double t = 1;
+  bool momentum_step = false;  // whether this step starts from an extrapolated point
   for (int it = 0; it < params.max_iterations; ++it) {
     if (it % 16 == 0) progress.report("constrained implicit", double(it) / params.max_iterations);
     parallel_for(
@@ -152,7 +156,10 @@ ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, 
     auto momentum = static_cast<float>((t - 1) / t_next);
     if (total.restart > 0) t_next = 1, momentum = 0;  // the step went uphill of the momentum: restart
     t = t_next;
-    const bool done = total.max_change < params.tolerance_mm;
+    // A step without momentum moves a slow mode by only its share of the Lipschitz bound, so only a
+    // momentum step that barely moves says the solve has converged.
+    const bool done = momentum_step && total.max_change < params.tolerance_mm;
+    momentum_step = momentum > 0;
     parallel_for(n, [&](std::size_t i) { dense[free_set[i]] = done ? x[i] : x[i] + momentum * (x[i] - previous[i]); });
     if (done) break;
   }

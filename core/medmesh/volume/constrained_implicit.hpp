@@ -37,11 +37,14 @@ struct ConstrainedImplicitReport {
   std::size_t free_samples = 0;  // in the band
   std::size_t constrained_samples = 0;
   int iterations = 0;
-  double energy_before = 0, energy_after = 0;  // Σ (Δf)² over the band, mm⁻²
+  // Σ (Δf)² over the band, mm⁻², of the start field clamped to the bounds and of the result (the
+  // minimised energy also counts the band's 6-ring and the data term).
+  double energy_before = 0, energy_after = 0;
 };
 
 // Solves in place. On the kept planes the sign of `field` (> 0 inside) is taken as the mask's, as
-// the slice interpolants reproduce each kept slice's signed distance there.
+// the slice interpolants reproduce each kept slice's signed distance there. When `progress`
+// cancels, the field is left mid-solve (its bounds may not hold) and must be discarded.
 ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, const MaskVolume& geometry,
                                                      const KeptPlanes& kept, double pixel_mm,
                                                      const ConstrainedImplicitParams& params = {},
