@@ -470,6 +470,16 @@ TEST(VolumeHardening, NiftiDimensionCountIsCheckedBeforeTheLibrary) {
               ErrorKind::InvalidInput)
         << "NIfTI-" << version;
     EXPECT_NE(message.find("dim[0] outside 1..7"), std::string::npos) << message;
+    // A big-endian header (sizeof_hdr swapped) whose dim[0] reads 4 only in little-endian order: the
+    // library swaps it to 2^58 (NIfTI-2) or 1024 (NIfTI-1), read_volume_fuzzer's third find.
+    std::vector<std::uint8_t> big = nii;
+    std::reverse(big.begin(), big.begin() + 4);
+    std::fill(big.begin() + std::ptrdiff_t(dim0_at), big.begin() + std::ptrdiff_t(dim0_at) + (version == 1 ? 2 : 8), 0);
+    big[dim0_at] = 4;
+    EXPECT_EQ(medmesh::test::thrown_kind([&] { medmesh::volume::read_volume(big, std::nullopt); }, &message),
+              ErrorKind::InvalidInput)
+        << "NIfTI-" << version << " big-endian";
+    EXPECT_NE(message.find("dim[0] outside 1..7"), std::string::npos) << message;
   }
 }
 

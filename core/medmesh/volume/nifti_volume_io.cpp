@@ -71,15 +71,15 @@ int nifti_datatype(VoxelType type) {
   throw Error(ErrorKind::InvalidArgument, "nifti: unknown voxel type");
 }
 
-// dim[0] (the number of dimensions) in 1..7 in one of the two byte orders. nifti_clib's header
-// conversion loops over dim[1..dim[0]] of its stack copy before it checks dim[0]: a NIfTI-2 dim[0]
-// of 0x7474747474747474 wrote past the header until the stack overflowed (read_volume_fuzzer).
+// dim[0] (the number of dimensions) in 1..7 in the byte order nifti_clib will read it in: the file's
+// own, which sizeof_hdr tells (`native_size` read without a swap). The header conversion loops over
+// dim[1..dim[0]] of its stack copy before it checks dim[0]: a NIfTI-2 dim[0] of 0x7474747474747474
+// wrote past the header until the stack overflowed (read_volume_fuzzer), and so did a big-endian
+// file whose dim[0] read 4 only in the other byte order (the check once took either order).
 template <class Int>
-void require_dimension_count(Int dim0) {
-  const auto in_range = [](Int n) { return n >= 1 && n <= 7; };
-  Int swapped = dim0;
-  nifti_swap_Nbytes(1, sizeof(Int), &swapped);
-  if (!in_range(dim0) && !in_range(swapped)) throw Error(ErrorKind::InvalidInput, "nifti: dim[0] outside 1..7");
+void require_dimension_count(Int dim0, bool swapped) {
+  if (swapped) nifti_swap_Nbytes(1, sizeof(Int), &dim0);
+  if (dim0 < 1 || dim0 > 7) throw Error(ErrorKind::InvalidInput, "nifti: dim[0] outside 1..7");
 }
 
 // The image description from a single-file NIfTI-1 ("n+1") or NIfTI-2 ("n+2") header in memory,
@@ -96,7 +96,7 @@ nifti_image* header_image(std::span<const std::uint8_t> file) {
       throw Error(ErrorKind::UnsupportedFormat, "nifti: a two-file header (.hdr/.img, magic ni1); send one .nii");
     if (std::memcmp(h.magic, "n+1", 4) != 0)
       throw Error(ErrorKind::InvalidInput, "nifti: the NIfTI-1 magic is not \"n+1\" (ANALYZE or a damaged header)");
-    require_dimension_count(h.dim[0]);
+    require_dimension_count(h.dim[0], h.sizeof_hdr != int(sizeof(nifti_1_header)));
     nim = nifti_convert_n1hdr2nim(h, "upload.nii");
   } else if (version == 2 && file.size() >= sizeof(nifti_2_header)) {
     nifti_2_header h;
@@ -105,7 +105,7 @@ nifti_image* header_image(std::span<const std::uint8_t> file) {
       throw Error(ErrorKind::UnsupportedFormat, "nifti: a two-file header (.hdr/.img, magic ni2); send one .nii");
     if (std::memcmp(h.magic, "n+2\0\r\n\032\n", 8) != 0)
       throw Error(ErrorKind::InvalidInput, "nifti: the NIfTI-2 magic is not \"n+2\" with its line-end check bytes");
-    require_dimension_count(h.dim[0]);
+    require_dimension_count(h.dim[0], h.sizeof_hdr != int(sizeof(nifti_2_header)));
     nim = nifti_convert_n2hdr2nim(h, "upload.nii");
   }
   if (!nim) throw Error(ErrorKind::InvalidInput, "nifti: not a valid NIfTI-1/-2 header");
