@@ -2,16 +2,17 @@
 # Replicas on one Redis (docs/scaling.md), measured with real processes:
 #   throughput: the same JOBS jobs through one replica pinned to one core, then through two replicas
 #               pinned to one core each; prints the speed-up (target >= 1.8);
-#   soak:       two replicas, 8 clients for SOAK_S seconds, mixed inputs (masks and meshes of three
-#               phantoms), each job posted to one replica, polled and fetched on the other, its bytes
-#               compared with that input's single-process answer; RSS of each replica and Redis
-#               memory sampled; at the end no key may outlive the job TTL.
-#   bench/redis_scale.sh [BUILD_DIR]     (BENCH=throughput|soak|both, JOBS=48, ROUNDS=3, SOAK_S=600)
+#   soak:       two replicas, 8 clients for SOAK_WARMUP_S then SOAK_S seconds, mixed inputs (masks and
+#               meshes of three phantoms), each job posted to one replica, polled and fetched on the
+#               other, its bytes compared with that input's single-process answer; RSS of each replica
+#               and Redis memory sampled under load and at idle; at the end no key may outlive the TTL.
+#   bench/redis_scale.sh [BUILD_DIR]   (BENCH=throughput|soak|both, JOBS=96, ROUNDS=3, SOAK_WARMUP_S=60,
+#                                        SOAK_S=600)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 build="$(cd "${1:-$root/build}" && pwd)"
 mode="${BENCH:-both}"
-jobs="${JOBS:-48}"
+jobs="${JOBS:-96}"
 soak_s="${SOAK_S:-600}"
 cli="$build/cli/medmesh"
 server="$build/server/medmeshd"
@@ -48,7 +49,7 @@ start_replica() {
   shift 3
   rm -f "$work/port.$name"
   MEDMESHD_REDIS_PASSWORD="$password" taskset -c "$cpu" "$server" --port 0 --port-file "$work/port.$name" \
-    --workers 1 --threads-per-job 1 --queue 64 --log-level warn --redis "redis://127.0.0.1:$redis_port" \
+    --workers 1 --threads-per-job 1 --queue 256 --log-level warn --redis "redis://127.0.0.1:$redis_port" \
     --redis-prefix "$prefix" "$@" 2>"$work/log.$name" &
   local pid=$!
   pids+=("$pid")
@@ -57,9 +58,6 @@ start_replica() {
   printf -v "pid_$name" '%s' "$pid"
 }
 stop_replica() { kill "$1" 2>/dev/null || true; wait "$1" 2>/dev/null || true; }
-submit() {  # submit PORT INPUT_INDEX → job id
-  curl -fsS -H "Content-Type: ${types[$2]}" --data-binary @"${inputs[$2]}" "http://127.0.0.1:$1/v1/jobs" | jq -r .id
-}
 state() { curl -sS "http://127.0.0.1:$1/v1/jobs/$2" | jq -r '.state // "missing"'; }
 
 # The known answers: each input once, synchronously, by a replica of its own.
@@ -75,12 +73,18 @@ echo "inputs: ${#inputs[@]} (3 phantoms × mask and mesh); redis-server $(redis-
 # run_batch PORT… : submits JOBS jobs round robin over the ports, waits for all, checks every result;
 # prints the wall seconds.
 run_batch() {
-  local ports=("$@") ids=() idx=() t0 t1
-  t0=$(date +%s.%N)
+  local ports=("$@") ids=() idx=() posts=() t0 t1
   for ((j = 0; j < jobs; j++)); do
     local i=$((j % ${#inputs[@]}))
-    ids+=("$(submit "${ports[$((j % ${#ports[@]}))]}" "$i")") idx+=("$i")
+    ((j)) && posts+=(--next)
+    posts+=(-fsS -H "Content-Type: ${types[$i]}" --data-binary @"${inputs[$i]}"
+      "http://127.0.0.1:${ports[$((j % ${#ports[@]}))]}/v1/jobs")
+    idx+=("$i")
   done
+  # One curl for all the posts: a process per job would take its CPU from the replicas' cores.
+  t0=$(date +%s.%N)
+  mapfile -t ids < <(curl "${posts[@]}" | jq -r .id)
+  ((${#ids[@]} == jobs)) || { echo "only ${#ids[@]} of $jobs jobs were accepted" >&2; exit 1; }
   local pending=$jobs
   while ((pending > 0)); do
     sleep 0.25
@@ -128,13 +132,9 @@ if [[ $mode == soak || $mode == both ]]; then
   rss() { awk '/VmRSS/ {print $2}' "/proc/$1/status"; }
   redis_mem() { rcli info memory | awk -F: '/^used_memory:/ {print $2}' | tr -d '\r'; }
   redis_clients() { rcli info clients | awk -F: '/^connected_clients:/ {print $2}' | tr -d '\r'; }
-  idle_empty=$(redis_mem)
-  run_batch "$port_a" "$port_b" >/dev/null  # warm-up: every script cached, the stream and group made
-  sleep $((ttl + 3))
-  idle_before=$(redis_mem) clients_before=$(redis_clients)
-  end=$(($(date +%s) + soak_s))
-  client() {  # client N: loops until the end; one line per job: ok | mismatch | lost | busy
-    local n=$1 k=0
+  idle() { echo "$(rss "$pid_a") $(rss "$pid_b") $(redis_mem) $(redis_clients)"; }  # when no job is in flight
+  client() {  # client N END: loops until END; one line per job: ok | mismatch | lost | busy
+    local n=$1 end=$2 k=0
     while (($(date +%s) < end)); do
       local i=$(((n * 7 + k) % ${#inputs[@]})) post=$port_a poll=$port_b id s
       ((k % 2)) && post=$port_b poll=$port_a
@@ -156,35 +156,60 @@ if [[ $mode == soak || $mode == both ]]; then
       ((k % 3 == 0)) && curl -fsS -X DELETE "http://127.0.0.1:$poll/v1/jobs/$id" >/dev/null  # the rest expire
     done
   }
-  for n in 1 2 3 4 5 6 7 8; do client "$n" >"$work/client.$n" & done
+  clients() {  # clients SECONDS TAG: 8 clients in parallel, their outcomes in client.TAG.N
+    local end=$(($(date +%s) + $1)) n
+    for n in 1 2 3 4 5 6 7 8; do client "$n" "$end" >"$work/client.$2.$n" & done
+    while (($(date +%s) < end)); do
+      [[ $2 == soak.* ]] && echo "$(date +%s) $(rss "$pid_a") $(rss "$pid_b") $(redis_mem)" >>"$samples"
+      sleep 10
+    done
+    wait $(jobs -p | grep -v -e "$pid_a" -e "$pid_b" -e "${pids[0]}") 2>/dev/null || true
+  }
   samples="$work/samples"
   : >"$samples"
-  while (($(date +%s) < end)); do
-    echo "$(date +%s) $(rss "$pid_a") $(rss "$pid_b") $(redis_mem)" >>"$samples"
-    sleep 10
-  done
-  wait $(jobs -p | grep -v -e "$pid_a" -e "$pid_b" -e "${pids[0]}") 2>/dev/null || true
+  idle_empty=$(idle)
+  # Warm-up under the soak's own load (every script cached, the stream and group made, the
+  # connection pools and heaps at their working size), then the idle baseline once every job expired.
+  clients "${SOAK_WARMUP_S:-60}" warmup
   sleep $((ttl + 3))
+  idle_before=$(idle)
+  # The soak in phases, each followed by an idle snapshot: a leak grows phase after phase, a heap
+  # that reached its working size (whole 2 MiB huge pages, server/main.cpp) steps and stays.
+  phases=${SOAK_PHASES:-5}
+  idle_phases=()
+  for ((phase = 1; phase <= phases; phase++)); do
+    clients $((soak_s / phases)) "soak.$phase"
+    sleep $((ttl + 3))
+    idle_phases+=("$(idle)")
+  done
+  idle_after=${idle_phases[-1]}
   left=$(rcli --scan --pattern 'soak:job:*' | wc -l)
-  idle_after=$(redis_mem) clients_after=$(redis_clients)
-  cat "$work"/client.* | sort | uniq -c | sed 's/^/soak outcomes: /'
-  # Growth after warm-up: the mean of the last fifth of the samples against the fifth after the
-  # first (the first fifth is the warm-up).
-  python3 - "$samples" <<'PY'
-import sys
+  cat "$work"/client.warmup.* | sort | uniq -c | sed 's/^/soak warm-up outcomes: /'
+  cat "$work"/client.soak.*.* | sort | uniq -c | sed 's/^/soak outcomes: /'
+  # Under load RSS moves with the jobs in flight at each sample: the median of the second fifth of
+  # the samples against the median of the last fifth. The idle snapshots (no job in flight, every
+  # key expired) show what stays.
+  python3 - "$samples" "$idle_empty" "$idle_before" "$idle_after" "${idle_phases[@]}" <<'PY'
+import statistics, sys
 rows = [list(map(int, l.split())) for l in open(sys.argv[1]) if l.strip()]
+idle = [list(map(int, a.split())) for a in sys.argv[2:5]]
+phases = [list(map(int, a.split())) for a in sys.argv[5:]]
 w = max(1, len(rows) // 5)
 step = max(1, len(rows) // 10)
 print("soak: samples (s, RSS A KiB, RSS B KiB, Redis B):",
       "; ".join(f"{r[0] - rows[0][0]} {r[1]} {r[2]} {r[3]}" for r in rows[::step]))
-for col, name in ((1, "replica A RSS"), (2, "replica B RSS"), (3, "Redis used_memory (under load)")):
-    early = sum(r[col] for r in rows[w:2 * w]) / w
-    late = sum(r[col] for r in rows[-w:]) / w
+for col, name in ((1, "replica A RSS"), (2, "replica B RSS"), (3, "Redis used_memory")):
+    early = statistics.median(r[col] for r in rows[w:2 * w])
+    late = statistics.median(r[col] for r in rows[-w:])
     top = max(r[col] for r in rows[w:])
-    print(f"soak: {name}: {early:.0f} -> {late:.0f} ({100 * (late / early - 1):+.1f} % after warm-up; "
+    print(f"soak: {name} under load: {early:.0f} -> {late:.0f} ({100 * (late / early - 1):+.1f} %; "
           f"max {top}; {len(rows)} samples)")
+for col, name in ((0, "replica A RSS KiB"), (1, "replica B RSS KiB"), (2, "Redis used_memory B")):
+    e, b, a = idle[0][col], idle[1][col], idle[2][col]
+    steps = ", ".join(str(p[col]) for p in phases)
+    print(f"soak: {name} idle: at start {e}, after the warm-up {b}, after each soak phase {steps} "
+          f"({100 * (a / b - 1):+.1f} % over the warm-up; last phase {100 * (a / phases[0][col] - 1):+.1f} % over the first)")
+print(f"soak: Redis connections idle: at start {idle[0][3]}, after the warm-up {idle[1][3]}, after the soak {idle[2][3]}")
 PY
-  echo "soak: Redis used_memory idle: empty ${idle_empty} B, after a warm-up batch ${idle_before} B, after the soak" \
-    "${idle_after} B ($(echo "100 * ($idle_after / $idle_before - 1)" | bc -l | xargs printf '%+.1f') %;" \
-    "connections $clients_before then $clients_after); job keys left after TTL: $left"
+  echo "soak: job keys left after TTL: $left"
 fi
