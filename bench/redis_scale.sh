@@ -132,7 +132,9 @@ if [[ $mode == soak || $mode == both ]]; then
   rss() { awk '/VmRSS/ {print $2}' "/proc/$1/status"; }
   redis_mem() { rcli info memory | awk -F: '/^used_memory:/ {print $2}' | tr -d '\r'; }
   redis_clients() { rcli info clients | awk -F: '/^connected_clients:/ {print $2}' | tr -d '\r'; }
-  idle() { echo "$(rss "$pid_a") $(rss "$pid_b") $(redis_mem) $(redis_clients)"; }  # when no job is in flight
+  heap() { curl -fsS "http://127.0.0.1:$1/metrics" | awk '/^medmesh_heap_in_use_bytes / {printf "%d", $2 / 1024}'; }
+  # With no job in flight: RSS (KiB), Redis memory, Redis connections, heap in use (KiB) of A and B.
+  idle() { echo "$(rss "$pid_a") $(rss "$pid_b") $(redis_mem) $(redis_clients) $(heap "$port_a") $(heap "$port_b")"; }
   client() {  # client N END: loops until END; one line per job: ok | mismatch | lost | busy
     local n=$1 end=$2 k=0
     while (($(date +%s) < end)); do
@@ -209,6 +211,9 @@ for col, name in ((0, "replica A RSS KiB"), (1, "replica B RSS KiB"), (2, "Redis
     steps = ", ".join(str(p[col]) for p in phases)
     print(f"soak: {name} idle: at start {e}, after the warm-up {b}, after each soak phase {steps} "
           f"({100 * (a / b - 1):+.1f} % over the warm-up; last phase {100 * (a / phases[0][col] - 1):+.1f} % over the first)")
+for col, name in ((4, "replica A heap in use KiB"), (5, "replica B heap in use KiB")):
+    steps = ", ".join(str(p[col]) for p in phases)
+    print(f"soak: {name} idle: at start {idle[0][col]}, after the warm-up {idle[1][col]}, after each soak phase {steps}")
 print(f"soak: Redis connections idle: at start {idle[0][3]}, after the warm-up {idle[1][3]}, after the soak {idle[2][3]}")
 PY
   echo "soak: job keys left after TTL: $left"

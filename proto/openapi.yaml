@@ -342,7 +342,8 @@ paths:
         `medmesh_job_duration_seconds{state}` (histogram),
         `medmesh_rejected_total{reason}`, `medmesh_queue_depth`, `medmesh_queue_capacity`,
         `medmesh_workers_busy`, `medmesh_workers`, `medmesh_threads_per_job`,
-        `medmesh_jobs_stored`, `medmesh_models_loaded`, `medmesh_draining`.
+        `medmesh_jobs_stored`, `medmesh_models_loaded`, `medmesh_draining`, `medmesh_heap_in_use_bytes`,
+        `process_resident_memory_bytes`.
       security:
         - {}
       responses:

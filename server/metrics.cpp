@@ -70,6 +70,10 @@ Metrics::Metrics() {
   declare("medmesh_jobs_held", "gauge", "Shared jobs this replica has claimed and not yet finished (--redis)");
   declare("medmesh_models_loaded", "gauge", "Models loaded at start");
   declare("medmesh_draining", "gauge", "1 while shutting down");
+  declare("medmesh_heap_in_use_bytes", "gauge",
+          "Bytes malloc has handed out and not had back (glibc mallinfo2: arenas and mapped blocks); "
+          "beside the resident size it tells a leak from a heap that is only fragmented");
+  declare("process_resident_memory_bytes", "gauge", "Resident memory of this process");
 }
 
 void Metrics::add_counter(const std::string& name, const Labels& labels, double value) {

@@ -2,6 +2,11 @@
 // compute on a worker), admission with 503 + Retry-After, and the choice of job store.
 #include "service.hpp"
 
+#include <malloc.h>
+#include <unistd.h>
+
+#include <fstream>
+
 #include "medmesh/byte_encoding.hpp"
 
 #include "memory_job_backend.hpp"
@@ -10,6 +15,17 @@
 #include "redis_job_backend.hpp"
 
 namespace medmesh::server {
+namespace {
+
+// Resident pages of this process (/proc/self/statm, second field); 0 where /proc is absent.
+double resident_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  double size = 0, resident = 0;
+  if (!(statm >> size >> resident)) return 0;
+  return resident * static_cast<double>(::sysconf(_SC_PAGESIZE));
+}
+
+}  // namespace
 
 Service::Service(ServerConfig c, ModelRegistry m)
     : config(std::move(c)),
@@ -38,6 +54,9 @@ void Service::refresh_gauges() {
   metrics.set_gauge("medmesh_queue_depth", {}, static_cast<double>(pool.queue_depth()));
   metrics.set_gauge("medmesh_workers_busy", {}, pool.busy());
   metrics.set_gauge("medmesh_draining", {}, draining ? 1 : 0);
+  const struct mallinfo2 heap = mallinfo2();
+  metrics.set_gauge("medmesh_heap_in_use_bytes", {}, static_cast<double>(heap.uordblks + heap.hblkhd));
+  metrics.set_gauge("process_resident_memory_bytes", {}, resident_bytes());
   jobs->refresh_gauges(metrics);
 }
 

@@ -415,6 +415,14 @@ TEST_F(ServerApi, OperationsEndpoints) {
         "medmesh_workers_busy", "medmesh_request_bytes_total{route=\"/v1/optimize\"}",
         "medmesh_stage_duration_seconds_count{stage=\"cascade\"}", "medmesh_models_loaded 1", "medmesh_workers 2"})
     EXPECT_NE(metrics->body.find(series), std::string::npos) << series;
+  // The memory gauges carry this process's numbers: a loaded model and a finished job leave more
+  // than a megabyte resident and a heap of more than 100 kB.
+  const auto gauge = [&](const std::string& name) {
+    const std::size_t at = metrics->body.find("\n" + name + " ");
+    return at == std::string::npos ? -1.0 : std::stod(metrics->body.substr(at + name.size() + 2));
+  };
+  EXPECT_GT(gauge("process_resident_memory_bytes"), 1e6);
+  EXPECT_GT(gauge("medmesh_heap_in_use_bytes"), 1e5);
 }
 
 TEST_F(ServerApi, RequestIdsCorsAndPeerAddress) {
