@@ -72,7 +72,8 @@ Metrics::Metrics() {
   declare("medmesh_draining", "gauge", "1 while shutting down");
   declare("medmesh_heap_in_use_bytes", "gauge",
           "Bytes malloc has handed out and not had back (glibc mallinfo2: arenas and mapped blocks); "
-          "beside the resident size it tells a leak from a heap that is only fragmented");
+          "beside the resident size it tells a leak from a heap that is only fragmented (0 where another "
+          "allocator replaces glibc's, e.g. under a sanitizer)");
   declare("process_resident_memory_bytes", "gauge", "Resident memory of this process");
 }
 

@@ -422,7 +422,11 @@ TEST_F(ServerApi, OperationsEndpoints) {
     return at == std::string::npos ? -1.0 : std::stod(metrics->body.substr(at + name.size() + 2));
   };
   EXPECT_GT(gauge("process_resident_memory_bytes"), 1e6);
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  EXPECT_GE(gauge("medmesh_heap_in_use_bytes"), 0.0);  // the sanitizer's allocator bypasses glibc's arenas
+#else
   EXPECT_GT(gauge("medmesh_heap_in_use_bytes"), 1e5);
+#endif
 }
 
 TEST_F(ServerApi, RequestIdsCorsAndPeerAddress) {
