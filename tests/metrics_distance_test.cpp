@@ -65,6 +65,32 @@ TEST(TriangleIndex, ClosestPointInEveryVoronoiRegionOfATriangle) {
   EXPECT_TRUE(index.closest_points(Positions(0, 3)).empty());
 }
 
+// An obtuse, tilted triangle has all seven Voronoi regions (three corners, three edges, the face)
+// at different sizes: points all around it, against the brute-force distance.
+TEST(TriangleIndex, ClosestPointsAroundAnObtuseTriangleMatchBruteForce) {
+  Mesh m;
+  m.vertices.resize(3, 3);
+  m.vertices << 0.1, -0.2, 0.3, 2.5, 0.4, -0.1, 0.9, 0.35, 0.8;
+  m.faces.resize(1, 3);
+  m.faces << 0, 1, 2;
+  const TriangleIndex index(m);
+  std::mt19937 random(11);
+  std::uniform_real_distribution<double> coordinate(-2.0, 4.0);
+  Positions queries(5000, 3);
+  for (Eigen::Index i = 0; i < queries.rows(); ++i)
+    queries.row(i) << coordinate(random), coordinate(random), coordinate(random);
+  const auto hits = index.closest_points(queries);
+  for (Eigen::Index i = 0; i < queries.rows(); ++i) {
+    const Vec3 q = queries.row(i).transpose();
+    const double expected = brute_distance_to_triangle(q, m.vertices.row(0), m.vertices.row(1), m.vertices.row(2));
+    ASSERT_NEAR(hits[i].distance, expected, 1e-12) << "query " << i;
+    ASSERT_NEAR((hits[i].point - q).norm(), expected, 1e-12) << "query " << i;
+    ASSERT_NEAR(brute_distance_to_triangle(hits[i].point, m.vertices.row(0), m.vertices.row(1), m.vertices.row(2)), 0.0,
+                1e-12)
+        << "the closest point lies on the triangle";
+  }
+}
+
 TEST(TriangleIndex, ReportsOriginalFaceIndexSkippingZeroAreaFaces) {
   Mesh m = test::grid_mesh(4);
   // Prepend a degenerate face so the indexed triangles and the face numbers differ by one.

@@ -26,7 +26,49 @@ using Point = Kernel::Point_3;
 using Triangle = Kernel::Triangle_3;
 using TriangleIterator = std::vector<Triangle>::const_iterator;
 using Primitive = CGAL::AABB_triangle_primitive<Kernel, TriangleIterator>;
-using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
+}  // namespace
+
+// Named, not anonymous: TriangleIndex::Impl holds a tree of this kernel.
+namespace tree_kernel {
+// The closest point of a triangle to p by its Voronoi regions (Ericson, "Real-Time Collision
+// Detection", 5.1.5): a few dot products. Written here because CGAL's generic projection builds the
+// supporting plane and tests the point against each edge with constructions, which perf put at 30 %
+// of evaluate() on 1M-face meshes; the tree only needs the point. Triangles are non-degenerate (the
+// index drops the others), so every division below has a non-zero denominator.
+struct ProjectOntoTriangle {
+  Point operator()(const Triangle& t, const Point& p) const {
+    const Point& a = t[0];
+    const Point& b = t[1];
+    const Point& c = t[2];
+    const Kernel::Vector_3 ab = b - a, ac = c - a, ap = p - a;
+    const double d1 = ab * ap, d2 = ac * ap;
+    if (d1 <= 0.0 && d2 <= 0.0) return a;
+    const Kernel::Vector_3 bp = p - b;
+    const double d3 = ab * bp, d4 = ac * bp;
+    if (d3 >= 0.0 && d4 <= d3) return b;
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return a + (d1 / (d1 - d3)) * ab;
+    const Kernel::Vector_3 cp = p - c;
+    const double d5 = ab * cp, d6 = ac * cp;
+    if (d6 >= 0.0 && d5 <= d6) return c;
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return a + (d2 / (d2 - d6)) * ac;
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0) return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+    const double scale = 1.0 / (va + vb + vc);
+    return a + (vb * scale) * ab + (vc * scale) * ac;
+  }
+};
+
+// Simple_cartesian with that projection: AABB_traits takes its closest-point functor from the kernel.
+struct TreeKernel : Kernel {
+  using Construct_projected_point_3 = ProjectOntoTriangle;
+  ProjectOntoTriangle construct_projected_point_3_object() const { return {}; }
+};
+}  // namespace tree_kernel
+
+namespace {
+using Tree = CGAL::AABB_tree<CGAL::AABB_traits<tree_kernel::TreeKernel, Primitive>>;
 }  // namespace
 
 struct TriangleIndex::Impl {
