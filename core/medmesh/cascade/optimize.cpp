@@ -67,7 +67,7 @@ OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const Optimi
   const double detection_share = 1.0 / (1.0 + 3.0 * stages);
   const MeshTopology topo = MeshTopology::build(mesh);
   const Positions input_normals = face_normals(mesh);  // no stage may turn a face against these
-  staircase::StaircaseParams detection_params = settings.detection;
+  staircase::StaircaseParams detection_params = staircase::staircase_flags_only(settings.detection);
   if (params.slice_direction) detection_params.slice_direction = params.slice_direction;
   const auto detection_start = Clock::now();
   const staircase::StaircaseDetection detection =

@@ -201,7 +201,7 @@ Entry staircase_laplacian_entry() {
             return true;
           });
         };
-        const auto detection = staircase::detect_staircases(m, t, {}, half(0.0));
+        const auto detection = staircase::detect_staircases(m, t, staircase::staircase_flags_only({}), half(0.0));
         staircase::staircase_laplacian(m, t, q, detection.staircase, half(0.5));
         p.report(stage, 1.0);  // also when no staircase vertex left the Laplacian nothing to do
       });

@@ -25,6 +25,11 @@ VertexLabel StaircaseDetection::label(std::size_t v) const {
                                                                            : VertexLabel::Other;
 }
 
+StaircaseParams staircase_flags_only(StaircaseParams params) {
+  params.creases.enabled = false;
+  return params;
+}
+
 StaircaseDetection detect_staircases(const Mesh& mesh, const MeshTopology& topo, const StaircaseParams& params,
                                      const Progress& progress) {
   if (mesh.empty()) throw Error(ErrorKind::Unusable, "staircase detection needs a mesh with faces");

@@ -28,6 +28,10 @@ struct StaircaseParams {
   bool force_estimate = false;  // estimate even when an axis is known
 };
 
+// For callers that use only StaircaseDetection::staircase (the staircase Laplacian, the cascade,
+// training): the crease pass, about half of detection, labels real features and changes no flag.
+StaircaseParams staircase_flags_only(StaircaseParams params);
+
 enum class VertexLabel : std::uint8_t { Other = 0, Staircase = 1, RealFeature = 2 };
 
 struct StaircaseDetection {

@@ -108,7 +108,7 @@ cascade::CascadeModel train_cascade(std::vector<TrainingCase> cases, const Casca
     if (c.coarse.empty() || c.reference.empty())
       throw Error(ErrorKind::Unusable, "training case " + c.name + " has an empty mesh");
     MeshTopology topo = MeshTopology::build(c.coarse);
-    auto detection = staircase::detect_staircases(c.coarse, topo, settings.detection);
+    auto detection = staircase::detect_staircases(c.coarse, topo, staircase::staircase_flags_only(settings.detection));
     Positions input_normals = face_normals(c.coarse);
     staircase::StaircaseLaplacianParams laplacian = settings.laplacian;
     laplacian.slice_direction = detection.slice_direction;
