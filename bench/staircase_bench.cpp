@@ -62,7 +62,8 @@ void BM_StaircaseDetectAndFilter(benchmark::State& state) {
   std::size_t stairs = 0;
   for (auto _ : state) {
     medmesh::Mesh smoothed = mesh;
-    const auto det = medmesh::staircase::detect_staircases(smoothed, topo, params);
+    const auto det =
+        medmesh::staircase::detect_staircases(smoothed, topo, medmesh::staircase::staircase_flags_only(params));
     medmesh::staircase::staircase_laplacian(smoothed, topo, {}, det.staircase);
     stairs = det.staircase_count();
     benchmark::DoNotOptimize(smoothed.vertices.data());
@@ -73,16 +74,29 @@ void BM_StaircaseDetectAndFilter(benchmark::State& state) {
 }
 BENCHMARK(BM_StaircaseDetectAndFilter)->Apply(one_thread_and_all_cores);
 
-void BM_StaircaseDetectOnly(benchmark::State& state) {
+void detect_repeatedly(benchmark::State& state, const medmesh::staircase::StaircaseParams& params) {
   const tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
                                     static_cast<std::size_t>(state.range(0)));
   const medmesh::Mesh& mesh = staircase_mesh();
   const medmesh::MeshTopology topo = medmesh::MeshTopology::build(mesh);
-  medmesh::staircase::StaircaseParams params;
-  params.force_estimate = true;
   for (auto _ : state) benchmark::DoNotOptimize(medmesh::staircase::detect_staircases(mesh, topo, params));
 }
+
+// Every label (staircase, tensor-voting features, creases), the slice direction estimated.
+void BM_StaircaseDetectOnly(benchmark::State& state) {
+  medmesh::staircase::StaircaseParams params;
+  params.force_estimate = true;
+  detect_repeatedly(state, params);
+}
 BENCHMARK(BM_StaircaseDetectOnly)->Apply(one_thread_and_all_cores);
+
+// As the cascade and the staircase filter run it: the staircase flags, no crease pass.
+void BM_StaircaseFlagsOnly(benchmark::State& state) {
+  medmesh::staircase::StaircaseParams params;
+  params.force_estimate = true;
+  detect_repeatedly(state, medmesh::staircase::staircase_flags_only(params));
+}
+BENCHMARK(BM_StaircaseFlagsOnly)->Apply(one_thread_and_all_cores);
 
 void BM_SliceCreases(benchmark::State& state) {
   const tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
