@@ -37,7 +37,8 @@ Vec3 eigenvalue_triple(const Mesh& mesh, const MeshTopology& topo, const Positio
     const double mu = areas(f) / a_max * std::exp(-3.0 * (centroids.row(f).transpose() - x).norm() / sigma);
     t += mu * n * n.transpose();
   }
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(t, Eigen::EigenvaluesOnly);
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  solver.computeDirect(t, Eigen::EigenvaluesOnly);  // closed form for 3×3
   // Ascending from Eigen; clamp round-off below zero of the PSD tensor.
   const Vec3 ascending = solver.eigenvalues().cwiseMax(0.0);
   const Vec3 lambda(ascending(2), ascending(1), ascending(0));
