@@ -55,6 +55,7 @@ TEST(ServerLoad, EightClientsOnTwoWorkersEachGetTheirOwnResult) {
     }));
   for (auto& c : clients) c.get();
   const auto metrics = server.client().Get("/metrics");
+  ASSERT_TRUE(metrics);
   EXPECT_NE(metrics->body.find("medmesh_requests_total{route=\"/v1/optimize\",method=\"POST\",code=\"200\"} 8"),
             std::string::npos)
       << metrics->body;
