@@ -157,6 +157,23 @@ TEST(StairsDetection, RealRidgesStayFeatures) {
   EXPECT_LE(double(stairs), 0.1 * double(total));
 }
 
+// Where only the staircase flags are used (the cascade, the staircase filter, training), the crease
+// pass is skipped: on the bone, whose ridges are creases, the flags, classes and direction stay
+// exactly those of full detection and no vertex is a crease.
+TEST(StairsDetection, FlagsOnlyDetectionKeepsEveryStaircaseFlag) {
+  auto phantom = synth::make_phantom(synth::PhantomKind::Bone, 2);
+  const auto pair = test::small_pair(*phantom, 4);
+  const MeshTopology topo = MeshTopology::build(pair.coarse);
+  const auto full = detect_staircases(pair.coarse, topo, estimating());
+  const auto flags = detect_staircases(pair.coarse, topo, staircase::staircase_flags_only(estimating()));
+  ASSERT_GT(full.crease_count(), 0u) << "the bone's ridges are creases";
+  EXPECT_EQ(flags.crease_count(), 0u);
+  EXPECT_GT(full.staircase_count(), 0u);
+  EXPECT_EQ(flags.staircase, full.staircase);
+  EXPECT_EQ(flags.voting.classes, full.voting.classes);
+  EXPECT_EQ(flags.slice_direction, full.slice_direction);
+}
+
 // The crease test must not invent features on smooth stair-stepped shapes: an edge along the slice
 // axis is rare there, and the stairs' own edges lie in the slice planes.
 TEST(StairsDetection, NoCreasesOnFeaturelessPhantoms) {
