@@ -10,6 +10,8 @@
 #include <unordered_map>
 #include <vector>
 
+#include <tbb/parallel_sort.h>
+
 namespace medmesh::topology {
 namespace {
 
@@ -93,7 +95,8 @@ std::vector<std::uint8_t> analyze(const Mesh& mesh, const CleaningParams& params
       const auto a = static_cast<std::uint32_t>(F(f, k)), b = static_cast<std::uint32_t>(F(f, (k + 1) % 3));
       edges[3 * f + k] = {(std::uint64_t{std::min(a, b)} << 32) | std::max(a, b), 3 * f + k};
     }
-  std::sort(edges.begin(), edges.end());
+  // Keys are unique (the half-edge id breaks ties), so the parallel sort gives std::sort's order.
+  tbb::parallel_sort(edges.begin(), edges.end());
 
   std::vector<std::int32_t> partner(3 * static_cast<std::size_t>(nf), -1);  // -1 boundary/non-manifold
   std::vector<std::uint8_t> manifold_edge(3 * static_cast<std::size_t>(nf), 0);
@@ -222,7 +225,7 @@ CleaningReport clean_mesh(Mesh& mesh, const CleaningParams& params) {
     keyed[f] = {faces[f], static_cast<std::int32_t>(f)};
     std::sort(keyed[f].first.begin(), keyed[f].first.end());
   }
-  std::sort(keyed.begin(), keyed.end());
+  tbb::parallel_sort(keyed.begin(), keyed.end());  // unique keys (face index last): a total order
   std::vector<std::uint8_t> keep(faces.size(), 1);
   for (std::size_t i = 1; i < keyed.size(); ++i)
     if (keyed[i].first == keyed[i - 1].first) keep[keyed[i].second] = 0, ++report.removed_duplicate_faces;
