@@ -77,6 +77,29 @@ TEST(UnilateralNormalFilter, ReportsProgressAndCancels) {
   EXPECT_EQ(calls, 3);
 }
 
+// The bank (uFND's eight filters with a shared first sweep) must give each threshold's own filter bit
+// for bit: ten thresholds (two groups, the second partial), a zero normal, one and three sweeps.
+TEST(UnilateralNormalFilter, BankEqualsTheSeparateFiltersBitForBit) {
+  const Mesh cube = test::subdivided_cube(6);
+  const auto topo = MeshTopology::build(cube);
+  Positions noisy = test::perturbed_normals(face_normals(cube), 0.3, 5);
+  noisy.row(7).setZero();
+  const std::vector<double> thresholds{0.05, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95};
+  for (int iterations : {1, 3}) {
+    const auto bank = unilateral_normal_filter_bank(noisy, topo, thresholds, iterations);
+    ASSERT_EQ(bank.size(), thresholds.size());
+    for (std::size_t t = 0; t < thresholds.size(); ++t) {
+      const Positions alone =
+          unilateral_normal_filter(noisy, topo, {.threshold = thresholds[t], .iterations = iterations});
+      EXPECT_TRUE((bank[t].array() == alone.array()).all())
+          << "T = " << thresholds[t] << ", " << iterations << " sweeps";
+    }
+  }
+  int calls = 0;
+  const Progress stop_at_second([&](std::string_view, double) { return ++calls < 2; });
+  EXPECT_THROW(unilateral_normal_filter_bank(noisy, topo, thresholds, 3, stop_at_second), Error);
+}
+
 TEST(VertexUpdate, PerturbedSphereMovesTowardsTheSphereWithoutFlips) {
   const Mesh clean = test::icosphere(1.0, 3);
   const Positions targets = face_normals(clean);  // exact normals of the (polyhedral) sphere

@@ -1,8 +1,11 @@
 #include "medmesh/cascade/ufnd_descriptor.hpp"
 
+#include <utility>
+
 #include <Eigen/Eigenvalues>
 
 #include "medmesh/error.hpp"
+#include "medmesh/filters/filter_progress.hpp"
 #include "medmesh/filters/unilateral_normal_filter.hpp"
 #include "medmesh/parallel.hpp"
 
@@ -70,11 +73,9 @@ UfndDescriptors ufnd_descriptors(const Mesh& mesh, const MeshTopology& topo, con
   std::vector<Positions> filtered;
   filtered.reserve(static_cast<std::size_t>(components));
   if (params.include_raw) filtered.push_back(face_normals);
-  for (std::size_t t = 0; t < params.thresholds.size(); ++t) {
-    filtered.push_back(filters::unilateral_normal_filter(
-        face_normals, topo, {.threshold = params.thresholds[t], .iterations = params.iterations}));
-    progress.report("uFND", 0.9 * static_cast<double>(t + 1) / static_cast<double>(params.thresholds.size()));
-  }
+  for (Positions& component : filters::unilateral_normal_filter_bank(
+           face_normals, topo, params.thresholds, params.iterations, filters::sub_progress(progress, 0.0, 0.9), "uFND"))
+    filtered.push_back(std::move(component));
 
   const Positions centroids = face_centroids(mesh);
   const Eigen::VectorXd areas = face_areas(mesh);

@@ -2,6 +2,7 @@
 // The loop the face-normal denoisers share (Sun 2007 unilateral, Zheng 2011 bilateral; the paper's
 // eq. 9–10 family): Jacobi iterations n_i ← normalize(Σ_j w_ij n_j), then the vertex update.
 #include <string_view>
+#include <utility>
 
 #include "medmesh/filters/filter_progress.hpp"
 #include "medmesh/filters/vertex_update.hpp"
@@ -13,9 +14,9 @@ namespace medmesh::filters {
 // `iterations` Jacobi sweeps: weighted_sum(i, current) gives face i's unnormalised sum from the
 // previous sweep's normals; a face whose sum vanishes keeps its row. Reports once per sweep.
 template <class WeightedSum>
-Positions iterate_face_normals(const Positions& normals, int iterations, const Progress& progress,
-                               std::string_view stage, const WeightedSum& weighted_sum) {
-  Positions current = normals, next(normals.rows(), 3);
+Positions iterate_face_normals(Positions normals, int iterations, const Progress& progress, std::string_view stage,
+                               const WeightedSum& weighted_sum) {
+  Positions current = std::move(normals), next(current.rows(), 3);
   for (int it = 0; it < iterations; ++it) {
     parallel_for(static_cast<std::size_t>(current.rows()), [&](std::size_t i) {
       const Vec3 sum = weighted_sum(i, current);

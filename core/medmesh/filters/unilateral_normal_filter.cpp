@@ -1,23 +1,79 @@
 #include "medmesh/filters/unilateral_normal_filter.hpp"
 
+#include <algorithm>
+#include <array>
+#include <utility>
+
 #include "medmesh/filters/face_normal_iteration.hpp"
 
 namespace medmesh::filters {
 
+namespace {
+
+double unilateral_weight(double cosine, double threshold) {
+  return cosine > threshold ? (cosine - threshold) * (cosine - threshold) : 0.0;
+}
+
+// Σ_j w_ij n_j over N_V(i) ∪ {i}, unnormalised; the centre face weighs (1 − T)² for a unit normal.
+Vec3 unilateral_sum(std::size_t i, const Positions& n, const MeshTopology& topo, double threshold) {
+  const Vec3 ni = n.row(i);
+  Vec3 sum = unilateral_weight(ni.dot(ni), threshold) * ni;
+  for (const auto j : topo.face_faces.row(i)) {
+    const Vec3 nj = n.row(j);
+    sum += unilateral_weight(ni.dot(nj), threshold) * nj;
+  }
+  return sum;
+}
+
+}  // namespace
+
 Positions unilateral_normal_filter(const Positions& normals, const MeshTopology& topo,
                                    const UnilateralNormalParams& params, const Progress& progress,
                                    std::string_view stage) {
-  const double T = params.threshold;
-  const auto weight = [T](double cosine) { return cosine > T ? (cosine - T) * (cosine - T) : 0.0; };
   return iterate_face_normals(normals, params.iterations, progress, stage, [&](std::size_t i, const Positions& n) {
-    const Vec3 ni = n.row(i);
-    Vec3 sum = weight(ni.dot(ni)) * ni;  // the centre face: (1 − T)² for a unit normal
-    for (const auto j : topo.face_faces.row(i)) {
-      const Vec3 nj = n.row(j);
-      sum += weight(ni.dot(nj)) * nj;
-    }
-    return sum;
+    return unilateral_sum(i, n, topo, params.threshold);
   });
+}
+
+std::vector<Positions> unilateral_normal_filter_bank(const Positions& normals, const MeshTopology& topo,
+                                                     std::span<const double> thresholds, int iterations,
+                                                     const Progress& progress, std::string_view stage) {
+  std::vector<Positions> out(thresholds.size(), normals);
+  if (iterations < 1 || thresholds.empty()) return out;
+  // The first sweep, in groups of up to eight thresholds: one gather and one dot product per
+  // neighbour serve the whole group, and each sum adds the same terms in the same order as
+  // unilateral_sum (a zero weight included), so the results are the separate filters' own.
+  constexpr std::size_t kGroup = 8;
+  for (std::size_t first = 0; first < thresholds.size(); first += kGroup) {
+    const std::size_t count = std::min(kGroup, thresholds.size() - first);
+    parallel_for(static_cast<std::size_t>(normals.rows()), [&](std::size_t i) {
+      const Vec3 ni = normals.row(static_cast<Eigen::Index>(i));
+      std::array<Vec3, kGroup> sum;
+      const double self = ni.dot(ni);
+      for (std::size_t t = 0; t < count; ++t) sum[t] = unilateral_weight(self, thresholds[first + t]) * ni;
+      for (const auto j : topo.face_faces.row(i)) {
+        const Vec3 nj = normals.row(j);
+        const double cosine = ni.dot(nj);
+        for (std::size_t t = 0; t < count; ++t) sum[t] += unilateral_weight(cosine, thresholds[first + t]) * nj;
+      }
+      for (std::size_t t = 0; t < count; ++t) {
+        const double len = sum[t].norm();
+        out[first + t].row(static_cast<Eigen::Index>(i)) = len > 0.0 ? Vec3(sum[t] / len) : ni;
+      }
+    });
+  }
+  const double sweeps = static_cast<double>(iterations);
+  progress.report(stage, 1.0 / sweeps);
+  for (std::size_t t = 0; t < thresholds.size(); ++t) {
+    const double done = static_cast<double>(t) / static_cast<double>(thresholds.size());
+    const double share = 1.0 / static_cast<double>(thresholds.size());
+    out[t] = iterate_face_normals(
+        std::move(out[t]), iterations - 1,
+        sub_progress(progress, (1.0 + (sweeps - 1.0) * done) / sweeps,
+                     (1.0 + (sweeps - 1.0) * (done + share)) / sweeps),
+        stage, [&](std::size_t i, const Positions& n) { return unilateral_sum(i, n, topo, thresholds[t]); });
+  }
+  return out;
 }
 
 VertexUpdateReport unilateral_denoising(Mesh& mesh, const MeshTopology& topo, const UnilateralDenoisingParams& params,

@@ -1,7 +1,9 @@
 #pragma once
 // Sun, Rosin, Martin, Langbein 2007 (the paper's eq. 9–10): n_i ← normalize(Σ_{j∈N_V(i)∪{i}} w_ij n_j),
 // w_ij = (n_i·n_j − T)² where n_i·n_j > T; defaults T = 0.5, 20 normal its, 50 vertex its (Sun).
+#include <span>
 #include <string_view>
+#include <vector>
 
 #include "medmesh/filters/vertex_update.hpp"
 #include "medmesh/mesh.hpp"
@@ -19,6 +21,14 @@ struct UnilateralNormalParams {
 Positions unilateral_normal_filter(const Positions& normals, const MeshTopology& topo,
                                    const UnilateralNormalParams& params, const Progress& progress = {},
                                    std::string_view stage = "unilateral normal filter");
+
+// unilateral_normal_filter at each of `thresholds` (same iterations), as one bank: the first sweep
+// reads every neighbour normal once for all thresholds (they all start from `normals`), the rest run
+// per threshold. Bit for bit the separate filters' results; the uFND descriptor's eight filters.
+std::vector<Positions> unilateral_normal_filter_bank(const Positions& normals, const MeshTopology& topo,
+                                                     std::span<const double> thresholds, int iterations,
+                                                     const Progress& progress = {},
+                                                     std::string_view stage = "unilateral normal filters");
 
 struct UnilateralDenoisingParams {
   UnilateralNormalParams normal;
