@@ -38,8 +38,11 @@ Positions unilateral_normal_filter(const Positions& normals, const MeshTopology&
 std::vector<Positions> unilateral_normal_filter_bank(const Positions& normals, const MeshTopology& topo,
                                                      std::span<const double> thresholds, int iterations,
                                                      const Progress& progress, std::string_view stage) {
-  std::vector<Positions> out(thresholds.size(), normals);
-  if (iterations < 1 || thresholds.empty()) return out;
+  if (iterations < 1) return std::vector<Positions>(thresholds.size(), normals);
+  // The first sweep writes every row: the outputs start uninitialised, not as copies of the input.
+  std::vector<Positions> out;
+  out.reserve(thresholds.size());
+  for (std::size_t t = 0; t < thresholds.size(); ++t) out.emplace_back(normals.rows(), 3);
   // The first sweep, in groups of up to eight thresholds: one gather and one dot product per
   // neighbour serve the whole group, and each sum adds the same terms in the same order as
   // unilateral_sum (a zero weight included), so the results are the separate filters' own.
