@@ -65,7 +65,7 @@ medmesh::Progress cli_progress() {
 void run_slice_prior(const TrainArgs& args, const std::vector<std::filesystem::path>& folders) {
   using namespace medmesh;
   if (args.base.empty()) throw Error(ErrorKind::InvalidArgument, "--slice-prior needs --base MODEL");
-  cascade::CascadeModel model = cascade::load_model_file(args.base);
+  cascade::CascadeModel model = cascade::load_model_file(args.base, cascade::SlicePriorReading::Skip);
   std::vector<training::SlicePriorPair> pairs;
   for (std::size_t i = 0; i < folders.size(); ++i) {
     std::ifstream meta_file(folders[i] / "meta.json");

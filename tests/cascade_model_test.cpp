@@ -152,7 +152,7 @@ volume::SlicePrior random_slice_prior(int inputs, unsigned seed) {
   return prior;
 }
 
-TEST(CascadeModel, RoundTripKeepsTheSlicePriorAndRefusesOneForOtherFeatures) {
+TEST(CascadeModel, RoundTripKeepsTheSlicePriorRefusesOneForOtherFeaturesAndSkipsItForABase) {
   CascadeModel m = sample_model();
   EXPECT_FALSE(parse_model(serialize_model(m)).slice_prior);
   m.slice_prior = std::make_shared<volume::SlicePrior>(random_slice_prior(volume::kSlicePriorFeatures, 3));
@@ -173,6 +173,11 @@ TEST(CascadeModel, RoundTripKeepsTheSlicePriorAndRefusesOneForOtherFeatures) {
   std::string message;
   EXPECT_EQ(test::thrown_kind([&] { parse_model(serialize_model(m)); }, &message), ErrorKind::InvalidInput);
   EXPECT_NE(message.find("slice_prior"), std::string::npos) << message;
+  // As the base of a new prior it still serves: everything but the prior is read.
+  const CascadeModel base = parse_model(serialize_model(m), SlicePriorReading::Skip);
+  EXPECT_FALSE(base.slice_prior);
+  ASSERT_EQ(base.stages.size(), m.stages.size());
+  EXPECT_TRUE(base.stages[0].centroids.isApprox(m.stages[0].centroids, 1e-6));  // float32 in the file
   volume::SlicePrior broken = random_slice_prior(volume::kSlicePriorFeatures, 5);
   broken.network.weights[1] = Eigen::MatrixXf::Ones(1, 4);
   m.slice_prior = std::make_shared<volume::SlicePrior>(broken);

@@ -288,7 +288,7 @@ std::string serialize_model(CascadeModel& model) {
   return body.dump(1);
 }
 
-CascadeModel parse_model(std::string_view text) {
+CascadeModel parse_model(std::string_view text, SlicePriorReading prior) {
   json body;
   try {
     body = json::parse(text);
@@ -322,7 +322,8 @@ CascadeModel parse_model(std::string_view text) {
     for (std::size_t s = 0; s < stages.size(); ++s)
       model.stages.push_back(
           regressor_from_json(stages[s], model.settings.descriptor.dims(), "stages[" + std::to_string(s) + "]"));
-    if (body.contains("slice_prior")) model.slice_prior = slice_prior_from_json(body["slice_prior"]);
+    if (prior == SlicePriorReading::Read && body.contains("slice_prior"))
+      model.slice_prior = slice_prior_from_json(body["slice_prior"]);
   } catch (const json::exception& e) {
     invalid(std::string("malformed (") + e.what() + ")");
   }
@@ -336,7 +337,7 @@ void save_model_file(CascadeModel& model, const std::filesystem::path& path) {
   if (!out || !(out << text)) throw Error(ErrorKind::InvalidArgument, "cannot write model file " + path.string());
 }
 
-CascadeModel load_model_file(const std::filesystem::path& path) {
+CascadeModel load_model_file(const std::filesystem::path& path, SlicePriorReading prior) {
   std::error_code ec;
   const auto size = std::filesystem::file_size(path, ec);
   if (ec) throw Error(ErrorKind::InvalidArgument, "cannot read model file " + path.string() + ": " + ec.message());
@@ -345,7 +346,7 @@ CascadeModel load_model_file(const std::filesystem::path& path) {
   std::ostringstream text;
   text << in.rdbuf();
   try {
-    return parse_model(text.str());
+    return parse_model(text.str(), prior);
   } catch (const Error& e) {
     throw Error(e.kind(), path.string() + ": " + e.what());
   }

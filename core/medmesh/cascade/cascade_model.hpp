@@ -53,12 +53,17 @@ nlohmann::json settings_to_json(const CascadeSettings& settings);
 
 // Canonical JSON text with format_version and checksum.
 std::string serialize_model(CascadeModel& model);
+// What of a model file to read: all of it to run the model; without the slice prior when the
+// caller replaces it (`medmesh train --slice-prior --base`), so a base whose prior was trained on
+// another feature set still serves.
+enum class SlicePriorReading { Read, Skip };
+
 // Throws InvalidInput (malformed, checksum mismatch, inconsistent shapes) or UnsupportedFormat
 // (other format_version) with a message naming the problem.
-CascadeModel parse_model(std::string_view text);
+CascadeModel parse_model(std::string_view text, SlicePriorReading prior = SlicePriorReading::Read);
 
 void save_model_file(CascadeModel& model, const std::filesystem::path& path);
-CascadeModel load_model_file(const std::filesystem::path& path);
+CascadeModel load_model_file(const std::filesystem::path& path, SlicePriorReading prior = SlicePriorReading::Read);
 
 // The model used when none is named: $MEDMESH_MODEL, else models/default.mmodel.json next to the
 // build tree or the installed share/medmesh/models, searched relative to the running executable.

@@ -24,7 +24,12 @@ struct SlicePriorTrainingParams {
   volume::ShapeInterpolationParams interpolation = reconstruction::SliceAwareParams{}.interpolation;
   double band_slices = 1.0;                   // SlicePrior::band_slices
   std::size_t max_samples_per_pair = 40'000;  // uniform subsample of each pair's in-band samples
-  regression::MlpTrainingParams network;
+  // Two tanh layers of 24: on the held-out pairs 1-2 % closer than 16 at twice the (small) cost.
+  regression::MlpTrainingParams network = [] {
+    regression::MlpTrainingParams p;
+    p.hidden = {24, 24};
+    return p;
+  }();
 };
 
 struct SlicePriorSamples {

@@ -9,8 +9,11 @@ namespace medmesh::volume {
 
 // Features of one sample, in this order (distances over the slice spacing h, so one network serves
 // every slice thickness): t, pixel / h, d₋₁ / h, d₀ / h, d₁ / h, d₂ / h, cubic / h, |∇d₀|, |∇d₁|,
-// pixel · Δd₀, pixel · Δd₁ (d_k: the kept slice k's value at the sample's pixel; Δ the 5-point Laplacian).
-inline constexpr int kSlicePriorFeatures = 11;
+// pixel · Δd₀, pixel · Δd₁, cos∠(∇d₀, ∇d₁), (w₀ − d₀) / h, (w₁ − d₁) / h (d_k: the kept slice k's value
+// at the sample's pixel; Δ the 5-point Laplacian; the cosine 1 where a gradient vanishes; w_k the mean
+// of slice k's values over a square window about one slice spacing wide, the contour's shape at the
+// scale of the slab).
+inline constexpr int kSlicePriorFeatures = 14;
 
 struct SlicePrior {
   regression::Mlp network;  // kSlicePriorFeatures inputs → the correction over h

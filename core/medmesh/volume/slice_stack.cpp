@@ -15,6 +15,30 @@
 namespace medmesh::volume {
 namespace {
 
+// Per pixel, the mean of `d` over the (2 radius + 1)² window around it (cut at the plane's border),
+// minus d there: by a summed-area table, so the cost does not grow with the window.
+std::vector<float> window_mean_offset(const std::vector<float>& d, std::int64_t na, std::int64_t nb,
+                                      std::int64_t radius) {
+  std::vector<double> sums(static_cast<std::size_t>((na + 1) * (nb + 1)), 0.0);
+  const auto at = [&](std::int64_t u, std::int64_t v) -> double& {
+    return sums[static_cast<std::size_t>(u + (na + 1) * v)];
+  };
+  for (std::int64_t v = 0; v < nb; ++v)
+    for (std::int64_t u = 0; u < na; ++u)
+      at(u + 1, v + 1) = double(d[static_cast<std::size_t>(u + na * v)]) + at(u, v + 1) + at(u + 1, v) - at(u, v);
+  std::vector<float> out(d.size());
+  for (std::int64_t v = 0; v < nb; ++v) {
+    const std::int64_t v0 = std::max<std::int64_t>(0, v - radius), v1 = std::min(nb, v + radius + 1);
+    for (std::int64_t u = 0; u < na; ++u) {
+      const std::int64_t u0 = std::max<std::int64_t>(0, u - radius), u1 = std::min(na, u + radius + 1);
+      const double sum = at(u1, v1) - at(u0, v1) - at(u1, v0) + at(u0, v0);
+      const std::size_t p = static_cast<std::size_t>(u + na * v);
+      out[p] = static_cast<float>(sum / double((u1 - u0) * (v1 - v0)) - double(d[p]));
+    }
+  }
+  return out;
+}
+
 // Fritsch–Carlson slope at a knot from the secants on either side (unit spacing): their harmonic
 // mean where they agree in sign, else 0, which keeps the interpolant monotone between knots.
 inline float pchip_slope(float left, float right) {
@@ -180,9 +204,14 @@ SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& p
   pixel_mm_ = std::min(spacing[a], spacing[b]);
   if (derivatives || prior_) {
     // |∇d| by central differences and pixel · Δd by the 5-point stencil, 0 on the crop's border
-    // (past the clamp margin, where no sample is ever in the prior's band).
+    // (past the clamp margin, where no sample is ever in the prior's band); the window about one
+    // slice spacing wide, its radius rounded down with the slack of steps_per_slab: a slice of
+    // exactly 5 pixels recovered from a mesh as 4.999999999 must get the mask's window.
     gradient_.resize(slice.size());
     laplacian_.resize(slice.size());
+    window_offset_.resize(slice.size());
+    const auto window_radius =
+        std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(0.5 * spacing[axis] / pixel_mm_ + 1e-6)));
     parallel_for(
         slice.size(),
         [&](std::size_t k) {
@@ -201,6 +230,7 @@ SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& p
               g[p] = std::sqrt(ga * ga + gb * gb);
               l[p] = px * ((left - 2 * d[p] + right) / (ha * ha) + (down - 2 * d[p] + up) / (hb * hb));
             }
+          window_offset_[k] = window_mean_offset(d, na, nb, window_radius);
         },
         1);
   }
@@ -308,6 +338,9 @@ void SliceStack::prior_samples(double c, std::int64_t v, const float* interpolat
   const std::vector<float>& g1 = gradient_[index(k0 + 1)];
   const std::vector<float>& l0 = laplacian_[index(k0)];
   const std::vector<float>& l1 = laplacian_[index(k0 + 1)];
+  const std::vector<float>& w0 = window_offset_[index(k0)];
+  const std::vector<float>& w1 = window_offset_[index(k0 + 1)];
+  const std::int64_t nb = geometry_.dims[b_];
   const float inv_h = float(1.0 / slice_mm_), empty = empty_;
   for (std::size_t i = 0; i < out.pixels.size(); ++i) {
     const std::int64_t u = out.pixels[i];
@@ -321,6 +354,18 @@ void SliceStack::prior_samples(double c, std::int64_t v, const float* interpolat
     f[8] = g1.empty() ? 0.0f : g1[p];
     f[9] = l0.empty() ? 0.0f : l0[p];
     f[10] = l1.empty() ? 0.0f : l1[p];
+    f[11] = 1.0f;
+    if (s[1] && s[2] && u > 0 && u + 1 < na_ && v > 0 && v + 1 < nb) {
+      const std::vector<float>& d0 = *s[1];
+      const std::vector<float>& d1 = *s[2];
+      const std::size_t row = static_cast<std::size_t>(na_);
+      const float a0 = d0[p + 1] - d0[p - 1], b0 = d0[p + row] - d0[p - row];
+      const float a1 = d1[p + 1] - d1[p - 1], b1 = d1[p + row] - d1[p - row];
+      const float norms = std::sqrt((a0 * a0 + b0 * b0) * (a1 * a1 + b1 * b1));
+      if (norms > 0) f[11] = (a0 * a1 + b0 * b1) / norms;
+    }
+    f[12] = w0.empty() ? 0.0f : w0[p] * inv_h;
+    f[13] = w1.empty() ? 0.0f : w1[p] * inv_h;
   }
 }
 

@@ -56,7 +56,7 @@ class SliceStack {
   double step_ = 1.0, slice_mm_ = 1.0, pixel_mm_ = 1.0;
   float empty_ = 0.0f;
   bool spline_ = false, cubic_ = false, pchip_ = false;
-  std::vector<std::vector<float>> sdf_, domes_, second_, gradient_, laplacian_;
+  std::vector<std::vector<float>> sdf_, domes_, second_, gradient_, laplacian_, window_offset_;
   std::vector<const std::vector<float>*> slice_;  // at k + 2 for k in [-2, n + 1]; null: -clamp
   std::shared_ptr<const SlicePrior> prior_;
   MaskVolume geometry_;
