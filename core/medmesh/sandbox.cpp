@@ -7,6 +7,7 @@
 #include "medmesh/sandbox.hpp"
 
 #include <fcntl.h>
+#include <malloc.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -76,6 +77,10 @@ std::uint64_t current_address_space() {
     ::dup2(null, STDERR_FILENO);
     ::close(null);
   }
+  // The parent's free heap memory is still mapped here, shared copy-on-write: a decoder reusing
+  // it would pay a page copy for every page it writes. Released first, those writes are plain
+  // zero-fill faults (bench/README.md: Draco and STL decode in the child about as fast as in process).
+  ::malloc_trim(0);
   if (sandbox_caps_memory()) {
     const rlim_t as = current_address_space() + limits.max_decode_memory_bytes;
     const rlimit r{as, as};
