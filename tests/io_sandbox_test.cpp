@@ -157,5 +157,60 @@ TEST(IoSandbox, LargeMeshCrossesThePipeIntact) {
   EXPECT_THROW(sandboxed_decode([&] { return mesh; }, small, "test"), Error);
 }
 
+// A result of `n` ints whose writer can die half-way (SIGSEGV after the first half).
+struct Ints {
+  std::vector<std::int32_t> values;
+  bool die_half_way = false;
+};
+constexpr SandboxCodec<Ints> kIntsCodec{[](const Ints& v) { return std::uint64_t{8 + v.values.size() * 4}; },
+                                        [](SandboxSink& sink, const Ints& v) {
+                                          sink.value(std::uint64_t{v.values.size()});
+                                          const std::size_t half = v.values.size() / 2;
+                                          sink.write(v.values.data(), half * 4);
+                                          if (v.die_half_way) std::raise(SIGSEGV);
+                                          sink.write(v.values.data() + half, (v.values.size() - half) * 4);
+                                        },
+                                        [](SandboxReader& r, const InputLimits& limits) {
+                                          Ints v;
+                                          v.values.resize(r.count(limits.max_faces, 4));
+                                          r.read(v.values.data(), v.values.size() * 4);
+                                          return v;
+                                        }};
+
+TEST(IoSandbox, ResultStreamsIntoPlaceAndAChildDyingMidResultIsACrash) {
+  const std::vector<std::int32_t> values = [] {
+    std::vector<std::int32_t> v(3'000'000);  // 12 MB: a dozen pipe buffers
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = static_cast<std::int32_t>(i * 2654435761u);
+    return v;
+  }();
+  const Ints back = run_sandboxed<Ints>([&] { return Ints{values}; }, kIntsCodec, {}, 1u << 26, "test");
+  EXPECT_EQ(back.values, values);
+  try {
+    run_sandboxed<Ints>([&] { return Ints{values, true}; }, kIntsCodec, {}, 1u << 26, "test");
+    ADD_FAILURE() << "a half result was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
+    EXPECT_NE(std::string(e.what()).find("signal 11"), std::string::npos) << e.what();
+  }
+}
+
+TEST(IoSandbox, ACountOverTheLimitsIsRefusedWhileTheChildStillWrites) {
+  // The announced size is within the byte limit, the count is not: the reader refuses it at once,
+  // with most of the 12 MB still in the child; the child is killed, not waited for, and the error
+  // is the refusal, not the kill.
+  InputLimits limits;
+  limits.max_faces = 1000;
+  const std::vector<std::int32_t> values(3'000'000, 7);
+  const auto start = Clock::now();
+  try {
+    run_sandboxed<Ints>([&] { return Ints{values}; }, kIntsCodec, limits, 1u << 26, "test");
+    ADD_FAILURE() << "an over-limit count was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::Internal);
+    EXPECT_NE(std::string(e.what()).find("count over the limits"), std::string::npos) << e.what();
+  }
+  EXPECT_LT(Clock::now() - start, std::chrono::seconds(5));
+}
+
 }  // namespace
 }  // namespace medmesh::io

@@ -4,6 +4,7 @@
 // (atfork handlers); it never touches TBB or a mutex another thread could hold, and ends with
 // _exit() so no parent state (atexit handlers, stdio buffers) runs twice.
 // Pipe protocol: 'R' + uint64 payload size + payload, or 'E' + kind byte + uint32 length + message.
+// The parent reads the payload straight into the result (SandboxReader), as it arrives.
 #include "medmesh/sandbox.hpp"
 
 #include <fcntl.h>
@@ -37,6 +38,15 @@ constexpr std::uint8_t kResult = 'R';
 constexpr std::uint8_t kError = 'E';
 constexpr std::size_t kMaxMessage = 4096;
 using Clock = std::chrono::steady_clock;
+
+// How a streamed read of the result failed, thrown through the codec back to run_in_child: past
+// the deadline or poll failed (the child is killed), or the pipe ended early (the child finished
+// or died; its exit status says which).
+struct StreamFailure {
+  ErrorKind kind;
+  std::string message;
+};
+struct IncompleteStream {};
 
 bool write_all(int fd, const void* data, std::size_t size) {
   const auto* p = static_cast<const char*>(data);
@@ -167,19 +177,24 @@ void SandboxSink::write(const void* data, std::size_t size) {
 }
 
 void SandboxReader::read(void* out, std::size_t size) {
-  if (size > bytes_.size() - at_) malformed("short result");
-  if (size) std::memcpy(out, bytes_.data() + at_, size);
-  at_ += size;
+  if (size > left_) malformed("short result");
+  std::string failure;
+  ErrorKind failure_kind = ErrorKind::Internal;
+  const auto got =
+      read_until(fd_, static_cast<std::uint8_t*>(out), size, deadline_, what_, limits_, failure, failure_kind);
+  if (!got) throw StreamFailure{failure_kind, failure};
+  if (*got != size) throw IncompleteStream{};
+  left_ -= size;
 }
 
 std::uint64_t SandboxReader::count(std::uint64_t max, std::size_t element_bytes) {
   const auto n = value<std::uint64_t>();
-  if (n > max || (element_bytes && n > (bytes_.size() - at_) / element_bytes)) malformed("count over the limits");
+  if (n > max || (element_bytes && n > left_ / element_bytes)) malformed("count over the limits");
   return n;
 }
 
 void SandboxReader::expect_end() const {
-  if (at_ != bytes_.size()) malformed("trailing bytes");
+  if (left_ != 0) malformed("trailing bytes");
 }
 
 void SandboxReader::malformed(const char* why) const {
@@ -188,9 +203,10 @@ void SandboxReader::malformed(const char* why) const {
 
 namespace detail {
 
-std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode, const std::function<std::uint64_t()>& size,
-                                       const std::function<void(SandboxSink&)>& write, std::uint64_t max_result_bytes,
-                                       const InputLimits& limits, std::string_view what, std::mutex* hold_during_fork) {
+void run_in_child(const std::function<void()>& decode, const std::function<std::uint64_t()>& size,
+                  const std::function<void(SandboxSink&)>& write, const std::function<void(SandboxReader&)>& consume,
+                  std::uint64_t max_result_bytes, const InputLimits& limits, std::string_view what,
+                  std::mutex* hold_during_fork) {
   int fds[2];
   if (::pipe2(fds, O_CLOEXEC) != 0)
     throw Error(ErrorKind::Internal, std::string("pipe failed: ") + std::strerror(errno));
@@ -219,8 +235,9 @@ std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode, cons
   std::string failure;  // the child is killed: over time, over size, poll failed
   ErrorKind failure_kind = ErrorKind::Internal;
   std::string protocol;  // the reply is unusable; a child that died explains it better
-  std::vector<std::uint8_t> payload;
   std::optional<Error> child_error;
+  std::optional<Error> parse_error;  // the codec refused the result
+  bool killed_for_parse = false;     // ... before the child had sent all of it
   std::uint8_t head[9] = {};
   const auto got = read_until(fds[0], head, 1, deadline, what, limits, failure, failure_kind);
   if (got && *got == 1 && head[0] == kResult) {
@@ -230,10 +247,18 @@ std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode, cons
       if (bytes > max_result_bytes) {
         failure = std::string(what) + " sandbox announced a result larger than the limits allow";
       } else {
-        payload.resize(static_cast<std::size_t>(bytes));
-        const auto n =
-            read_until(fds[0], payload.data(), payload.size(), deadline, what, limits, failure, failure_kind);
-        if (n && *n != payload.size()) protocol = "incomplete result";
+        SandboxReader reader(fds[0], bytes, deadline, limits, what);
+        try {
+          consume(reader);
+        } catch (const StreamFailure& f) {
+          failure_kind = f.kind;
+          failure = f.message;
+        } catch (const IncompleteStream&) {
+          protocol = "incomplete result";
+        } catch (const Error& e) {
+          parse_error = e;
+          killed_for_parse = !reader.exhausted();  // the child may still be writing: never wait for it
+        }
       }
     } else if (failure.empty()) {
       protocol = "result without a size";
@@ -257,10 +282,11 @@ std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode, cons
     protocol = "no reply";
   }
   ::close(fds[0]);
-  if (!failure.empty()) ::kill(pid, SIGKILL);
+  if (!failure.empty() || killed_for_parse) ::kill(pid, SIGKILL);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
   if (!failure.empty()) throw Error(failure_kind, failure);
+  if (killed_for_parse) throw *parse_error;  // its exit status is our SIGKILL
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     const bool killed = WIFSIGNALED(status) && (WTERMSIG(status) == SIGKILL || WTERMSIG(status) == SIGXCPU);
     throw Error(killed ? ErrorKind::TooLarge : ErrorKind::InvalidInput, child_death_message(status, what, limits));
@@ -270,7 +296,7 @@ std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode, cons
   if (!protocol.empty())
     throw Error(ErrorKind::InvalidInput, std::string(what) + " decoder ended without a result (" + protocol + ")");
   if (child_error) throw *child_error;
-  return payload;
+  if (parse_error) throw *parse_error;
 }
 
 }  // namespace detail

@@ -3,12 +3,12 @@
 // a forked child under RLIMIT_AS, RLIMIT_CPU and a wall-clock timeout sends plain arrays back over
 // a pipe, so a decoder that crashes, hangs or allocates without bound fails one request, never the
 // process. docs/architecture.md ("Untrusted input") says why fork and not threads or exec.
+#include <chrono>
 #include <cstdint>
 #include <cstring>
 #include <functional>
 #include <mutex>
 #include <optional>
-#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -44,10 +44,13 @@ class SandboxSink {
   bool ok_ = true;
 };
 
-// Read by the parent: every read is bounds-checked against what the child sent.
+// Read by the parent straight from the pipe into the result's own arrays (no intermediate copy),
+// each read bounds-checked against the size the child announced and bounded by the deadline.
 class SandboxReader {
  public:
-  SandboxReader(std::span<const std::uint8_t> bytes, std::string_view what) : bytes_(bytes), what_(what) {}
+  SandboxReader(int fd, std::uint64_t announced, std::chrono::steady_clock::time_point deadline,
+                const InputLimits& limits, std::string_view what)
+      : fd_(fd), left_(announced), deadline_(deadline), limits_(limits), what_(what) {}
   void read(void* out, std::size_t size);
   template <class T>
   T value() {
@@ -59,11 +62,14 @@ class SandboxReader {
   std::uint64_t count(std::uint64_t max, std::size_t element_bytes);
   void expect_end() const;
   [[noreturn]] void malformed(const char* why) const;
+  bool exhausted() const { return left_ == 0; }
 
  private:
-  std::span<const std::uint8_t> bytes_;
+  int fd_;
+  std::uint64_t left_;
+  std::chrono::steady_clock::time_point deadline_;
+  const InputLimits& limits_;
   std::string_view what_;
-  std::size_t at_ = 0;
 };
 
 // How a result type crosses the pipe. `size` must equal what `write` sends.
@@ -75,10 +81,12 @@ struct SandboxCodec {
 };
 
 namespace detail {
-// Runs decode() in the child; on success sends size(), then write(). Returns the payload bytes.
-std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode, const std::function<std::uint64_t()>& size,
-                                       const std::function<void(SandboxSink&)>& write, std::uint64_t max_result_bytes,
-                                       const InputLimits& limits, std::string_view what, std::mutex* hold_during_fork);
+// Runs decode() in the child; on success the child sends size(), then write(), and the parent
+// hands the stream to consume() as it arrives.
+void run_in_child(const std::function<void()>& decode, const std::function<std::uint64_t()>& size,
+                  const std::function<void(SandboxSink&)>& write, const std::function<void(SandboxReader&)>& consume,
+                  std::uint64_t max_result_bytes, const InputLimits& limits, std::string_view what,
+                  std::mutex* hold_during_fork);
 }  // namespace detail
 
 // Calls `decode` in a child process with address space = the child's current size +
@@ -91,14 +99,16 @@ std::vector<std::uint8_t> run_in_child(const std::function<void()>& decode, cons
 template <class T>
 T run_sandboxed(const std::function<T()>& decode, const SandboxCodec<T>& codec, const InputLimits& limits,
                 std::uint64_t max_result_bytes, std::string_view what, std::mutex* hold_during_fork = nullptr) {
-  std::optional<T> value;  // filled in the child only
-  const std::vector<std::uint8_t> bytes = detail::run_in_child(
-      [&] { value.emplace(decode()); }, [&] { return codec.size(*value); },
-      [&](SandboxSink& sink) { codec.write(sink, *value); }, max_result_bytes, limits, what, hold_during_fork);
-  SandboxReader reader(bytes, what);
-  T result = codec.read(reader, limits);
-  reader.expect_end();
-  return result;
+  std::optional<T> value;   // filled in the child only
+  std::optional<T> result;  // filled in the parent
+  detail::run_in_child([&] { value.emplace(decode()); }, [&] { return codec.size(*value); },
+                       [&](SandboxSink& sink) { codec.write(sink, *value); },
+                       [&](SandboxReader& reader) {
+                         result.emplace(codec.read(reader, limits));
+                         reader.expect_end();
+                       },
+                       max_result_bytes, limits, what, hold_during_fork);
+  return std::move(*result);
 }
 
 }  // namespace medmesh
