@@ -190,7 +190,8 @@ TEST(IoSandbox, ResultStreamsIntoPlaceAndAChildDyingMidResultIsACrash) {
     ADD_FAILURE() << "a half result was accepted";
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
-    EXPECT_NE(std::string(e.what()).find("signal 11"), std::string::npos) << e.what();
+    // SIGSEGV itself, or SIGABRT where AddressSanitizer's handler reports it first.
+    EXPECT_NE(std::string(e.what()).find("died with signal"), std::string::npos) << e.what();
   }
 }
 
