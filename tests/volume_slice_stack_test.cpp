@@ -16,13 +16,14 @@ namespace {
 constexpr std::int64_t kSide = 40;
 constexpr double kSliceMm = 4.0;  // 1 mm pixels: the window is 5 pixels wide
 
-// Four kept slices of `pixel_mm` pixels, `slice_mm` apart; slice k holds the pixels (i, j) where
-// inside(k, i, j).
+// Four kept slices of `pixel_mm` pixels (`row_pixel_mm` along j, default square), `slice_mm` apart;
+// slice k holds the pixels (i, j) where inside(k, i, j).
 MaskVolume slices(const std::function<bool(int, std::int64_t, std::int64_t)>& inside, double pixel_mm = 1.0,
-                  double slice_mm = kSliceMm) {
+                  double slice_mm = kSliceMm, double row_pixel_mm = 0.0) {
   MaskVolume v;
   v.dims = {kSide, kSide, 4};
-  v.voxel_to_world.topLeftCorner<3, 3>() = Eigen::Vector3d(pixel_mm, pixel_mm, slice_mm).asDiagonal();
+  v.voxel_to_world.topLeftCorner<3, 3>() =
+      Eigen::Vector3d(pixel_mm, row_pixel_mm > 0 ? row_pixel_mm : pixel_mm, slice_mm).asDiagonal();
   v.labels.assign(v.num_voxels(), 0);
   for (int k = 0; k < 4; ++k)
     for (std::int64_t j = 0; j < kSide; ++j)
@@ -55,6 +56,17 @@ TEST(SliceStackFeatures, GradientCosineIsOneForAContourThatStaysAndZeroForOneTha
   const auto turned = [](int k, std::int64_t i, std::int64_t j) { return k <= 1 ? i < 20 : j < 20; };
   EXPECT_NEAR(context_features(slices(left), 18, 17)[0], 1.0f, 1e-6f);
   EXPECT_NEAR(context_features(slices(turned), 18, 17)[0], 0.0f, 1e-6f);
+}
+
+TEST(SliceStackFeatures, GradientCosineIsTheWorldAngleOnNonSquarePixels) {
+  // Pixels 1 mm along i and 2 mm along j. Slices 0-1: inside x < 20 mm (gradient along x); slices
+  // 2-3: inside x < y, the world diagonal (gradient along (1, -1) / √2). The world angle is 45°;
+  // differences in pixel units would see the diagonal as i = 2j and give cos 63° = 0.45.
+  const auto turned = [](int k, std::int64_t i, std::int64_t j) {
+    const double x = double(i), y = 2.0 * double(j);
+    return k <= 1 ? x < 20.0 : x < y;
+  };
+  EXPECT_NEAR(context_features(slices(turned, 1.0, kSliceMm, 2.0), 22, 14)[0], std::sqrt(0.5f), 0.05f);
 }
 
 TEST(SliceStackFeatures, WindowOffsetVanishesOnALinearDistanceAndIsNegativeOnACone) {

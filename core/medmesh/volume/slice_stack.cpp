@@ -47,10 +47,12 @@ inline float pchip_slope(float left, float right) {
 
 inline float central_slope(float left, float right) { return 0.5f * (left + right); }
 
-// Relative slack 1e-6: spacings read from float32 files or recovered from a mesh's vertices carry
-// that much noise, and a ratio of 4 must stay 4 steps.
+// Relative slack of every rounding of a spacing ratio: spacings read from float32 files or
+// recovered from a mesh's vertices carry that much noise, and a ratio of 4 must stay 4 steps.
+constexpr double kRatioSlack = 1e-6;
+
 double steps_per_slab(double slice_mm, double target_mm) {
-  return std::max(1.0, std::ceil(slice_mm / target_mm - 1e-6));
+  return std::max(1.0, std::ceil(slice_mm / target_mm - kRatioSlack));
 }
 
 double target_step(const MaskVolume& volume, const ShapeInterpolationParams& params) {
@@ -202,16 +204,18 @@ SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& p
 
   slice_mm_ = spacing[axis];
   pixel_mm_ = std::min(spacing[a], spacing[b]);
+  inv_a_ = float(1.0 / spacing[a]);
+  inv_b_ = float(1.0 / spacing[b]);
   if (derivatives || prior_) {
     // |∇d| by central differences and pixel · Δd by the 5-point stencil, 0 on the crop's border
     // (past the clamp margin, where no sample is ever in the prior's band); the window about one
-    // slice spacing wide, its radius rounded down with the slack of steps_per_slab: a slice of
-    // exactly 5 pixels recovered from a mesh as 4.999999999 must get the mask's window.
+    // slice spacing wide, its radius rounded down with kRatioSlack: a slice of exactly 5 pixels
+    // recovered from a mesh as 4.999999999 must get the mask's window.
     gradient_.resize(slice.size());
     laplacian_.resize(slice.size());
     window_offset_.resize(slice.size());
     const auto window_radius =
-        std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(0.5 * spacing[axis] / pixel_mm_ + 1e-6)));
+        std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(0.5 * spacing[axis] / pixel_mm_ + kRatioSlack)));
     parallel_for(
         slice.size(),
         [&](std::size_t k) {
@@ -359,8 +363,9 @@ void SliceStack::prior_samples(double c, std::int64_t v, const float* interpolat
       const std::vector<float>& d0 = *s[1];
       const std::vector<float>& d1 = *s[2];
       const std::size_t row = static_cast<std::size_t>(na_);
-      const float a0 = d0[p + 1] - d0[p - 1], b0 = d0[p + row] - d0[p - row];
-      const float a1 = d1[p + 1] - d1[p - 1], b1 = d1[p + row] - d1[p - row];
+      // Differences over the pixel spacings (mm), so the angle is the world's on non-square pixels.
+      const float a0 = (d0[p + 1] - d0[p - 1]) * inv_a_, b0 = (d0[p + row] - d0[p - row]) * inv_b_;
+      const float a1 = (d1[p + 1] - d1[p - 1]) * inv_a_, b1 = (d1[p + row] - d1[p - row]) * inv_b_;
       const float norms = std::sqrt((a0 * a0 + b0 * b0) * (a1 * a1 + b1 * b1));
       if (norms > 0) f[11] = (a0 * a1 + b0 * b1) / norms;
     }

@@ -54,6 +54,7 @@ class SliceStack {
   std::int64_t n_ = 0, na_ = 0, per_slab_ = 1;
   std::array<std::int64_t, 3> origin_{};
   double step_ = 1.0, slice_mm_ = 1.0, pixel_mm_ = 1.0;
+  float inv_a_ = 1.0f, inv_b_ = 1.0f;  // 1 / in-plane spacing along a and b
   float empty_ = 0.0f;
   bool spline_ = false, cubic_ = false, pchip_ = false;
   std::vector<std::vector<float>> sdf_, domes_, second_, gradient_, laplacian_, window_offset_;
