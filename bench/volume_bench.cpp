@@ -14,8 +14,10 @@
 #include "medmesh/io/mesh_io.hpp"
 #include "medmesh/pipeline/optimize_input.hpp"
 #include "medmesh/reconstruction/mc_grid_recovery.hpp"
+#include "medmesh/reconstruction/slice_aware_surface.hpp"
 #include "medmesh/volume/marching_cubes.hpp"
 #include "medmesh/volume/shape_interpolation.hpp"
+#include "medmesh/volume/slice_stack.hpp"
 #include "medmesh/volume/volume_io.hpp"
 
 namespace {
@@ -112,6 +114,37 @@ void BM_DefaultPipelineLiverSizedMaskToDraco(benchmark::State& state) {
   state.counters["peak_rss_mb"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
 }
 BENCHMARK(BM_DefaultPipelineLiverSizedMaskToDraco)
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+
+// The slice-aware pipeline's constrained implicit alone (its band, data term and fine grid, the
+// field without the prior) on the 512x512x128 blob; argument 1: AVX2 where the CPU has it, 0: the
+// baseline code (the same bits). The field's copy back to the start is not timed.
+void BM_ConstrainedImplicitSolveBlob512x512x128(benchmark::State& state) {
+  const medmesh::reconstruction::SliceAwareParams defaults;
+  medmesh::volume::ShapeInterpolationParams interpolation = defaults.interpolation;
+  interpolation.target_spacing_mm = defaults.axial_step_pixels * 0.7;
+  static const medmesh::volume::SliceStack stack(blob512(), interpolation);
+  static const medmesh::volume::SampleField start = stack.field();
+  const medmesh::volume::KeptPlanes kept{stack.slice_axis(), stack.steps_per_slice(), stack.steps_per_slice(),
+                                         stack.kept_slices()};
+  medmesh::volume::ConstrainedImplicitParams params = *defaults.implicit;
+  params.vector_units = state.range(0) != 0;
+  medmesh::volume::SampleField field;
+  medmesh::volume::ConstrainedImplicitReport report;
+  for (auto _ : state) {
+    state.PauseTiming();
+    field = start;
+    state.ResumeTiming();
+    report = medmesh::volume::solve_constrained_implicit(field, stack.geometry(), kept, 0.7, params);
+  }
+  state.counters["band_samples"] = static_cast<double>(report.free_samples);
+  state.counters["iterations"] = report.iterations;
+}
+BENCHMARK(BM_ConstrainedImplicitSolveBlob512x512x128)
+    ->Arg(0)
+    ->Arg(1)
     ->Unit(benchmark::kMillisecond)
     ->Repetitions(3)
     ->ReportAggregatesOnly(true);

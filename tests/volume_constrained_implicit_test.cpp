@@ -1,7 +1,8 @@
 // The constrained higher-order implicit on masks with a known answer: a sphere and an ellipsoid
 // sliced 6x coarser than their pixels. Alone it must be closer to the true surface than the cubic
 // interpolant it starts from, keep every kept-slice pixel centre on its own side, lower the
-// smoothness energy, honour its bounds and data term, and give the same bits on any thread count.
+// smoothness energy, honour its bounds and data term, and give the same bits on any thread count
+// and with or without AVX2.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -30,7 +31,7 @@ volume::ShapeInterpolationParams cubic() {
 }
 
 struct Solved {
-  std::vector<float> start, field;
+  volume::SampleField start, field;
   volume::ConstrainedImplicitReport report;
   volume::KeptPlanes kept;
   MaskVolume grid;
@@ -185,6 +186,22 @@ TEST(ConstrainedImplicit, SameBitsOnOneThreadAndOnAll) {
   tbb::task_arena(1).execute([&] { one = solve(mask, {}); });
   EXPECT_EQ(one.report.iterations, all.report.iterations);
   EXPECT_TRUE(one.field == all.field);
+}
+
+// The AVX2 steps (where this CPU has AVX2) against the baseline SSE2 steps: no FMA and no
+// reassociation, so the same bits; with the data term, so that every term of the step is used.
+TEST(ConstrainedImplicit, VectorUnitsGiveTheBaselineBits) {
+  const MaskVolume mask = test::ellipsoid_mask(Vec3(11, 8, 7), 3.0, Vec3(13, 13, 13));
+  volume::ConstrainedImplicitParams params;
+  params.data_weight = 2.0;
+  const Solved vector = solve(mask, params);
+  params.vector_units = false;
+  const Solved baseline = solve(mask, params);
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "this CPU has no AVX2: both runs took the baseline code";
+  EXPECT_GT(vector.report.iterations, 5);
+  EXPECT_EQ(vector.report.iterations, baseline.report.iterations);
+  EXPECT_TRUE(vector.field == baseline.field);
+  EXPECT_NE(vector.field, vector.start);  // the solve moved the field
 }
 
 TEST(ConstrainedImplicit, RefusesAbsurdParameters) {

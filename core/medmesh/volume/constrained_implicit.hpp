@@ -6,6 +6,7 @@
 // subject to sign constraints on the kept slices' pixel centres only; inserted slices are free.
 // Defaults: a band of 4 pixels, at most 400 accelerated projected-gradient (FISTA) steps.
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "medmesh/mask_volume.hpp"
@@ -24,6 +25,9 @@ struct ConstrainedImplicitParams {
   // w leaves shapes wider than about 2π·w^(−1/4) pixels where the start field put them, so thin
   // parts between the kept slices are not smoothed away.
   double data_weight = 0.0;
+  // AVX2 for the solver's steps where the CPU has it; false forces the baseline SSE2 code, which
+  // gives the same bits (no FMA, no reassociation): for the test that says so.
+  bool vector_units = true;
 };
 
 // The kept slices as planes of the fine grid: every `stride` samples along `axis` from `first`,
@@ -45,7 +49,7 @@ struct ConstrainedImplicitReport {
 // Solves in place. On the kept planes the sign of `field` (> 0 inside) is taken as the mask's, as
 // the slice interpolants reproduce each kept slice's signed distance there. When `progress`
 // cancels, the field is left mid-solve (its bounds may not hold) and must be discarded.
-ConstrainedImplicitReport solve_constrained_implicit(std::vector<float>& field, const MaskVolume& geometry,
+ConstrainedImplicitReport solve_constrained_implicit(std::span<float> field, const MaskVolume& geometry,
                                                      const KeptPlanes& kept, double pixel_mm,
                                                      const ConstrainedImplicitParams& params = {},
                                                      const Progress& progress = {});

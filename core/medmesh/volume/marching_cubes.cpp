@@ -405,7 +405,7 @@ Mesh marching_cubes_rows(const MaskVolume& geometry, double level, const FieldRo
   return mesh;
 }
 
-Mesh marching_cubes_field(const std::vector<float>& field, const MaskVolume& geometry, double level) {
+Mesh marching_cubes_field(std::span<const float> field, const MaskVolume& geometry, double level) {
   check_geometry(geometry);
   if (field.size() != geometry.num_voxels())
     throw Error(ErrorKind::InvalidArgument, "marching cubes: field size does not match the dimensions");

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "medmesh/mask_volume.hpp"
@@ -22,7 +23,7 @@ Mesh marching_cubes(const MaskVolume& volume, const MarchingCubesParams& params 
 
 // Iso-surface of a scalar field sampled on the grid of `geometry` (dims/affine/frame used;
 // labels ignored) where `inside` means field > level; used for signed-distance fields.
-Mesh marching_cubes_field(const std::vector<float>& field, const MaskVolume& geometry, double level);
+Mesh marching_cubes_field(std::span<const float> field, const MaskVolume& geometry, double level);
 
 // The same for a field that is computed instead of stored: rows(k, j, out) writes the dims[0]
 // samples of grid row j of layer k. Rows are asked for from several threads, some twice (at slab

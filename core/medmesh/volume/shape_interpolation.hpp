@@ -9,6 +9,7 @@
 
 #include "medmesh/mask_volume.hpp"
 #include "medmesh/mesh.hpp"
+#include "medmesh/volume/sample_field.hpp"
 #include "medmesh/volume/slice_prior.hpp"
 
 namespace medmesh::volume {
@@ -41,8 +42,8 @@ struct ShapeInterpolationParams {
 // surface closes half a slice beyond the outermost slices, as binary MC does. In-plane the grid is
 // the selected voxels' bounding box grown past the clamp distance (the field is -clamp beyond).
 struct InterpolatedField {
-  std::vector<float> field;  // mm, > 0 inside
-  MaskVolume geometry;       // labels empty
+  SampleField field;    // mm, > 0 inside
+  MaskVolume geometry;  // labels empty
 };
 InterpolatedField interpolate_slices(const MaskVolume& volume, const ShapeInterpolationParams& params = {});
 

@@ -1,5 +1,5 @@
 // SliceStack (slice_stack.hpp): the kept slices' exact 2-D signed distances (distance_transform.cpp),
-// domes, spline coefficients and, for the slice prior, in-plane derivatives; sampling is linear, cubic
+// domes, spline coefficients and, for the slice prior, window means; sampling is linear, cubic
 // (PCHIP or Catmull-Rom) or the natural spline along the slice axis, plus the prior's correction.
 #include "medmesh/volume/slice_stack.hpp"
 
@@ -64,12 +64,14 @@ double target_step(const MaskVolume& volume, const ShapeInterpolationParams& par
   return target;
 }
 
-// The selected voxels' bounding box grown by `margin` voxels per axis, as a volume of its own with
-// the same world coordinates, zeros where it reaches past the image; nullopt when nothing is
-// selected; `origin` receives the source index of its first voxel. Columns further than the clamp from every selected
-// voxel hold -clamp on every slice, so the field there is constant and carries no surface: a margin past the clamp
-// (along the slice axis too, past the domes) changes no sample that matters, saves the empty part of the image (most of
-// a CT slice around one organ), and makes the surface independent of where the image ends.
+// The selected voxels' bounding box grown by `margin` voxels per axis, as the geometry of a volume
+// of its own (labels left empty: the stack reads the source through `origin`) with the same world
+// coordinates; nullopt when nothing is selected; `origin` receives the source index of its first
+// voxel, which may lie outside the image. Columns further than the clamp from every selected voxel
+// hold -clamp on every slice, so the field there is constant and carries no surface: a margin past
+// the clamp (along the slice axis too, past the domes) changes no sample that matters, saves the
+// empty part of the image (most of a CT slice around one organ), and makes the surface independent
+// of where the image ends.
 template <class Selected>
 std::optional<MaskVolume> crop_to_object(const MaskVolume& volume, const std::array<std::int64_t, 3>& margin,
                                          const Selected& selected, std::array<std::int64_t, 3>& origin) {
@@ -95,11 +97,6 @@ std::optional<MaskVolume> crop_to_object(const MaskVolume& volume, const std::ar
   out.voxel_to_world = volume.voxel_to_world;
   out.voxel_to_world.topRightCorner<3, 1>() =
       (volume.voxel_to_world * Eigen::Vector4d(double(lo[0]), double(lo[1]), double(lo[2]), 1.0)).head<3>();
-  out.labels.assign(out.num_voxels(), 0);
-  for (std::int64_t k = std::max<std::int64_t>(0, -lo[2]); k < out.dims[2] && k + lo[2] < volume.dims[2]; ++k)
-    for (std::int64_t j = std::max<std::int64_t>(0, -lo[1]); j < out.dims[1] && j + lo[1] < volume.dims[1]; ++j)
-      for (std::int64_t i = std::max<std::int64_t>(0, -lo[0]); i < out.dims[0] && i + lo[0] < volume.dims[0]; ++i)
-        out.labels[out.index(i, j, k)] = volume.at(i + lo[0], j + lo[1], k + lo[2]);
   origin = lo;
   return out;
 }
@@ -147,7 +144,12 @@ SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& p
   step_ = 1.0 / per_slab;
   per_slab_ = static_cast<std::int64_t>(per_slab);
 
-  const auto voxel_index = [&](std::array<std::int64_t, 3> idx) { return volume.index(idx[0], idx[1], idx[2]); };
+  // The source's label at crop index idx: 0 past the image's faces.
+  const auto source_selected = [&](const std::array<std::int64_t, 3>& idx) {
+    const std::int64_t i = idx[0] + origin_[0], j = idx[1] + origin_[1], k = idx[2] + origin_[2];
+    return i >= 0 && j >= 0 && k >= 0 && i < full.dims[0] && j < full.dims[1] && k < full.dims[2] &&
+           selected(full.labels[full.index(i, j, k)]);
+  };
   const std::size_t plane = static_cast<std::size_t>(na * nb);
   sdf_.resize(static_cast<std::size_t>(n));
   auto& sdf = sdf_;
@@ -162,7 +164,7 @@ SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& p
           for (std::int64_t u = 0; u < na; ++u) {
             idx[a] = u;
             idx[b] = v;
-            any |= (mask[static_cast<std::size_t>(u + na * v)] = selected(volume.labels[voxel_index(idx)]) ? 1 : 0);
+            any |= (mask[static_cast<std::size_t>(u + na * v)] = source_selected(idx) ? 1 : 0);
           }
         // Empty slices stay empty vectors, read as -clamp like the virtual end slices.
         if (any) sdf[s] = signed_distance_2d(mask, na, nb, spacing[a], spacing[b], clamp);
@@ -173,6 +175,7 @@ SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& p
   // -clamp (empty slices, the virtual slices beyond the stack).
   empty_ = static_cast<float>(-clamp);
   const float empty = empty_;
+  empty_row_.assign(static_cast<std::size_t>(na), empty);
   slice_.assign(static_cast<std::size_t>(n + 4), nullptr);
   auto& slice = slice_;
   for (std::int64_t k = 0; k < n; ++k)
@@ -206,35 +209,18 @@ SliceStack::SliceStack(const MaskVolume& full, const ShapeInterpolationParams& p
   pixel_mm_ = std::min(spacing[a], spacing[b]);
   inv_a_ = float(1.0 / spacing[a]);
   inv_b_ = float(1.0 / spacing[b]);
+  pixel_a_ = float(spacing[a]);
+  pixel_b_ = float(spacing[b]);
   if (derivatives || prior_) {
-    // |∇d| by central differences and pixel · Δd by the 5-point stencil, 0 on the crop's border
-    // (past the clamp margin, where no sample is ever in the prior's band); the window about one
-    // slice spacing wide, its radius rounded down with kRatioSlack: a slice of exactly 5 pixels
-    // recovered from a mesh as 4.999999999 must get the mask's window.
-    gradient_.resize(slice.size());
-    laplacian_.resize(slice.size());
+    // The window about one slice spacing wide, its radius rounded down with kRatioSlack: a slice of
+    // exactly 5 pixels recovered from a mesh as 4.999999999 must get the mask's window.
     window_offset_.resize(slice.size());
     const auto window_radius =
         std::max<std::int64_t>(1, static_cast<std::int64_t>(std::floor(0.5 * spacing[axis] / pixel_mm_ + kRatioSlack)));
     parallel_for(
         slice.size(),
         [&](std::size_t k) {
-          if (!slice[k]) return;
-          const std::vector<float>& d = *slice[k];
-          std::vector<float>& g = gradient_[k];
-          std::vector<float>& l = laplacian_[k];
-          g.assign(plane, 0.0f);
-          l.assign(plane, 0.0f);
-          const float ha = float(spacing[a]), hb = float(spacing[b]), px = float(pixel_mm_);
-          for (std::int64_t v = 1; v + 1 < nb; ++v)
-            for (std::int64_t u = 1; u + 1 < na; ++u) {
-              const std::size_t p = static_cast<std::size_t>(u + na * v);
-              const float left = d[p - 1], right = d[p + 1], down = d[p - std::size_t(na)], up = d[p + std::size_t(na)];
-              const float ga = (right - left) / (2 * ha), gb = (up - down) / (2 * hb);
-              g[p] = std::sqrt(ga * ga + gb * gb);
-              l[p] = px * ((left - 2 * d[p] + right) / (ha * ha) + (down - 2 * d[p] + up) / (hb * hb));
-            }
-          window_offset_[k] = window_mean_offset(d, na, nb, window_radius);
+          if (slice[k]) window_offset_[k] = window_mean_offset(*slice[k], na, nb, window_radius);
         },
         1);
   }
@@ -291,37 +277,55 @@ void SliceStack::interpolate_row(double c, std::int64_t v, float* out) const {
   const std::int64_t n = n_;
   const std::int64_t k0 = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(c)), -1, n - 1);
   const float w = static_cast<float>(std::clamp(c - double(k0), 0.0, 1.0));
-  const std::vector<float>* sm = slice_at(k0 - 1);
-  const std::vector<float>* s0 = slice_at(k0);
-  const std::vector<float>* s1 = slice_at(k0 + 1);
-  const std::vector<float>* s2 = slice_at(k0 + 2);
-  // Cubic Hermite basis at w (unit knot spacing).
-  const float w2 = w * w, w3 = w2 * w;
-  const float h00 = 2 * w3 - 3 * w2 + 1, h10 = w3 - 2 * w2 + w, h01 = -2 * w3 + 3 * w2, h11 = w3 - w2;
-  // Spline: y = (1-w) y0 + w y1 + ((1-w)^3 - (1-w)) m0 / 6 + (w^3 - w) m1 / 6.
-  const float omw = 1 - w, c0 = (omw * omw * omw - omw) / 6, c1 = (w3 - w) / 6;
-  const std::vector<float>& m0 = second_[static_cast<std::size_t>(std::clamp<std::int64_t>(k0, -2, n + 1) + 2)];
-  const std::vector<float>& m1 = second_[static_cast<std::size_t>(std::clamp<std::int64_t>(k0 + 1, -2, n + 1) + 2)];
-  const auto slope = pchip_ ? pchip_slope : central_slope;
-  const float empty = empty_;
-  for (std::int64_t u = 0; u < na_; ++u) {
-    const std::size_t p = static_cast<std::size_t>(u + na_ * v);
-    const float d0 = s0 ? (*s0)[p] : empty, d1 = s1 ? (*s1)[p] : empty;
-    float value = (1 - w) * d0 + w * d1;
-    if (spline_) value += c0 * m0[p] + c1 * m1[p];
-    if (cubic_) {
-      const float dm = sm ? (*sm)[p] : empty, d2 = s2 ? (*s2)[p] : empty;
-      value = h00 * d0 + h10 * slope(d0 - dm, d1 - d0) + h01 * d1 + h11 * slope(d1 - d0, d2 - d1);
-    }
-    out[u] = value;
+  // Each slice's row, the constant -clamp row for slices without distances: the loops below then
+  // have no branch and vectorise.
+  const std::size_t row = static_cast<std::size_t>(na_ * v);
+  const auto row_of = [&](std::int64_t k) {
+    const std::vector<float>* slice = slice_at(k);
+    return slice ? slice->data() + row : empty_row_.data();
+  };
+  const float* __restrict dm = row_of(k0 - 1), * __restrict d0 = row_of(k0), * __restrict d1 = row_of(k0 + 1), * __restrict d2 = row_of(k0 + 2);
+  const std::size_t count = static_cast<std::size_t>(na_);
+  if (cubic_) {
+    // Cubic Hermite basis at w (unit knot spacing).
+    const float w2 = w * w, w3 = w2 * w;
+    const float h00 = 2 * w3 - 3 * w2 + 1, h10 = w3 - 2 * w2 + w, h01 = -2 * w3 + 3 * w2, h11 = w3 - w2;
+    const auto hermite = [&](auto slope) {
+      for (std::size_t u = 0; u < count; ++u)
+        out[u] = h00 * d0[u] + h10 * slope(d0[u] - dm[u], d1[u] - d0[u]) + h01 * d1[u] +
+                 h11 * slope(d1[u] - d0[u], d2[u] - d1[u]);
+    };
+    if (pchip_)
+      hermite([](float left, float right) { return pchip_slope(left, right); });
+    else
+      hermite([](float left, float right) { return central_slope(left, right); });
+    return;
   }
+  for (std::size_t u = 0; u < count; ++u) out[u] = (1 - w) * d0[u] + w * d1[u];
+  if (!spline_) return;
+  // Spline: y = (1-w) y0 + w y1 + ((1-w)^3 - (1-w)) m0 / 6 + (w^3 - w) m1 / 6.
+  const float w3 = w * w * w, omw = 1 - w, c0 = (omw * omw * omw - omw) / 6, c1 = (w3 - w) / 6;
+  const float* m0 = second_[static_cast<std::size_t>(std::clamp<std::int64_t>(k0, -2, n + 1) + 2)].data() + row;
+  const float* m1 = second_[static_cast<std::size_t>(std::clamp<std::int64_t>(k0 + 1, -2, n + 1) + 2)].data() + row;
+  for (std::size_t u = 0; u < count; ++u) out[u] += c0 * m0[u] + c1 * m1[u];
+}
+
+// |∇d| by central differences and pixel · Δd by the 5-point stencil, in mm; computed where a
+// sample asks rather than stored per slice (two planes the size of the distances themselves).
+SliceStack::PlaneDerivatives SliceStack::derivatives_at(const std::vector<float>& d, std::size_t p) const {
+  const std::size_t row = static_cast<std::size_t>(na_);
+  const float left = d[p - 1], right = d[p + 1], down = d[p - row], up = d[p + row];
+  const float ha = pixel_a_, hb = pixel_b_, px = float(pixel_mm_);
+  const float ga = (right - left) / (2 * ha), gb = (up - down) / (2 * hb);
+  return {std::sqrt(ga * ga + gb * gb),
+          px * ((left - 2 * d[p] + right) / (ha * ha) + (down - 2 * d[p] + up) / (hb * hb))};
 }
 
 void SliceStack::prior_samples(double c, std::int64_t v, const float* interpolated, double band_mm,
                                PriorRowSamples& out) const {
   out.pixels.clear();
   out.gate.clear();
-  if (gradient_.empty()) throw Error(ErrorKind::Internal, "slice stack: built without the prior's derivatives");
+  if (window_offset_.empty()) throw Error(ErrorKind::Internal, "slice stack: built without the prior's derivatives");
   const std::int64_t k0 = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(c)), -1, n_ - 1);
   const float t = static_cast<float>(std::clamp(c - double(k0), 0.0, 1.0));
   const auto band = static_cast<float>(band_mm);
@@ -338,10 +342,6 @@ void SliceStack::prior_samples(double c, std::int64_t v, const float* interpolat
     return static_cast<std::size_t>(std::clamp<std::int64_t>(k, -2, n_ + 1) + 2);
   };
   const std::vector<float>* s[4] = {slice_at(k0 - 1), slice_at(k0), slice_at(k0 + 1), slice_at(k0 + 2)};
-  const std::vector<float>& g0 = gradient_[index(k0)];
-  const std::vector<float>& g1 = gradient_[index(k0 + 1)];
-  const std::vector<float>& l0 = laplacian_[index(k0)];
-  const std::vector<float>& l1 = laplacian_[index(k0 + 1)];
   const std::vector<float>& w0 = window_offset_[index(k0)];
   const std::vector<float>& w1 = window_offset_[index(k0 + 1)];
   const std::int64_t nb = geometry_.dims[b_];
@@ -354,12 +354,15 @@ void SliceStack::prior_samples(double c, std::int64_t v, const float* interpolat
     f[1] = float(pixel_mm_) * inv_h;
     for (int j = 0; j < 4; ++j) f[2 + j] = (s[j] ? (*s[j])[p] : empty) * inv_h;
     f[6] = interpolated[u] * inv_h;
-    f[7] = g0.empty() ? 0.0f : g0[p];
-    f[8] = g1.empty() ? 0.0f : g1[p];
-    f[9] = l0.empty() ? 0.0f : l0[p];
-    f[10] = l1.empty() ? 0.0f : l1[p];
+    const bool inside = u > 0 && u + 1 < na_ && v > 0 && v + 1 < nb;
+    const PlaneDerivatives e0 = s[1] && inside ? derivatives_at(*s[1], p) : PlaneDerivatives{};
+    const PlaneDerivatives e1 = s[2] && inside ? derivatives_at(*s[2], p) : PlaneDerivatives{};
+    f[7] = e0.gradient;
+    f[8] = e1.gradient;
+    f[9] = e0.laplacian;
+    f[10] = e1.laplacian;
     f[11] = 1.0f;
-    if (s[1] && s[2] && u > 0 && u + 1 < na_ && v > 0 && v + 1 < nb) {
+    if (s[1] && s[2] && inside) {
       const std::vector<float>& d0 = *s[1];
       const std::vector<float>& d1 = *s[2];
       const std::size_t row = static_cast<std::size_t>(na_);
@@ -387,9 +390,9 @@ void SliceStack::fine_row(std::int64_t f, std::int64_t v, float* out) const {
                               slice_prior_bounded(correction[static_cast<Eigen::Index>(i)], float(prior_->band_slices));
 }
 
-std::vector<float> SliceStack::field() const {
+SampleField SliceStack::field() const {
   const MaskVolume& g = geometry_;
-  std::vector<float> out(g.num_voxels());
+  SampleField out(g.num_voxels());
   const std::int64_t nb = g.dims[b_];
   parallel_for(
       static_cast<std::size_t>(g.dims[axis_]),
@@ -398,8 +401,13 @@ std::vector<float> SliceStack::field() const {
         std::array<std::int64_t, 3> idx{};
         idx[axis_] = static_cast<std::int64_t>(f);
         for (std::int64_t v = 0; v < nb; ++v) {
-          fine_row(static_cast<std::int64_t>(f), v, row.data());
           idx[b_] = v;
+          idx[a_] = 0;
+          if (a_ == 0) {  // the row is contiguous in the field
+            fine_row(static_cast<std::int64_t>(f), v, out.data() + g.index(idx[0], idx[1], idx[2]));
+            continue;
+          }
+          fine_row(static_cast<std::int64_t>(f), v, row.data());
           for (std::int64_t u = 0; u < na_; ++u) {
             idx[a_] = u;
             out[g.index(idx[0], idx[1], idx[2])] = row[static_cast<std::size_t>(u)];
