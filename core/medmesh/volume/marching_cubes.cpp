@@ -238,9 +238,26 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
         };
         // Only the entries of crossing edges are ever read, and those are written for every layer,
         // so the id arrays need no clearing between layers.
-        const auto layer_vertices = [&](const std::vector<float>& v, std::int64_t kp, std::vector<std::int32_t>& ids,
+        // Per row of a layer: 0 all outside, 1 all inside, 2 both. A count of the inside samples
+        // vectorises, so rows far from the surface (most of a fine field) skip the per-sample loops.
+        const auto row_sides = [&](const std::vector<float>& v, std::vector<std::uint8_t>& sides) {
+          for (std::int64_t j = 0; j < P1; ++j) {
+            const float* row = v.data() + P0 * j;
+            std::int32_t inside = 0;
+            for (std::int64_t i = 0; i < P0; ++i) inside += row[i] > level ? 1 : 0;
+            sides[static_cast<std::size_t>(j)] = inside == 0 ? 0 : inside == P0 ? 1 : 2;
+          }
+        };
+        const auto layer_vertices = [&](const std::vector<float>& v, const std::vector<std::uint8_t>& sides,
+                                        std::int64_t kp, std::vector<std::int32_t>& ids,
                                         std::vector<RowExtent>& extents) {
           for (std::int64_t j = 0; j < P1; ++j) {
+            const std::uint8_t side = sides[static_cast<std::size_t>(j)];
+            if (side != 2 && (j + 1 == P1 || sides[static_cast<std::size_t>(j + 1)] == side)) {
+              // No crossing along the row nor to the next one.
+              extents[static_cast<std::size_t>(j)] = {static_cast<std::int32_t>(P0), -1, side == 1, side == 1};
+              continue;
+            }
             RowExtent extent{static_cast<std::int32_t>(P0), -1, false, false};
             for (std::int64_t i = 0; i < P0; ++i) {
               const std::size_t p = static_cast<std::size_t>(i + P0 * j);
@@ -259,17 +276,24 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
           }
         };
         std::vector<RowExtent> extents_lo(static_cast<std::size_t>(P1)), extents_hi(static_cast<std::size_t>(P1));
+        std::vector<std::uint8_t> sides_lo(static_cast<std::size_t>(P1)), sides_hi(static_cast<std::size_t>(P1));
         fill(k0, val_lo.data());
-        layer_vertices(val_lo, k0, ids_lo, extents_lo);
+        row_sides(val_lo, sides_lo);
+        layer_vertices(val_lo, sides_lo, k0, ids_lo, extents_lo);
         out.first_layer_vertices = count;
         for (std::int64_t kc = k0; kc < k1; ++kc) {
           fill(kc + 1, val_hi.data());
-          for (std::size_t p = 0; p < layer; ++p) {
-            if ((val_lo[p] > level) == (val_hi[p] > level)) continue;
-            const std::int64_t column = std::int64_t(p) % P0, row = std::int64_t(p) / P0;
-            ids_z[p] = add_vertex(double(column), double(row), double(kc) + crossing(val_lo[p], val_hi[p]));
+          row_sides(val_hi, sides_hi);
+          for (std::int64_t row = 0; row < P1; ++row) {
+            const std::uint8_t side = sides_lo[static_cast<std::size_t>(row)];
+            if (side != 2 && side == sides_hi[static_cast<std::size_t>(row)]) continue;  // no crossing between the rows
+            for (std::int64_t column = 0; column < P0; ++column) {
+              const std::size_t p = static_cast<std::size_t>(column + P0 * row);
+              if ((val_lo[p] > level) == (val_hi[p] > level)) continue;
+              ids_z[p] = add_vertex(double(column), double(row), double(kc) + crossing(val_lo[p], val_hi[p]));
+            }
           }
-          layer_vertices(val_hi, kc + 1, ids_hi, extents_hi);
+          layer_vertices(val_hi, sides_hi, kc + 1, ids_hi, extents_hi);
           const float* vals[2] = {val_lo.data(), val_hi.data()};
           const std::int32_t* xy[2] = {ids_lo.data(), ids_hi.data()};
           for (std::int64_t j = 0; j + 1 < P1; ++j) {
@@ -307,6 +331,7 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
             }
           }
           std::swap(extents_lo, extents_hi);
+          std::swap(sides_lo, sides_hi);
           std::swap(val_lo, val_hi);
           std::swap(ids_lo, ids_hi);
         }
