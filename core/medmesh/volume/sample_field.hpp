@@ -2,7 +2,8 @@
 // A field of float samples on a grid, allocated without the zero-fill: the loops that produce a
 // field write every sample in parallel, so its pages are first touched (and cleared by the kernel)
 // on the writing threads instead of by one serial memset. On a 512 x 512 CT organ's fine grid
-// that fill was a serial pass over ~300 MB (bench/README.md, "The slice-aware path's memory").
+// that fill was a serial pass over ~300 MB (bench/README.md, "The slice-aware path's memory and
+// the solver's steps").
 #include <memory>
 #include <type_traits>
 #include <utility>
