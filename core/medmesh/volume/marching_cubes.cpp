@@ -204,6 +204,14 @@ struct SlabOutput {
   std::int32_t first_layer_vertices = 0;  // vertices on the slab's bottom grid layer (shared)
 };
 
+// The largest float t ≤ level: for any float v, v > t exactly when v > level, so the sides are
+// decided in float (the loops vectorise, no conversion per sample) with the double level's answer.
+float float_threshold(double level) {
+  float t = static_cast<float>(level);
+  if (double(t) > level) t = std::nextafter(t, -std::numeric_limits<float>::infinity());
+  return t;
+}
+
 // Padded grid of P = dims + 2 points per axis; `fill(kp, out)` writes padded point layer kp
 // ((P0 * P1) values, i fastest). Vertices are created per grid layer in raster order (x then y
 // edges of layer k, then z edges between k and k+1), so a slab's bottom-layer vertices are exactly
@@ -215,6 +223,7 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
   const std::int64_t cube_layers = P2 - 1;
   const std::int64_t num_slabs = (cube_layers + kSlabLayers - 1) / kSlabLayers;
   const CaseTable& table = case_table();
+  const float above = float_threshold(level);
   const bool flip = affine.topLeftCorner<3, 3>().determinant() < 0;
   std::vector<SlabOutput> slabs(static_cast<std::size_t>(num_slabs));
 
@@ -244,7 +253,7 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
           for (std::int64_t j = 0; j < P1; ++j) {
             const float* row = v.data() + P0 * j;
             std::int32_t inside = 0;
-            for (std::int64_t i = 0; i < P0; ++i) inside += row[i] > level ? 1 : 0;
+            for (std::int64_t i = 0; i < P0; ++i) inside += row[i] > above ? 1 : 0;
             sides[static_cast<std::size_t>(j)] = inside == 0 ? 0 : inside == P0 ? 1 : 2;
           }
         };
@@ -261,17 +270,17 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
             RowExtent extent{static_cast<std::int32_t>(P0), -1, false, false};
             for (std::int64_t i = 0; i < P0; ++i) {
               const std::size_t p = static_cast<std::size_t>(i + P0 * j);
-              const bool in = v[p] > level;
-              if (i + 1 < P0 && in != (v[p + 1] > level)) {
+              const bool in = v[p] > above;
+              if (i + 1 < P0 && in != (v[p + 1] > above)) {
                 ids[2 * p] = add_vertex(double(i) + crossing(v[p], v[p + 1]), double(j), double(kp));
                 extent.first = std::min(extent.first, static_cast<std::int32_t>(i));
                 extent.last = static_cast<std::int32_t>(i);
               }
-              if (j + 1 < P1 && in != (v[p + P0] > level))
+              if (j + 1 < P1 && in != (v[p + P0] > above))
                 ids[2 * p + 1] = add_vertex(double(i), double(j) + crossing(v[p], v[p + P0]), double(kp));
             }
-            extent.first_in = v[static_cast<std::size_t>(P0 * j)] > level;
-            extent.last_in = v[static_cast<std::size_t>(P0 * j + P0 - 1)] > level;
+            extent.first_in = v[static_cast<std::size_t>(P0 * j)] > above;
+            extent.last_in = v[static_cast<std::size_t>(P0 * j + P0 - 1)] > above;
             extents[static_cast<std::size_t>(j)] = extent;
           }
         };
@@ -289,7 +298,7 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
             if (side != 2 && side == sides_hi[static_cast<std::size_t>(row)]) continue;  // no crossing between the rows
             for (std::int64_t column = 0; column < P0; ++column) {
               const std::size_t p = static_cast<std::size_t>(column + P0 * row);
-              if ((val_lo[p] > level) == (val_hi[p] > level)) continue;
+              if ((val_lo[p] > above) == (val_hi[p] > above)) continue;
               ids_z[p] = add_vertex(double(column), double(row), double(kc) + crossing(val_lo[p], val_hi[p]));
             }
           }
@@ -315,7 +324,7 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
               int cs = 0;
               for (int c = 0; c < 8; ++c) {
                 const std::size_t q = p + std::size_t(c & 1) + std::size_t((c >> 1) & 1) * std::size_t(P0);
-                cs |= (vals[(c >> 2) & 1][q] > level ? 1 : 0) << c;
+                cs |= (vals[(c >> 2) & 1][q] > above ? 1 : 0) << c;
               }
               if (cs == 0 || cs == 255) continue;
               for (std::uint16_t t = table.start[cs]; t < table.start[cs + 1]; ++t) {
@@ -392,11 +401,18 @@ Mesh marching_cubes(const MaskVolume& volume, const MarchingCubesParams& params)
   Mesh mesh = extract(volume.dims, volume.voxel_to_world, params.level, [&](std::int64_t kp, float* out) {
     std::fill(out, out + (nx + 2) * (ny + 2), 0.0f);
     if (kp == 0 || kp == nz + 1) return;
-    for (std::int64_t j = 0; j < ny; ++j) {
-      const std::int32_t* row = volume.labels.data() + volume.index(0, j, kp - 1);
-      float* dst = out + (j + 1) * (nx + 2) + 1;
-      for (std::int64_t i = 0; i < nx; ++i) dst[i] = selected(row[i]) ? 1.0f : 0.0f;
-    }
+    // The label test hoisted out of the row loop, so that the loop vectorises.
+    const auto copy_rows = [&](auto inside) {
+      for (std::int64_t j = 0; j < ny; ++j) {
+        const std::int32_t* row = volume.labels.data() + volume.index(0, j, kp - 1);
+        float* dst = out + (j + 1) * (nx + 2) + 1;
+        for (std::int64_t i = 0; i < nx; ++i) dst[i] = inside(row[i]) ? 1.0f : 0.0f;
+      }
+    };
+    if (params.label)
+      copy_rows([label = *params.label](std::int32_t v) { return v == label; });
+    else
+      copy_rows([](std::int32_t v) { return v != 0; });
   });
   mesh.frame = volume.frame;
   if (params.slice_direction) {
