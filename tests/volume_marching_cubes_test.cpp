@@ -275,6 +275,22 @@ TEST(MarchingCubes, SignedDistanceFieldGivesAnalyticArea) {
   EXPECT_NEAR(medmesh::signed_volume(m) / (4.0 / 3.0 * std::numbers::pi * r * r * r), 1.0, 0.01);
 }
 
+// The sides are decided in float (marching_cubes.cpp): a sample equal to float(0.1), which lies
+// above the double 0.1, is inside at level 0.1 and outside at level double(float(0.1)).
+TEST(MarchingCubes, SidesFollowTheDoubleLevelForFloatSamples) {
+  MaskVolume g;
+  g.dims = {3, 3, 3};
+  g.voxel_to_world = affine_from(Eigen::Matrix3d::Identity(), Vec3::Zero());
+  std::vector<float> field(g.num_voxels(), -1.0f);
+  field[g.index(1, 1, 1)] = 1.0f;
+  field[g.index(2, 1, 1)] = 0.1f;
+  ASSERT_GT(double(0.1f), 0.1);
+  // Two inside samples side by side: 10 crossing edges; one alone: the octahedron's 6.
+  EXPECT_EQ(medmesh::volume::marching_cubes_field(field, g, 0.1).num_vertices(), 10);
+  EXPECT_EQ(medmesh::volume::marching_cubes_field(field, g, double(0.1f)).num_vertices(), 6);
+  EXPECT_EQ(medmesh::volume::marching_cubes_field(field, g, std::nextafter(double(0.1f), 0.0)).num_vertices(), 10);
+}
+
 TEST(MarchingCubes, LabelSelectionAndBorderClosure) {
   // Label 2 fills a box touching the grid border: the padding must close it.
   MaskVolume v;
