@@ -124,7 +124,8 @@ BENCHMARK(BM_DefaultPipelineLiverSizedMaskToDraco)
 void BM_ConstrainedImplicitSolveBlob512x512x128(benchmark::State& state) {
   const medmesh::reconstruction::SliceAwareParams defaults;
   medmesh::volume::ShapeInterpolationParams interpolation = defaults.interpolation;
-  interpolation.target_spacing_mm = defaults.axial_step_pixels * 0.7;
+  const double pixel_mm = medmesh::reconstruction::in_plane_spacing(blob512());
+  interpolation.target_spacing_mm = defaults.axial_step_pixels * pixel_mm;
   static const medmesh::volume::SliceStack stack(blob512(), interpolation);
   static const medmesh::volume::SampleField start = stack.field();
   const medmesh::volume::KeptPlanes kept{stack.slice_axis(), stack.steps_per_slice(), stack.steps_per_slice(),
@@ -137,7 +138,7 @@ void BM_ConstrainedImplicitSolveBlob512x512x128(benchmark::State& state) {
     state.PauseTiming();
     field = start;
     state.ResumeTiming();
-    report = medmesh::volume::solve_constrained_implicit(field, stack.geometry(), kept, 0.7, params);
+    report = medmesh::volume::solve_constrained_implicit(field, stack.geometry(), kept, pixel_mm, params);
   }
   state.counters["band_samples"] = static_cast<double>(report.free_samples);
   state.counters["iterations"] = report.iterations;

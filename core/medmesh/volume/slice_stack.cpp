@@ -325,7 +325,7 @@ void SliceStack::prior_samples(double c, std::int64_t v, const float* interpolat
                                PriorRowSamples& out) const {
   out.pixels.clear();
   out.gate.clear();
-  if (window_offset_.empty()) throw Error(ErrorKind::Internal, "slice stack: built without the prior's derivatives");
+  if (window_offset_.empty()) throw Error(ErrorKind::Internal, "slice stack: built without the prior's window means");
   const std::int64_t k0 = std::clamp<std::int64_t>(static_cast<std::int64_t>(std::floor(c)), -1, n_ - 1);
   const float t = static_cast<float>(std::clamp(c - double(k0), 0.0, 1.0));
   const auto band = static_cast<float>(band_mm);
@@ -397,7 +397,7 @@ SampleField SliceStack::field() const {
   parallel_for(
       static_cast<std::size_t>(g.dims[axis_]),
       [&](std::size_t f) {
-        std::vector<float> row(static_cast<std::size_t>(na_));
+        std::vector<float> row(a_ == 0 ? 0 : static_cast<std::size_t>(na_));  // only for strided rows
         std::array<std::int64_t, 3> idx{};
         idx[axis_] = static_cast<std::int64_t>(f);
         for (std::int64_t v = 0; v < nb; ++v) {
