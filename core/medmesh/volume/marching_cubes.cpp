@@ -7,9 +7,14 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/task_arena.h>
 
 #include "medmesh/error.hpp"
 #include "medmesh/parallel.hpp"
@@ -212,10 +217,98 @@ float float_threshold(double level) {
   return t;
 }
 
+// One grid layer as the extraction reads it: the samples, their sides (1 above the level), the ids
+// of the vertices on its x and y edges, and per row the side summary and the extent of changes.
+struct GridLayer {
+  std::vector<float> values;
+  std::vector<std::uint8_t> inside;
+  std::vector<std::int32_t> ids;    // 2 p + axis: the vertex on the x (0) or y (1) edge leaving point p
+  std::vector<std::uint8_t> sides;  // per row: 0 all outside, 1 all inside, 2 both
+  std::vector<RowExtent> extents;
+  void resize(std::size_t points, std::size_t rows) {
+    values.resize(points);
+    inside.resize(points);
+    ids.resize(2 * points);
+    sides.resize(rows);
+    extents.resize(rows);
+  }
+};
+
+// A worker's memory for its slabs, kept across slabs: allocated per slab, its pages (several MB of
+// ids on a 512 x 512 layer) were faulted in afresh every time, a quarter of the time on large masks.
+// Only the ids of crossing edges are ever read, and those are written for every layer, so nothing
+// needs clearing between slabs.
+struct SlabScratch {
+  GridLayer lo, hi;
+  std::vector<std::int32_t> ids_z;  // the vertex on the z edge leaving point p of the lower layer
+  std::vector<std::uint8_t> flags;  // one row's crossings, or its cubes' cases
+  std::vector<std::uint8_t> mixed;  // one row of cubes: 1 where the cube has corners on both sides
+};
+
+// Calls visit(i) for each i in [begin, end) with flags[i] != 0, in increasing order, skipping eight
+// zero flags at a time: a row that meets the surface changes side in few of its samples.
+template <class Visit>
+void for_each_flagged(const std::uint8_t* flags, std::int64_t begin, std::int64_t end, const Visit& visit) {
+  static_assert(std::endian::native == std::endian::little, "the byte order of a word is its flags' order");
+  std::int64_t i = begin;
+  for (; i + 8 <= end; i += 8) {
+    std::uint64_t word = 0;
+    std::memcpy(&word, flags + i, sizeof word);
+    while (word != 0) {
+      const int byte = std::countr_zero(word) / 8;
+      visit(i + byte);
+      word &= ~(std::uint64_t{0xff} << (8 * byte));
+    }
+  }
+  for (; i < end; ++i)
+    if (flags[i] != 0) visit(i);
+}
+
+// The byte loops of the extraction, as functions of plain pointers and lengths so that they
+// vectorise (inside a lambda, a byte store might alias the captured bounds, and GCC gives up).
+// in[p] = 1 where the sample lies above the level.
+void mark_inside(const float* __restrict values, std::size_t n, float above, std::uint8_t* __restrict in) {
+  for (std::size_t p = 0; p < n; ++p) in[p] = values[p] > above ? 1 : 0;
+}
+
+// Per sample i of a row of n: bit 0 when the x edge to i + 1 changes side, bit 1 when the y edge to
+// the next row (`row + n`, read only when has_next) does.
+void mark_row_crossings(const std::uint8_t* __restrict row, std::int64_t n, bool has_next,
+                        std::uint8_t* __restrict flags) {
+  if (has_next)
+    for (std::int64_t i = 0; i + 1 < n; ++i)
+      flags[i] = static_cast<std::uint8_t>((row[i] ^ row[i + 1]) | (row[i] ^ row[i + n]) << 1);
+  else
+    for (std::int64_t i = 0; i + 1 < n; ++i) flags[i] = row[i] ^ row[i + 1];
+  flags[n - 1] = has_next ? static_cast<std::uint8_t>((row[n - 1] ^ row[2 * n - 1]) << 1) : 0;
+}
+
+void mark_differences(const std::uint8_t* __restrict a, const std::uint8_t* __restrict b, std::int64_t n,
+                      std::uint8_t* __restrict flags) {
+  for (std::int64_t i = 0; i < n; ++i) flags[i] = a[i] ^ b[i];
+}
+
+// The cases of the cubes [begin, end) of a row whose lower and upper grid layers start at `lo` and
+// `hi` (rows `stride` apart): bit c of the case is the side of corner c (x, y, z = bits 0, 1, 2 of c).
+// mixed[i] = 1 where the cube has corners on both sides.
+void mark_cube_cases(const std::uint8_t* __restrict lo, const std::uint8_t* __restrict hi, std::int64_t stride,
+                     std::int64_t begin, std::int64_t end, std::uint8_t* __restrict cases,
+                     std::uint8_t* __restrict mixed) {
+  for (std::int64_t i = begin; i < end; ++i) {
+    const auto cs =
+        static_cast<std::uint8_t>(lo[i] | lo[i + 1] << 1 | lo[i + stride] << 2 | lo[i + stride + 1] << 3 | hi[i] << 4 |
+                                  hi[i + 1] << 5 | hi[i + stride] << 6 | hi[i + stride + 1] << 7);
+    cases[i] = cs;
+    mixed[i] = static_cast<std::uint8_t>(cs + 1) > 1 ? 1 : 0;  // neither 0 nor 255
+  }
+}
+
 // Padded grid of P = dims + 2 points per axis; `fill(kp, out)` writes padded point layer kp
 // ((P0 * P1) values, i fastest). Vertices are created per grid layer in raster order (x then y
 // edges of layer k, then z edges between k and k+1), so a slab's bottom-layer vertices are exactly
 // the previous slab's top-layer vertices in the same order and the merged output equals a serial run.
+// Every per-sample test runs over byte rows of sides that vectorise; the loops that create vertices
+// and triangles visit only the flagged samples.
 template <class Fill>
 Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& affine, double level, const Fill& fill) {
   const std::int64_t P0 = dims[0] + 2, P1 = dims[1] + 2, P2 = dims[2] + 2;
@@ -226,6 +319,7 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
   const float above = float_threshold(level);
   const bool flip = affine.topLeftCorner<3, 3>().determinant() < 0;
   std::vector<SlabOutput> slabs(static_cast<std::size_t>(num_slabs));
+  tbb::enumerable_thread_specific<SlabScratch> scratches;
 
   parallel_for(
       static_cast<std::size_t>(num_slabs),
@@ -233,8 +327,13 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
         SlabOutput& out = slabs[s];
         const std::int64_t k0 = static_cast<std::int64_t>(s) * kSlabLayers;
         const std::int64_t k1 = std::min(cube_layers, k0 + kSlabLayers);
-        std::vector<float> val_lo(layer), val_hi(layer);
-        std::vector<std::int32_t> ids_lo(2 * layer, -1), ids_hi(2 * layer, -1), ids_z(layer, -1);
+        SlabScratch& scratch = scratches.local();
+        scratch.lo.resize(layer, static_cast<std::size_t>(P1));
+        scratch.hi.resize(layer, static_cast<std::size_t>(P1));
+        scratch.ids_z.resize(layer);
+        scratch.flags.resize(static_cast<std::size_t>(P0));
+        scratch.mixed.resize(static_cast<std::size_t>(P0));
+        std::uint8_t* const flags = scratch.flags.data();
         std::int32_t count = 0;
         const auto add_vertex = [&](double x, double y, double z) {
           const Eigen::Vector4d w = affine * Eigen::Vector4d(x - 1, y - 1, z - 1, 1);
@@ -245,69 +344,71 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
           const double t = (level - v0) / (double(v1) - v0);
           return std::clamp(t, kMinCrossing, 1 - kMinCrossing);
         };
-        // Only the entries of crossing edges are ever read, and those are written for every layer,
-        // so the id arrays need no clearing between layers.
-        // Per row of a layer: 0 all outside, 1 all inside, 2 both. A count of the inside samples
-        // vectorises, so rows far from the surface (most of a fine field) skip the per-sample loops.
-        const auto row_sides = [&](const std::vector<float>& v, std::vector<std::uint8_t>& sides) {
+        // Fills layer kp: samples, sides, and the per-row count of inside samples, so that rows
+        // far from the surface (most of a fine field) skip every later loop.
+        const auto load_layer = [&](std::int64_t kp, GridLayer& g) {
+          // Isolated: were `fill` to run a parallel loop, this thread must not take up another slab
+          // (and this thread's scratch) while it waits.
+          tbb::this_task_arena::isolate([&] { fill(kp, g.values.data()); });
+          mark_inside(g.values.data(), layer, above, g.inside.data());
           for (std::int64_t j = 0; j < P1; ++j) {
-            const float* row = v.data() + P0 * j;
+            const std::uint8_t* row = g.inside.data() + P0 * j;
             std::int32_t inside = 0;
-            for (std::int64_t i = 0; i < P0; ++i) inside += row[i] > above ? 1 : 0;
-            sides[static_cast<std::size_t>(j)] = inside == 0 ? 0 : inside == P0 ? 1 : 2;
+            for (std::int64_t i = 0; i < P0; ++i) inside += row[i];
+            g.sides[static_cast<std::size_t>(j)] = inside == 0 ? 0 : inside == P0 ? 1 : 2;
           }
         };
-        const auto layer_vertices = [&](const std::vector<float>& v, const std::vector<std::uint8_t>& sides,
-                                        std::int64_t kp, std::vector<std::int32_t>& ids,
-                                        std::vector<RowExtent>& extents) {
+        const auto layer_vertices = [&](GridLayer& g, std::int64_t kp) {
+          const float* v = g.values.data();
+          const std::uint8_t* in = g.inside.data();
           for (std::int64_t j = 0; j < P1; ++j) {
-            const std::uint8_t side = sides[static_cast<std::size_t>(j)];
-            if (side != 2 && (j + 1 == P1 || sides[static_cast<std::size_t>(j + 1)] == side)) {
+            const std::uint8_t side = g.sides[static_cast<std::size_t>(j)];
+            const bool has_next = j + 1 < P1;
+            if (side != 2 && (!has_next || g.sides[static_cast<std::size_t>(j + 1)] == side)) {
               // No crossing along the row nor to the next one.
-              extents[static_cast<std::size_t>(j)] = {static_cast<std::int32_t>(P0), -1, side == 1, side == 1};
+              g.extents[static_cast<std::size_t>(j)] = {static_cast<std::int32_t>(P0), -1, side == 1, side == 1};
               continue;
             }
-            RowExtent extent{static_cast<std::int32_t>(P0), -1, false, false};
-            for (std::int64_t i = 0; i < P0; ++i) {
+            const std::uint8_t* row = in + P0 * j;
+            mark_row_crossings(row, P0, has_next, flags);
+            RowExtent extent{static_cast<std::int32_t>(P0), -1, row[0] != 0, row[P0 - 1] != 0};
+            for_each_flagged(flags, 0, P0, [&](std::int64_t i) {
               const std::size_t p = static_cast<std::size_t>(i + P0 * j);
-              const bool in = v[p] > above;
-              if (i + 1 < P0 && in != (v[p + 1] > above)) {
-                ids[2 * p] = add_vertex(double(i) + crossing(v[p], v[p + 1]), double(j), double(kp));
+              if (flags[i] & 1) {
+                g.ids[2 * p] = add_vertex(double(i) + crossing(v[p], v[p + 1]), double(j), double(kp));
                 extent.first = std::min(extent.first, static_cast<std::int32_t>(i));
                 extent.last = static_cast<std::int32_t>(i);
               }
-              if (j + 1 < P1 && in != (v[p + P0] > above))
-                ids[2 * p + 1] = add_vertex(double(i), double(j) + crossing(v[p], v[p + P0]), double(kp));
-            }
-            extent.first_in = v[static_cast<std::size_t>(P0 * j)] > above;
-            extent.last_in = v[static_cast<std::size_t>(P0 * j + P0 - 1)] > above;
-            extents[static_cast<std::size_t>(j)] = extent;
+              if (flags[i] & 2)
+                g.ids[2 * p + 1] = add_vertex(double(i), double(j) + crossing(v[p], v[p + P0]), double(kp));
+            });
+            g.extents[static_cast<std::size_t>(j)] = extent;
           }
         };
-        std::vector<RowExtent> extents_lo(static_cast<std::size_t>(P1)), extents_hi(static_cast<std::size_t>(P1));
-        std::vector<std::uint8_t> sides_lo(static_cast<std::size_t>(P1)), sides_hi(static_cast<std::size_t>(P1));
-        fill(k0, val_lo.data());
-        row_sides(val_lo, sides_lo);
-        layer_vertices(val_lo, sides_lo, k0, ids_lo, extents_lo);
+        load_layer(k0, scratch.lo);
+        layer_vertices(scratch.lo, k0);
         out.first_layer_vertices = count;
         for (std::int64_t kc = k0; kc < k1; ++kc) {
-          fill(kc + 1, val_hi.data());
-          row_sides(val_hi, sides_hi);
+          // The two layers trade roles every step: the upper one becomes the next step's lower one.
+          GridLayer& lo = (kc - k0) % 2 == 0 ? scratch.lo : scratch.hi;
+          GridLayer& hi = (kc - k0) % 2 == 0 ? scratch.hi : scratch.lo;
+          load_layer(kc + 1, hi);
           for (std::int64_t row = 0; row < P1; ++row) {
-            const std::uint8_t side = sides_lo[static_cast<std::size_t>(row)];
-            if (side != 2 && side == sides_hi[static_cast<std::size_t>(row)]) continue;  // no crossing between the rows
-            for (std::int64_t column = 0; column < P0; ++column) {
+            const std::uint8_t side = lo.sides[static_cast<std::size_t>(row)];
+            if (side != 2 && side == hi.sides[static_cast<std::size_t>(row)]) continue;  // no crossing between the rows
+            const std::uint8_t* in_lo = lo.inside.data() + P0 * row;
+            const std::uint8_t* in_hi = hi.inside.data() + P0 * row;
+            mark_differences(in_lo, in_hi, P0, flags);
+            for_each_flagged(flags, 0, P0, [&](std::int64_t column) {
               const std::size_t p = static_cast<std::size_t>(column + P0 * row);
-              if ((val_lo[p] > above) == (val_hi[p] > above)) continue;
-              ids_z[p] = add_vertex(double(column), double(row), double(kc) + crossing(val_lo[p], val_hi[p]));
-            }
+              scratch.ids_z[p] =
+                  add_vertex(double(column), double(row), double(kc) + crossing(lo.values[p], hi.values[p]));
+            });
           }
-          layer_vertices(val_hi, sides_hi, kc + 1, ids_hi, extents_hi);
-          const float* vals[2] = {val_lo.data(), val_hi.data()};
-          const std::int32_t* xy[2] = {ids_lo.data(), ids_hi.data()};
+          layer_vertices(hi, kc + 1);
           for (std::int64_t j = 0; j + 1 < P1; ++j) {
             const auto row = static_cast<std::size_t>(j);
-            const RowExtent rows[4] = {extents_lo[row], extents_lo[row + 1], extents_hi[row], extents_hi[row + 1]};
+            const RowExtent rows[4] = {lo.extents[row], lo.extents[row + 1], hi.extents[row], hi.extents[row + 1]};
             std::int32_t first = static_cast<std::int32_t>(P0), last = -1;
             bool same_first = true, same_last = true;
             for (const RowExtent& r : rows) {
@@ -319,30 +420,23 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
             if (last < 0 && same_first) continue;  // four constant rows on one side: no cube crosses
             const std::int64_t i_begin = last < 0 || !same_first ? 0 : first;
             const std::int64_t i_end = last < 0 || !same_last ? P0 - 1 : last + 1;
-            for (std::int64_t i = i_begin; i < i_end; ++i) {
+            mark_cube_cases(lo.inside.data() + P0 * j, hi.inside.data() + P0 * j, P0, i_begin, i_end, flags,
+                            scratch.mixed.data());
+            for_each_flagged(scratch.mixed.data(), i_begin, i_end, [&](std::int64_t i) {
               const std::size_t p = static_cast<std::size_t>(i + P0 * j);
-              int cs = 0;
-              for (int c = 0; c < 8; ++c) {
-                const std::size_t q = p + std::size_t(c & 1) + std::size_t((c >> 1) & 1) * std::size_t(P0);
-                cs |= (vals[(c >> 2) & 1][q] > above ? 1 : 0) << c;
-              }
-              if (cs == 0 || cs == 255) continue;
+              const int cs = flags[i];
               for (std::uint16_t t = table.start[cs]; t < table.start[cs + 1]; ++t) {
                 std::array<std::int32_t, 3> v{};
                 for (int r = 0; r < 3; ++r) {
                   const EdgeDef& e = kEdges[table.tris[t][r]];
                   const std::size_t q = p + std::size_t(e.c0 & 1) + std::size_t((e.c0 >> 1) & 1) * std::size_t(P0);
-                  v[r] = e.axis == 2 ? ids_z[q] : xy[(e.c0 >> 2) & 1][2 * q + std::size_t(e.axis)];
+                  v[r] = e.axis == 2 ? scratch.ids_z[q] : ((e.c0 >> 2) & 1 ? hi : lo).ids[2 * q + std::size_t(e.axis)];
                 }
                 if (flip) std::swap(v[1], v[2]);
                 out.tri.insert(out.tri.end(), v.begin(), v.end());
               }
-            }
+            });
           }
-          std::swap(extents_lo, extents_hi);
-          std::swap(sides_lo, sides_hi);
-          std::swap(val_lo, val_hi);
-          std::swap(ids_lo, ids_hi);
         }
       },
       1);
@@ -376,6 +470,20 @@ Mesh extract(const std::array<std::int64_t, 3>& dims, const Eigen::Matrix4d& aff
   return mesh;
 }
 
+// Writes the padding of padded layer kp (its first and last rows, each row's two ends) with
+// `outside`, or the whole layer when it is a padding layer; returns whether it was.
+bool fill_padding(const std::array<std::int64_t, 3>& dims, std::int64_t kp, float outside, float* out) {
+  const std::int64_t row_length = dims[0] + 2, rows = dims[1] + 2;
+  if (kp == 0 || kp == dims[2] + 1) {
+    std::fill(out, out + row_length * rows, outside);
+    return true;
+  }
+  std::fill(out, out + row_length, outside);
+  std::fill(out + row_length * (rows - 1), out + row_length * rows, outside);
+  for (std::int64_t j = 1; j + 1 < rows; ++j) out[j * row_length] = out[j * row_length + row_length - 1] = outside;
+  return false;
+}
+
 void check_geometry(const MaskVolume& geometry) {
   for (const std::int64_t d : geometry.dims)
     if (d <= 0) throw Error(ErrorKind::InvalidArgument, "marching cubes: volume has a zero dimension");
@@ -397,10 +505,9 @@ Mesh marching_cubes(const MaskVolume& volume, const MarchingCubesParams& params)
     throw Error(ErrorKind::Unusable,
                 params.label ? "marching cubes: label " + std::to_string(*params.label) + " is absent from the mask"
                              : std::string("marching cubes: the mask is empty"));
-  const std::int64_t nx = volume.dims[0], ny = volume.dims[1], nz = volume.dims[2];
+  const std::int64_t nx = volume.dims[0], ny = volume.dims[1];
   Mesh mesh = extract(volume.dims, volume.voxel_to_world, params.level, [&](std::int64_t kp, float* out) {
-    std::fill(out, out + (nx + 2) * (ny + 2), 0.0f);
-    if (kp == 0 || kp == nz + 1) return;
+    if (fill_padding(volume.dims, kp, 0.0f, out)) return;
     // The label test hoisted out of the row loop, so that the loop vectorises.
     const auto copy_rows = [&](auto inside) {
       for (std::int64_t j = 0; j < ny; ++j) {
@@ -429,11 +536,10 @@ Mesh marching_cubes(const MaskVolume& volume, const MarchingCubesParams& params)
 Mesh marching_cubes_rows(const MaskVolume& geometry, double level, const FieldRows& rows) {
   check_geometry(geometry);
   if (!std::isfinite(level)) throw Error(ErrorKind::InvalidArgument, "marching cubes: level is not finite");
-  const std::int64_t nx = geometry.dims[0], ny = geometry.dims[1], nz = geometry.dims[2];
+  const std::int64_t nx = geometry.dims[0], ny = geometry.dims[1];
   const float outside = static_cast<float>(level - 1.0);  // padding: below the level everywhere
   Mesh mesh = extract(geometry.dims, geometry.voxel_to_world, level, [&](std::int64_t kp, float* out) {
-    std::fill(out, out + (nx + 2) * (ny + 2), outside);
-    if (kp == 0 || kp == nz + 1) return;
+    if (fill_padding(geometry.dims, kp, outside, out)) return;
     for (std::int64_t j = 0; j < ny; ++j) {
       float* dst = out + (j + 1) * (nx + 2) + 1;
       rows(kp - 1, j, dst);
