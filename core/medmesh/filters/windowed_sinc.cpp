@@ -109,21 +109,30 @@ void windowed_sinc(Mesh& mesh, const MeshTopology& topo, const WindowedSincParam
     if ((hi - lo).norm() > 0.0) scale = (hi - lo).norm();
   }
   Positions x0 = (mesh.vertices.rowwise() - centre.transpose()) / scale;
-  Positions x1, x2, avg;
-  const auto average = [&](const Positions& x) {
-    neighbour_average(x, topo, weights, avg);
-    parallel_for(nv, [&](std::size_t v) {
-      if (fixed[v]) avg.row(v) = x.row(v);
-    });
+  Positions x1(x0.rows(), 3), x2(x0.rows(), 3), out(x0.rows(), 3);
+  // (W x)_v: the neighbours' weighted mean; a fixed vertex keeps its position.
+  const auto smoothed = [&](const Positions& x, std::size_t v) -> Vec3 {
+    if (fixed[v]) return x.row(v).transpose();
+    Vec3 p = Vec3::Zero();
+    for (std::size_t e = vv.offsets[v]; e < static_cast<std::size_t>(vv.offsets[v + 1]); ++e)
+      p += weights[e] * x.row(vv.indices[e]).transpose();
+    return p;
   };
-  average(x0);
-  x1 = x0 + 0.5 * (avg - x0);
-  Positions out = c[0] * x0 + c[1] * x1;
+  // Each term and its share of the output in one pass over the vertices: as whole-array
+  // expressions they were serial passes over the arrays, most of the filter's time on two cores.
+  parallel_for(nv, [&](std::size_t v) {
+    const Vec3 a = smoothed(x0, v), p0 = x0.row(v).transpose();
+    const Vec3 p1 = p0 + 0.5 * (a - p0);
+    x1.row(v) = p1.transpose();
+    out.row(v) = (c[0] * p0 + c[1] * p1).transpose();
+  });
   progress.report(stage, 1.0 / params.iterations);
   for (int k = 2; k <= params.iterations; ++k) {
-    average(x1);
-    x2 = x1 + avg - x0;
-    out += c[k] * x2;
+    parallel_for(nv, [&](std::size_t v) {
+      const Vec3 p2 = Vec3(x1.row(v).transpose()) + smoothed(x1, v) - Vec3(x0.row(v).transpose());
+      x2.row(v) = p2.transpose();
+      out.row(v) += c[static_cast<std::size_t>(k)] * p2.transpose();
+    });
     x0.swap(x1);
     x1.swap(x2);
     progress.report(stage, static_cast<double>(k) / params.iterations);

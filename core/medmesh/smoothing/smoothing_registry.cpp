@@ -43,7 +43,15 @@ struct Entry {
   std::string name, description;
   std::map<std::string, ParamSpec> params;
   Runner run;
+  // Whether the filter reads the faces' neighbourhoods (MeshTopology::build); the others need only
+  // the vertex rings, a third of the topology's cost on 1M faces.
+  bool face_adjacency = false;
 };
+
+Entry with_face_adjacency(Entry e) {
+  e.face_adjacency = true;
+  return e;
+}
 
 // One field of a filter's parameter struct P, written once: its name, its range, and how to read
 // and write it as a number (ints round, bools are 0/1, a two-valued enum is a 0/1 choice).
@@ -210,9 +218,15 @@ Entry staircase_laplacian_entry() {
 #undef MEDMESH_FIELD_ACCESS
 
 const std::vector<Entry>& entries() {
-  static const std::vector<Entry> table = {laplacian_entry(false), laplacian_entry(true), taubin_entry(),
-                                           hc_entry(false),        hc_entry(true),        unilateral_entry(),
-                                           bilateral_entry(),      windowed_sinc_entry(), staircase_laplacian_entry()};
+  static const std::vector<Entry> table = {laplacian_entry(false),
+                                           laplacian_entry(true),
+                                           taubin_entry(),
+                                           hc_entry(false),
+                                           hc_entry(true),
+                                           with_face_adjacency(unilateral_entry()),
+                                           with_face_adjacency(bilateral_entry()),
+                                           windowed_sinc_entry(),
+                                           with_face_adjacency(staircase_laplacian_entry())};
   return table;
 }
 
@@ -274,7 +288,7 @@ void apply_filter(Mesh& mesh, const std::string& name, const FilterOverrides& ov
   if (mesh.faces.size() > 0 && (mesh.faces.minCoeff() < 0 || mesh.faces.maxCoeff() >= nv))
     throw Error(ErrorKind::InvalidInput, "filter '" + name + "': a face refers to a missing vertex");
   progress.report(name, 0.0);
-  const MeshTopology topo = MeshTopology::build(mesh);
+  const MeshTopology topo = it->face_adjacency ? MeshTopology::build(mesh) : MeshTopology::build_vertex_rings(mesh);
   it->run(mesh, topo, values, progress, name);
 }
 
