@@ -115,7 +115,9 @@ Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, c
     reconstruction::SliceAwareParams reconstruction;
     reconstruction.interpolation.label = surface.label;
     reconstruction.interpolation.prior = model.slice_prior;
-    Mesh mesh = reconstruction::slice_aware_surface(volume, reconstruction, filters::sub_progress(progress, 0.0, 0.95));
+    MeshTopology rings;
+    Mesh mesh =
+        reconstruction::slice_aware_surface(volume, reconstruction, filters::sub_progress(progress, 0.0, 0.95), &rings);
     if (params.slice_direction) mesh.slice_direction = params.slice_direction->normalized();
     OptimizeReport r;
     r.pipeline = MaskPipeline::SliceAware;
@@ -127,7 +129,7 @@ Mesh optimize_mask(const MaskVolume& volume, const MaskSurfaceParams& surface, c
     r.surface_seconds = seconds_since(start);
     const Positions before = mesh.vertices;
     const Positions input_normals = face_normals(mesh);
-    r.volume_offset_mm = filters::restore_volume(mesh, MeshTopology::build_vertex_rings(mesh), target_volume);
+    r.volume_offset_mm = filters::restore_volume(mesh, rings, target_volume);
     filters::revert_flipped_faces(before, mesh.faces, input_normals, mesh.vertices);
     r.volume_after = signed_volume(mesh);
     r.seconds = seconds_since(start);

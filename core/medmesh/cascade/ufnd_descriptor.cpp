@@ -70,12 +70,12 @@ UfndDescriptors ufnd_descriptors(const Mesh& mesh, const MeshTopology& topo, con
   }
 
   const int components = static_cast<int>(params.thresholds.size()) + (params.include_raw ? 1 : 0);
-  std::vector<Positions> filtered;
+  const std::vector<Positions> bank = filters::unilateral_normal_filter_bank(
+      face_normals, topo, params.thresholds, params.iterations, filters::sub_progress(progress, 0.0, 0.9), "uFND");
+  std::vector<const Positions*> filtered;  // the descriptor's components in order, the raw normal not copied
   filtered.reserve(static_cast<std::size_t>(components));
-  if (params.include_raw) filtered.push_back(face_normals);
-  for (Positions& component : filters::unilateral_normal_filter_bank(
-           face_normals, topo, params.thresholds, params.iterations, filters::sub_progress(progress, 0.0, 0.9), "uFND"))
-    filtered.push_back(std::move(component));
+  if (params.include_raw) filtered.push_back(&face_normals);
+  for (const Positions& component : bank) filtered.push_back(&component);
 
   const Positions centroids = face_centroids(mesh);
   const Eigen::VectorXd areas = face_areas(mesh);
@@ -85,7 +85,7 @@ UfndDescriptors ufnd_descriptors(const Mesh& mesh, const MeshTopology& topo, con
     const auto row = static_cast<Eigen::Index>(f);
     const Vec3 ni = face_normals.row(row);
     Vec3 mean = Vec3::Zero();
-    for (const auto& component : filtered) mean += Vec3(component.row(row));
+    for (const Positions* component : filtered) mean += Vec3(component->row(row));
     Vec3 e1 = mean.norm() > 1e-12 ? Vec3(mean.normalized()) : ni;
     if (e1.dot(ni) < 0.0) e1 = -e1;
     Vec3 e2;
@@ -106,7 +106,7 @@ UfndDescriptors ufnd_descriptors(const Mesh& mesh, const MeshTopology& topo, con
     }
     auto features = out.features.row(row);
     for (int k = 0; k < components; ++k) {
-      const Vec3 s = filtered[static_cast<std::size_t>(k)].row(row);
+      const Vec3 s = filtered[static_cast<std::size_t>(k)]->row(row);
       features(3 * k + 0) = static_cast<float>(e1.dot(s));
       features(3 * k + 1) = static_cast<float>(e2.dot(s));
       features(3 * k + 2) = static_cast<float>(e3.dot(s));

@@ -13,20 +13,30 @@ namespace medmesh::filters {
 
 // `iterations` Jacobi sweeps: weighted_sum(i, current) gives face i's unnormalised sum from the
 // previous sweep's normals; a face whose sum vanishes keeps its row. Reports once per sweep.
+// `scratch` holds the sweeps' second array and keeps it for the caller's next call: a filter bank
+// then allocates it once, not once per filter (fresh pages cost more than a sweep here).
 template <class WeightedSum>
 Positions iterate_face_normals(Positions normals, int iterations, const Progress& progress, std::string_view stage,
-                               const WeightedSum& weighted_sum) {
-  Positions current = std::move(normals), next(current.rows(), 3);
+                               const WeightedSum& weighted_sum, Positions& scratch) {
+  Positions current = std::move(normals);
+  if (iterations > 0) scratch.resize(current.rows(), 3);
   for (int it = 0; it < iterations; ++it) {
     parallel_for(static_cast<std::size_t>(current.rows()), [&](std::size_t i) {
       const Vec3 sum = weighted_sum(i, current);
       const double len = sum.norm();
-      next.row(i) = len > 0.0 ? Vec3(sum / len) : Vec3(current.row(i));
+      scratch.row(i) = len > 0.0 ? Vec3(sum / len) : Vec3(current.row(i));
     });
-    current.swap(next);
+    current.swap(scratch);
     progress.report(stage, static_cast<double>(it + 1) / iterations);
   }
   return current;
+}
+
+template <class WeightedSum>
+Positions iterate_face_normals(Positions normals, int iterations, const Progress& progress, std::string_view stage,
+                               const WeightedSum& weighted_sum) {
+  Positions scratch;
+  return iterate_face_normals(std::move(normals), iterations, progress, stage, weighted_sum, scratch);
 }
 
 // The two-stage denoiser: filter_normals(progress) gives the filtered face normals, then the vertices

@@ -67,6 +67,7 @@ std::vector<Positions> unilateral_normal_filter_bank(const Positions& normals, c
   }
   const double sweeps = static_cast<double>(iterations);
   progress.report(stage, 1.0 / sweeps);
+  Positions scratch;
   for (std::size_t t = 0; t < thresholds.size(); ++t) {
     const double done = static_cast<double>(t) / static_cast<double>(thresholds.size());
     const double share = 1.0 / static_cast<double>(thresholds.size());
@@ -74,7 +75,7 @@ std::vector<Positions> unilateral_normal_filter_bank(const Positions& normals, c
         std::move(out[t]), iterations - 1,
         sub_progress(progress, (1.0 + (sweeps - 1.0) * done) / sweeps,
                      (1.0 + (sweeps - 1.0) * (done + share)) / sweeps),
-        stage, [&](std::size_t i, const Positions& n) { return unilateral_sum(i, n, topo, thresholds[t]); });
+        stage, [&](std::size_t i, const Positions& n) { return unilateral_sum(i, n, topo, thresholds[t]); }, scratch);
   }
   return out;
 }

@@ -25,7 +25,8 @@ filters::DisplacementBox slice_aligned_box(const MaskVolume& volume, double in_p
   return box;
 }
 
-Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& params, const Progress& progress) {
+Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& params, const Progress& progress,
+                         MeshTopology* rings) {
   progress.report("slice-aware: interpolation", 0.0);
   const double in_plane = in_plane_spacing(volume);
   volume::ShapeInterpolationParams interpolation = params.interpolation;
@@ -33,10 +34,13 @@ Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& param
   Mesh mesh = params.implicit ? volume::constrained_implicit_surface(volume, interpolation, *params.implicit,
                                                                      filters::sub_progress(progress, 0.05, 0.35))
                               : volume::shape_interpolated_surface(volume, interpolation);
-  if (!params.smooth) return mesh;
+  if (!params.smooth) {
+    if (rings) *rings = MeshTopology::build_vertex_rings(mesh);
+    return mesh;
+  }
   progress.report("slice-aware: smoothing", 0.4);
   const Positions interpolated = mesh.vertices;
-  const MeshTopology topo = MeshTopology::build_vertex_rings(mesh);
+  MeshTopology topo = MeshTopology::build_vertex_rings(mesh);
   filters::windowed_sinc(mesh, topo, params.smoothing, filters::sub_progress(progress, 0.4, 0.95));
   if (params.consistency_clamp) {
     filters::clamp_displacement(mesh, interpolated,
@@ -44,6 +48,7 @@ Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& param
                                                   0.5 * volume::fine_slice_step(volume, interpolation)));
   }
   progress.report("slice-aware: done", 1.0);
+  if (rings) *rings = std::move(topo);
   return mesh;
 }
 

@@ -60,7 +60,10 @@ filters::DisplacementBox slice_aligned_box(const MaskVolume& volume, double in_p
 double in_plane_spacing(const MaskVolume& volume);
 
 // Closed surface of the selected voxels (params.interpolation.label) in the volume's frame, with its
-// slice direction. Throws as shape_interpolated_surface; Cancelled via `progress`.
-Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& params = {}, const Progress& progress = {});
+// slice direction. Throws as shape_interpolated_surface; Cancelled via `progress`. `rings`, when
+// given, receives the surface's vertex rings (the smoothing builds them anyway), for a caller that
+// goes on with the same connectivity.
+Mesh slice_aware_surface(const MaskVolume& volume, const SliceAwareParams& params = {}, const Progress& progress = {},
+                         MeshTopology* rings = nullptr);
 
 }  // namespace medmesh::reconstruction
