@@ -2,9 +2,12 @@
 // sniffing, writer sanitizing, and OpenMesh IO under concurrent callers.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <sstream>
+#include <string>
 #include <thread>
 
 #include "medmesh/error.hpp"
@@ -109,6 +112,78 @@ TEST(IoStl, BinaryReaderDropsDegenerateFacetsAndRefusesNaN) {
               read_mesh(stl({{0, 0, 0, 1, 0, 0, 0, std::nanf(""), 0}}), MeshFormat::Stl);
             }),
             ErrorKind::InvalidInput);
+}
+
+// A PLY of seven vertices in a double-precision layout with properties around x, y, z: a quad, a
+// triangle naming a vertex twice, and a pentagon beside the quad. `face_extras` adds a scalar before
+// and a list after each face's indices, a layout OpenMesh's reader misreads (it found no faces).
+std::vector<std::uint8_t> ply_with_extras(bool ascii, bool big_endian, bool face_extras) {
+  const std::array<std::array<double, 3>, 7> v{
+      {{0, 0, 0}, {1.123456789012, 0, 0}, {1, 1, 0}, {0, 1, 1e-9}, {2, -0.5, 0}, {3, 0.5, 0}, {2, 1.5, -3.25}}};
+  const std::vector<std::vector<std::int32_t>> f{{0, 1, 2, 3}, {1, 1, 2}, {1, 4, 5, 6, 2}};
+  std::string head = std::string("ply\nformat ") +
+                     (ascii        ? "ascii"
+                      : big_endian ? "binary_big_endian"
+                                   : "binary_little_endian") +
+                     " 1.0\ncomment extras\nelement vertex 7\nproperty double x\nproperty float nx\n"
+                     "property double y\nproperty uchar red\nproperty double z\nelement face 3\n" +
+                     (face_extras ? "property uchar flags\n" : "") + "property list uchar int vertex_indices\n" +
+                     (face_extras ? "property list uchar float texcoord\n" : "") + "end_header\n";
+  std::vector<std::uint8_t> out(head.begin(), head.end());
+  const auto put = [&](const auto value) {
+    if (ascii) {
+      std::ostringstream text;
+      text.precision(17);
+      text << +value << ' ';
+      const std::string t = text.str();
+      out.insert(out.end(), t.begin(), t.end());
+      return;
+    }
+    std::array<std::uint8_t, sizeof value> b;
+    std::memcpy(b.data(), &value, sizeof value);
+    if (big_endian) std::reverse(b.begin(), b.end());
+    out.insert(out.end(), b.begin(), b.end());
+  };
+  for (const auto& p : v) {
+    put(p[0]), put(0.5f), put(p[1]), put(std::uint8_t{200}), put(p[2]);
+    if (ascii) out.push_back('\n');
+  }
+  for (const auto& face : f) {
+    if (face_extras) put(std::uint8_t{7});
+    put(static_cast<std::uint8_t>(face.size()));
+    for (const std::int32_t i : face) put(i);
+    if (face_extras) put(std::uint8_t{2}), put(0.25f), put(0.75f);
+    if (ascii) out.push_back('\n');
+  }
+  return out;
+}
+
+// The binary reader (ply_codec.cpp) against OpenMesh's, which still reads ascii PLY: the same fans
+// and the same dropped face; the binary one keeps the coordinates' double precision in either byte
+// order, and reads the faces' other properties past.
+TEST(IoPly, BinaryReaderFansAndDropsAsOpenMeshAndKeepsDoubles) {
+  const Mesh openmesh = read_mesh(ply_with_extras(true, false, false), MeshFormat::Ply);
+  Triangles expected(5, 3);
+  expected << 0, 1, 2, 0, 2, 3, 1, 4, 5, 1, 5, 6, 1, 6, 2;
+  EXPECT_EQ(openmesh.faces, expected);
+  for (const bool big_endian : {false, true})
+    for (const bool face_extras : {false, true}) {
+      const Mesh m = read_mesh(ply_with_extras(false, big_endian, face_extras), MeshFormat::Ply);
+      EXPECT_EQ(m.faces, expected) << big_endian << face_extras;
+      EXPECT_EQ(m.vertices(1, 0), 1.123456789012);
+      EXPECT_EQ(m.vertices(3, 2), 1e-9);
+      EXPECT_EQ(m.vertices.row(6), Eigen::RowVector3d(2, 1.5, -3.25));
+      ASSERT_EQ(openmesh.num_vertices(), m.num_vertices());
+      EXPECT_LT((openmesh.vertices - m.vertices).cwiseAbs().maxCoeff(), 1e-6);  // OpenMesh rounds to float
+    }
+
+  std::vector<std::uint8_t> short_by_one = ply_with_extras(false, false, true);
+  short_by_one.pop_back();
+  EXPECT_EQ(test::thrown_kind([&] { read_mesh(short_by_one, MeshFormat::Ply); }), ErrorKind::InvalidInput);
+  InputLimits four_triangles;
+  four_triangles.max_faces = 4;
+  EXPECT_EQ(test::thrown_kind([&] { read_mesh(ply_with_extras(false, false, true), MeshFormat::Ply, four_triangles); }),
+            ErrorKind::TooLarge);
 }
 
 // What OpenMesh's TriMesh made of polygons (checked against it when read_obj replaced it): a fan from

@@ -3,8 +3,10 @@
 // checks that bound every allocation by the input size and InputLimits before a parser runs.
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "medmesh/io/mesh_io.hpp"
@@ -28,8 +30,32 @@ std::vector<std::uint8_t> encode_draco(const Mesh& mesh, const MeshWriteOptions&
 
 // Header pre-parsers (input_checks.cpp). Each throws InvalidInput for lying or truncated
 // headers, TooLarge for counts over the limits, UnsupportedFormat for variants we refuse.
-// Returns the file with a header regenerated from the validated one.
+struct PlyProperty {
+  std::string_view type;        // scalar type, or the item type of a list
+  std::string_view count_type;  // empty for scalars
+  std::string_view name;
+  bool face_indices = false;
+};
+struct PlyElement {
+  std::string_view name;
+  std::uint64_t count = 0;
+  std::vector<PlyProperty> properties;
+};
+struct PlyHeader {
+  std::vector<PlyElement> elements;  // the vertex element, then the face element (views into the file)
+  bool ascii = false, big_endian = false;
+  std::size_t size = 0;  // bytes up to the body
+};
+// Throws InvalidInput "PLY: <what>".
+[[noreturn]] void bad_ply(const std::string& what);
+// The header alone: counts checked against the limits, the face element has vertex indices.
+PlyHeader check_ply_header(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+// Header and body; returns the file with a header regenerated from the validated one.
 std::string check_ply(std::span<const std::uint8_t> bytes, const InputLimits& limits);
+// A binary PLY whose vertex element holds only scalars, x, y and z among them (ply_codec.cpp),
+// checked as check_ply checks the body; nullopt for any other layout (OpenMesh reads those).
+std::optional<Mesh> decode_binary_ply(std::span<const std::uint8_t> bytes, const PlyHeader& header,
+                                      const InputLimits& limits);
 // Returns true for binary STL (size == 84 + 50 n), false for ascii.
 bool check_stl(std::span<const std::uint8_t> bytes, const InputLimits& limits);
 // Validates and reads positions and faces (polygons fanned from their first corner, as OpenMesh's

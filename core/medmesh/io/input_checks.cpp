@@ -130,20 +130,6 @@ std::string_view next_token(std::string_view& text) {
   return token;
 }
 
-[[noreturn]] void bad_ply(const std::string& what) { throw Error(ErrorKind::InvalidInput, "PLY: " + what); }
-
-struct PlyProperty {
-  std::string_view type;        // scalar type, or the item type of a list
-  std::string_view count_type;  // empty for scalars
-  std::string_view name;
-  bool face_indices = false;
-};
-struct PlyElement {
-  std::string_view name;
-  std::uint64_t count = 0;
-  std::vector<PlyProperty> properties;
-};
-
 // Walks the whole body, so OpenMesh only ever sees well-formed data: its readers loop on a failed
 // stream for as many items as a list count claims, and allocate what a count claims.
 std::uint64_t walk_ply_body(Bytes bytes, std::size_t offset, const std::vector<PlyElement>& elements, bool ascii,
@@ -222,7 +208,9 @@ bool is_obj_statement(std::string_view keyword) {
 
 }  // namespace
 
-std::string check_ply(Bytes bytes, const InputLimits& limits) {
+void bad_ply(const std::string& what) { throw Error(ErrorKind::InvalidInput, "PLY: " + what); }
+
+PlyHeader check_ply_header(Bytes bytes, const InputLimits& limits) {
   constexpr std::size_t kMaxHeader = 1 << 16;
   std::string_view text = as_text(bytes.first(std::min(bytes.size(), kMaxHeader)));
   if (next_line(text) != "ply") bad_ply("missing 'ply' magic line");
@@ -283,7 +271,18 @@ std::string check_ply(Bytes bytes, const InputLimits& limits) {
   if (std::none_of(elements[1].properties.begin(), elements[1].properties.end(),
                    [](const PlyProperty& p) { return p.face_indices; }))
     bad_ply("face element without a vertex_indices list");
-  const std::size_t header_size = static_cast<std::size_t>(text.data() - reinterpret_cast<const char*>(bytes.data()));
+  PlyHeader header;
+  header.elements = std::move(elements);
+  header.ascii = ascii;
+  header.big_endian = big_endian;
+  header.size = static_cast<std::size_t>(text.data() - reinterpret_cast<const char*>(bytes.data()));
+  return header;
+}
+
+std::string check_ply(Bytes bytes, const InputLimits& limits) {
+  const PlyHeader header = check_ply_header(bytes, limits);
+  const auto& [elements, ascii, big_endian, header_size] = header;
+  const std::uint64_t vertices = elements.front().count;
   const std::uint64_t triangles = walk_ply_body(bytes, header_size, elements, ascii, big_endian, vertices);
   check_counts(vertices, triangles, limits, "PLY");
 

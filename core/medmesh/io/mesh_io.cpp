@@ -20,6 +20,11 @@ Mesh decode_in_process(std::span<const std::uint8_t> bytes, MeshFormat format, c
     check_decoded(mesh, limits, "OBJ");
     return mesh;
   }
+  if (format == MeshFormat::Ply)
+    if (std::optional<Mesh> mesh = decode_binary_ply(bytes, check_ply_header(bytes, limits), limits)) {
+      check_decoded(*mesh, limits, "PLY");
+      return std::move(*mesh);
+    }
   if (format == MeshFormat::Stl && check_stl(bytes, limits)) {
     Mesh mesh = decode_binary_stl(bytes);
     check_decoded(mesh, limits, "binary STL");

@@ -162,12 +162,14 @@ std::optional<Mesh> decode_binary_ply(std::span<const std::uint8_t> bytes, const
       pos += static_cast<std::size_t>(count) * size;
     }
     if (names_a_vertex_twice(polygon, sorted)) continue;  // OpenMesh drops such a face
-    for (std::size_t k = 1; k + 1 < polygon.size(); ++k) corners.insert(corners.end(), {polygon[0], polygon[k], polygon[k + 1]});
+    for (std::size_t k = 1; k + 1 < polygon.size(); ++k)
+      corners.insert(corners.end(), {polygon[0], polygon[k], polygon[k + 1]});
     if (corners.size() / 3 > limits.max_faces)
-      throw Error(ErrorKind::TooLarge, "PLY faces make more than " + std::to_string(limits.max_faces) +
-                                           " triangles, over the limit");
+      throw Error(ErrorKind::TooLarge,
+                  "PLY faces make more than " + std::to_string(limits.max_faces) + " triangles, over the limit");
   }
-  if (pos != bytes.size()) bad_ply(std::to_string(bytes.size() - pos) + " bytes follow the last element the header declares");
+  if (pos != bytes.size())
+    bad_ply(std::to_string(bytes.size() - pos) + " bytes follow the last element the header declares");
   mesh.faces = Eigen::Map<const Triangles>(corners.data(), static_cast<Eigen::Index>(corners.size() / 3), 3);
   return mesh;
 }
