@@ -29,8 +29,10 @@ std::optional<MaskPipeline> parse_mask_pipeline(const std::string& name) {
 Positions regressed_normals(const Mesh& mesh, const MeshTopology& topo, const regression::NormalRegressor& stage,
                             const UfndParams& descriptor, const Vec3& slice_direction, const Progress& progress) {
   const Positions input = face_normals(mesh);
-  const UfndDescriptors d = ufnd_descriptors(mesh, topo, input, descriptor, slice_direction, progress);
-  Positions out = from_frame(d.frames, regression::predict(stage, d.features));
+  const UfndDescriptors d =
+      ufnd_descriptors(mesh, topo, input, descriptor, slice_direction, filters::sub_progress(progress, 0.0, 0.8));
+  Positions out =
+      from_frame(d.frames, regression::predict(stage, d.features, filters::sub_progress(progress, 0.8, 1.0)));
   for (Eigen::Index f = 0; f < out.rows(); ++f) {
     const double len = out.row(f).norm();
     // A vanished network output keeps the facet's input normal (docs/algorithms.md, "Cascade guards").
@@ -65,7 +67,11 @@ OptimizeReport optimize_mesh(Mesh& mesh, const CascadeModel& model, const Optimi
   report.volume_before = signed_volume(mesh);
 
   const double detection_share = 1.0 / (1.0 + 3.0 * stages);
+  // Cancellation points around the topology: with the cleaning before it and detection's first
+  // sweep after it, this was the longest stretch without one (10 s for 241k faces under TSan).
+  progress.report("topology", 0.0);
   const MeshTopology topo = MeshTopology::build(mesh);
+  progress.report("topology", 0.0);
   const Positions input_normals = face_normals(mesh);  // no stage may turn a face against these
   staircase::StaircaseParams detection_params = staircase::staircase_flags_only(settings.detection);
   if (params.slice_direction) detection_params.slice_direction = params.slice_direction;

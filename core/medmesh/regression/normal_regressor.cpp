@@ -73,13 +73,14 @@ NormalRegressor train_normal_regressor(const Samples& descriptors, const Samples
   return regressor;
 }
 
-Samples predict(const NormalRegressor& regressor, const Samples& descriptors) {
+Samples predict(const NormalRegressor& regressor, const Samples& descriptors, const Progress& progress) {
   if (regressor.networks.size() != static_cast<std::size_t>(regressor.centroids.rows()) || regressor.networks.empty())
     throw Error(ErrorKind::InvalidArgument, "normal regressor: needs one network per centroid");
   const auto assignment = nearest_centroid(regressor.centroids, descriptors);
   const auto rows = members(assignment, regressor.networks.size());
   Samples result(descriptors.rows(), 3);
   for (std::size_t c = 0; c < rows.size(); ++c) {
+    progress.report("normal regression", static_cast<double>(c) / static_cast<double>(rows.size()));
     if (rows[c].empty()) continue;
     const Samples out = evaluate(regressor.networks[c], gather_rows(descriptors, rows[c]));
     for (std::size_t i = 0; i < rows[c].size(); ++i)

@@ -31,7 +31,8 @@ NormalRegressor train_normal_regressor(const Samples& descriptors, const Samples
                                        const RegressorTrainingParams& params, RegressorTrainingReport* report = nullptr,
                                        const Progress& progress = {});
 
-// Unit normals (rows) for descriptor rows; zero rows where a network's output vanished.
-Samples predict(const NormalRegressor& regressor, const Samples& descriptors);
+// Unit normals (rows) for descriptor rows; zero rows where a network's output vanished. Reports
+// (and may be cancelled) before each cluster's network.
+Samples predict(const NormalRegressor& regressor, const Samples& descriptors, const Progress& progress = {});
 
 }  // namespace medmesh::regression
