@@ -69,15 +69,10 @@ void neighbour_average(const Positions& x, const MeshTopology& topo, std::span<c
   const Csr& vv = topo.vertex_vertices;
   out.resize(x.rows(), 3);
   parallel_for(vv.rows(), [&](std::size_t v) {
-    const std::size_t begin = static_cast<std::size_t>(vv.offsets[v]);
-    const std::size_t end = static_cast<std::size_t>(vv.offsets[v + 1]);
-    if (begin == end) {
+    if (vv.offsets[v] == vv.offsets[v + 1])
       out.row(v) = x.row(v);
-      return;
-    }
-    Vec3 p = Vec3::Zero();
-    for (std::size_t e = begin; e < end; ++e) p += weights[e] * x.row(vv.indices[e]).transpose();
-    out.row(v) = p.transpose();
+    else
+      out.row(v) = weighted_ring_sum(x, topo, weights, v).transpose();
   });
 }
 

@@ -26,6 +26,16 @@ struct CotangentParams {
 std::size_t laplacian_weights(const Positions& vertices, const Triangles& faces, const MeshTopology& topo,
                               LaplacianWeighting weighting, const CotangentParams& cot, std::vector<double>& weights);
 
+// Σ_u w_uv x_u over the ring of vertex v (zero for a vertex without neighbours).
+inline Vec3 weighted_ring_sum(const Positions& x, const MeshTopology& topo, std::span<const double> weights,
+                              std::size_t v) {
+  const Csr& vv = topo.vertex_vertices;
+  Vec3 p = Vec3::Zero();
+  for (auto e = static_cast<std::size_t>(vv.offsets[v]); e < static_cast<std::size_t>(vv.offsets[v + 1]); ++e)
+    p += weights[e] * x.row(vv.indices[e]).transpose();
+  return p;
+}
+
 // out_v = Σ_u w_uv x_u; a vertex without neighbours keeps x_v. `out` must not alias `x`.
 void neighbour_average(const Positions& x, const MeshTopology& topo, std::span<const double> weights, Positions& out);
 

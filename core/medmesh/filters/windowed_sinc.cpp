@@ -112,11 +112,7 @@ void windowed_sinc(Mesh& mesh, const MeshTopology& topo, const WindowedSincParam
   Positions x1(x0.rows(), 3), x2(x0.rows(), 3), out(x0.rows(), 3);
   // (W x)_v: the neighbours' weighted mean; a fixed vertex keeps its position.
   const auto smoothed = [&](const Positions& x, std::size_t v) -> Vec3 {
-    if (fixed[v]) return x.row(v).transpose();
-    Vec3 p = Vec3::Zero();
-    for (std::size_t e = vv.offsets[v]; e < static_cast<std::size_t>(vv.offsets[v + 1]); ++e)
-      p += weights[e] * x.row(vv.indices[e]).transpose();
-    return p;
+    return fixed[v] ? Vec3(x.row(v).transpose()) : weighted_ring_sum(x, topo, weights, v);
   };
   // Each term and its share of the output in one pass over the vertices: as whole-array
   // expressions they were serial passes over the arrays, most of the filter's time on two cores.
