@@ -162,8 +162,7 @@ struct Ints {
   std::vector<std::int32_t> values;
   bool die_half_way = false;
 };
-constexpr SandboxCodec<Ints> kIntsCodec{[](const Ints& v) { return std::uint64_t{8 + v.values.size() * 4}; },
-                                        [](SandboxSink& sink, const Ints& v) {
+constexpr SandboxCodec<Ints> kIntsCodec{[](SandboxSink& sink, const Ints& v) {
                                           sink.value(std::uint64_t{v.values.size()});
                                           const std::size_t half = v.values.size() / 2;
                                           sink.write(v.values.data(), half * 4);
@@ -192,6 +191,37 @@ TEST(IoSandbox, ResultStreamsIntoPlaceAndAChildDyingMidResultIsACrash) {
     EXPECT_EQ(e.kind(), ErrorKind::InvalidInput);
     // SIGSEGV itself, or SIGABRT where AddressSanitizer's handler reports it first.
     EXPECT_NE(std::string(e.what()).find("died with signal"), std::string::npos) << e.what();
+  }
+}
+
+TEST(IoSandbox, ChildMemoryReadsAndThePipeHandBackTheSameResult) {
+  std::vector<std::int32_t> values(2'500'000);
+  for (std::size_t i = 0; i < values.size(); ++i) values[i] = static_cast<std::int32_t>(i * 40503u + 7);
+  const Ints direct = run_sandboxed<Ints>([&] { return Ints{values}; }, kIntsCodec, {}, 1u << 26, "test");
+  const bool memory_reads = detail::set_child_memory_reads(false);
+  const Ints streamed = run_sandboxed<Ints>([&] { return Ints{values}; }, kIntsCodec, {}, 1u << 26, "test");
+  detail::set_child_memory_reads(memory_reads);
+  EXPECT_TRUE(memory_reads) << "this kernel refused process_vm_readv: both results came through the pipe";
+  EXPECT_EQ(direct.values, values);
+  EXPECT_EQ(streamed.values, values);
+}
+
+// A writer that describes its result in more pieces than a reply may hold.
+constexpr SandboxCodec<Ints> kScatteredCodec{[](SandboxSink& sink, const Ints& v) {
+                                               sink.value(std::uint64_t{v.values.size()});
+                                               for (std::size_t i = 0; i < v.values.size(); i += 1024)
+                                                 sink.write(v.values.data() + i, 4096);
+                                             },
+                                             kIntsCodec.read};
+
+TEST(IoSandbox, AResultInTooManyPiecesIsRefused) {
+  const std::vector<std::int32_t> values(1024 * 70'000, 3);  // 70,000 pieces of 4 KiB
+  try {
+    run_sandboxed<Ints>([&] { return Ints{values}; }, kScatteredCodec, {}, 1u << 30, "test");
+    ADD_FAILURE() << "a result in 70,000 pieces was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::Internal);
+    EXPECT_NE(std::string(e.what()).find("too many pieces"), std::string::npos) << e.what();
   }
 }
 

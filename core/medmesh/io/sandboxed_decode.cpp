@@ -1,12 +1,8 @@
-// Vertices and faces across the sandbox's pipe: two counts, then the two arrays as they lie in memory.
+// Vertices and faces across the sandbox: two counts, then the two arrays as they lie in memory.
 #include "medmesh/io/sandboxed_decode.hpp"
 
 namespace medmesh::io {
 namespace {
-
-std::uint64_t mesh_bytes(const Mesh& mesh) {
-  return 16 + mesh.num_vertices() * 3 * sizeof(double) + mesh.num_faces() * 3 * sizeof(std::int32_t);
-}
 
 void write_mesh_arrays(SandboxSink& sink, const Mesh& mesh) {
   sink.value(std::uint64_t{mesh.num_vertices()});
@@ -26,7 +22,7 @@ Mesh read_mesh_arrays(SandboxReader& reader, const InputLimits& limits) {
   return mesh;
 }
 
-constexpr SandboxCodec<Mesh> kMeshCodec{mesh_bytes, write_mesh_arrays, read_mesh_arrays};
+constexpr SandboxCodec<Mesh> kMeshCodec{write_mesh_arrays, read_mesh_arrays};
 
 }  // namespace
 

@@ -72,14 +72,8 @@ const MaskVolume& LabelLayers::layer_of(std::int32_t label) const {
 
 namespace {
 
-// LabelLayers across the sandbox's pipe: the flag, the layer count, then per layer its grid,
+// LabelLayers across the sandbox: the flag, the layer count, then per layer its grid,
 // frame, source type and labels.
-std::uint64_t layers_bytes(const LabelLayers& l) {
-  std::uint64_t n = 1 + 8;
-  for (const MaskVolume& v : l.layers) n += 3 * 8 + 16 * 8 + 4 + 4 + 8 + v.labels.size() * 4;
-  return n;
-}
-
 void write_layers(SandboxSink& sink, const LabelLayers& l) {
   sink.value(std::uint8_t{l.per_segment});
   sink.value(std::uint64_t{l.layers.size()});
@@ -115,7 +109,7 @@ LabelLayers read_layers(SandboxReader& r, const InputLimits& limits) {
   return l;
 }
 
-constexpr SandboxCodec<LabelLayers> kLayersCodec{layers_bytes, write_layers, read_layers};
+constexpr SandboxCodec<LabelLayers> kLayersCodec{write_layers, read_layers};
 
 // `in_child`: running in the sandbox, where the decoder mutex was copied locked.
 LabelLayers decode_layers(std::span<const std::uint8_t> bytes, VolumeFormat format, const InputLimits& limits,
