@@ -51,6 +51,31 @@ TEST(Ufnd, FramesAreProperRotationsAndRoundTripNormals) {
   EXPECT_GT(d.features.col(0).minCoeff(), 0.9f);
 }
 
+// The cascade describes faces block by block; a block is the same rows of the whole matrix, bit for
+// bit, in both frames and without the raw normal.
+TEST(Ufnd, BlocksAreTheRowsOfTheWholeDescriptor) {
+  Mesh mesh = test::icosphere(8.0, 3);
+  test::add_normal_noise(mesh, 0.25, 4);
+  const MeshTopology topo = MeshTopology::build(mesh);
+  const Positions normals = face_normals(mesh);
+  const Vec3 slice = Vec3(0.1, -0.3, 1.0).normalized();
+  for (const auto frame : {DescriptorFrame::SliceAware, DescriptorFrame::NeighbourhoodTensor})
+    for (const bool raw : {true, false}) {
+      UfndParams params;
+      params.frame = frame;
+      params.include_raw = raw;
+      const UfndDescriptors whole = ufnd_descriptors(mesh, topo, normals, params, slice);
+      const UfndInputs inputs(mesh, topo, normals, params, slice);
+      UfndDescriptors block;
+      const Eigen::Index first = 37, count = 211;
+      inputs.describe(static_cast<std::size_t>(first), static_cast<std::size_t>(count), block);
+      ASSERT_EQ(block.features.rows(), count);
+      ASSERT_EQ(block.features.cols(), params.dims());
+      EXPECT_EQ(block.features, whole.features.middleRows(first, count));
+      EXPECT_EQ(block.frames, whole.frames.middleRows(first, count));
+    }
+}
+
 TEST(Ufnd, RejectsMissingSliceDirectionAndBadParameters) {
   const Mesh mesh = test::icosphere(5.0, 1);
   const MeshTopology topo = MeshTopology::build(mesh);

@@ -29,10 +29,22 @@ std::optional<MaskPipeline> parse_mask_pipeline(const std::string& name) {
 Positions regressed_normals(const Mesh& mesh, const MeshTopology& topo, const regression::NormalRegressor& stage,
                             const UfndParams& descriptor, const Vec3& slice_direction, const Progress& progress) {
   const Positions input = face_normals(mesh);
-  const UfndDescriptors d =
-      ufnd_descriptors(mesh, topo, input, descriptor, slice_direction, filters::sub_progress(progress, 0.0, 0.8));
-  Positions out =
-      from_frame(d.frames, regression::predict(stage, d.features, filters::sub_progress(progress, 0.8, 1.0)));
+  const UfndInputs inputs(mesh, topo, input, descriptor, slice_direction, filters::sub_progress(progress, 0.0, 0.8));
+  // Descriptors and regression block by block: the whole faces × dims matrix and its frames (139 MB
+  // for 1M faces) were fresh pages on every call, and the kernel's zeroing of them 8 % of the
+  // cascade (perf). A block's arrays stay under medmeshd's 4 MiB mmap threshold, so malloc reuses them.
+  constexpr std::size_t kBlockFaces = 16384;
+  const std::size_t faces = mesh.num_faces();
+  Positions out(input.rows(), 3);
+  UfndDescriptors block;
+  for (std::size_t first = 0; first < faces; first += kBlockFaces) {
+    const std::size_t count = std::min(kBlockFaces, faces - first);
+    inputs.describe(first, count, block);
+    const double from = 0.8 + 0.2 * static_cast<double>(first) / static_cast<double>(faces);
+    const double to = 0.8 + 0.2 * static_cast<double>(first + count) / static_cast<double>(faces);
+    out.middleRows(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(count)) =
+        from_frame(block.frames, regression::predict(stage, block.features, filters::sub_progress(progress, from, to)));
+  }
   for (Eigen::Index f = 0; f < out.rows(); ++f) {
     const double len = out.row(f).norm();
     // A vanished network output keeps the facet's input normal (docs/algorithms.md, "Cascade guards").

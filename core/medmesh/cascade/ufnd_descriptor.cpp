@@ -54,64 +54,75 @@ Vec3 tensor_second_axis(std::size_t face, const Positions& centroids, const Posi
 
 }  // namespace
 
-UfndDescriptors ufnd_descriptors(const Mesh& mesh, const MeshTopology& topo, const Positions& face_normals,
-                                 const UfndParams& params, const std::optional<Vec3>& slice_direction,
-                                 const Progress& progress) {
-  const auto faces = static_cast<Eigen::Index>(mesh.num_faces());
-  if (face_normals.rows() != faces) throw Error(ErrorKind::InvalidArgument, "uFND: one normal per face is needed");
+UfndInputs::UfndInputs(const Mesh& mesh, const MeshTopology& topo, const Positions& face_normals,
+                       const UfndParams& params, const std::optional<Vec3>& slice_direction, const Progress& progress)
+    : topo_(topo), face_normals_(face_normals), params_(params) {
+  if (face_normals.rows() != static_cast<Eigen::Index>(mesh.num_faces()))
+    throw Error(ErrorKind::InvalidArgument, "uFND: one normal per face is needed");
   if (params.thresholds.empty() && !params.include_raw)
     throw Error(ErrorKind::InvalidArgument, "uFND: no components (no thresholds and no raw normal)");
   if (params.iterations < 1) throw Error(ErrorKind::InvalidArgument, "uFND: iterations must be at least 1");
-  Vec3 slice = Vec3::Zero();
   if (params.frame == DescriptorFrame::SliceAware) {
     if (!slice_direction || slice_direction->norm() == 0.0)
       throw Error(ErrorKind::InvalidArgument, "uFND: the slice-aware frame needs a slice direction");
-    slice = slice_direction->normalized();
+    slice_ = slice_direction->normalized();
   }
+  bank_ = filters::unilateral_normal_filter_bank(face_normals, topo, params.thresholds, params.iterations,
+                                                 filters::sub_progress(progress, 0.0, 0.9), "uFND");
+  centroids_ = face_centroids(mesh);
+  areas_ = face_areas(mesh);
+  falloff_ = std::max(params.frame_radius_edges * mean_edge_length(mesh), 1e-12);
+}
 
-  const int components = static_cast<int>(params.thresholds.size()) + (params.include_raw ? 1 : 0);
-  const std::vector<Positions> bank = filters::unilateral_normal_filter_bank(
-      face_normals, topo, params.thresholds, params.iterations, filters::sub_progress(progress, 0.0, 0.9), "uFND");
-  std::vector<const Positions*> filtered;  // the descriptor's components in order, the raw normal not copied
-  filtered.reserve(static_cast<std::size_t>(components));
-  if (params.include_raw) filtered.push_back(&face_normals);
-  for (const Positions& component : bank) filtered.push_back(&component);
+const Positions& UfndInputs::component(int k) const {
+  if (params_.include_raw) return k == 0 ? face_normals_ : bank_[static_cast<std::size_t>(k - 1)];
+  return bank_[static_cast<std::size_t>(k)];
+}
 
-  const Positions centroids = face_centroids(mesh);
-  const Eigen::VectorXd areas = face_areas(mesh);
-  const double falloff = std::max(params.frame_radius_edges * mean_edge_length(mesh), 1e-12);
-  UfndDescriptors out{regression::Samples(faces, 3 * components), Frames(faces, 9)};
-  parallel_for(static_cast<std::size_t>(faces), [&](std::size_t f) {
+void UfndInputs::describe(std::size_t first, std::size_t count, UfndDescriptors& out) const {
+  const int components = params_.dims() / 3;
+  out.features.resize(static_cast<Eigen::Index>(count), 3 * components);
+  out.frames.resize(static_cast<Eigen::Index>(count), 9);
+  parallel_for(count, [&](std::size_t i) {
+    const std::size_t f = first + i;
     const auto row = static_cast<Eigen::Index>(f);
-    const Vec3 ni = face_normals.row(row);
+    const Vec3 ni = face_normals_.row(row);
     Vec3 mean = Vec3::Zero();
-    for (const Positions* component : filtered) mean += Vec3(component->row(row));
+    for (int k = 0; k < components; ++k) mean += Vec3(component(k).row(row));
     Vec3 e1 = mean.norm() > 1e-12 ? Vec3(mean.normalized()) : ni;
     if (e1.dot(ni) < 0.0) e1 = -e1;
     Vec3 e2;
-    const double along = slice.dot(e1);
-    if (params.frame == DescriptorFrame::SliceAware && std::abs(along) < 0.99) {
+    const double along = slice_.dot(e1);
+    if (params_.frame == DescriptorFrame::SliceAware && std::abs(along) < 0.99) {
       // d and −d give the same frame: the in-plane axis is taken on the side the facet faces.
-      const Vec3 d = along < 0.0 ? Vec3(-slice) : slice;
+      const Vec3 d = along < 0.0 ? Vec3(-slice_) : slice_;
       e2 = (d - d.dot(e1) * e1).normalized();
     } else {
-      e2 = tensor_second_axis(f, centroids, face_normals, areas, topo, falloff, e1);
+      e2 = tensor_second_axis(f, centroids_, face_normals_, areas_, topo_, falloff_, e1);
     }
     const Vec3 e3 = e1.cross(e2);
-    auto frame = out.frames.row(row);
+    auto frame = out.frames.row(static_cast<Eigen::Index>(i));
     for (int c = 0; c < 3; ++c) {
       frame(c * 3 + 0) = static_cast<float>(e1(c));
       frame(c * 3 + 1) = static_cast<float>(e2(c));
       frame(c * 3 + 2) = static_cast<float>(e3(c));
     }
-    auto features = out.features.row(row);
+    auto features = out.features.row(static_cast<Eigen::Index>(i));
     for (int k = 0; k < components; ++k) {
-      const Vec3 s = filtered[static_cast<std::size_t>(k)]->row(row);
+      const Vec3 s = component(k).row(row);
       features(3 * k + 0) = static_cast<float>(e1.dot(s));
       features(3 * k + 1) = static_cast<float>(e2.dot(s));
       features(3 * k + 2) = static_cast<float>(e3.dot(s));
     }
   });
+}
+
+UfndDescriptors ufnd_descriptors(const Mesh& mesh, const MeshTopology& topo, const Positions& face_normals,
+                                 const UfndParams& params, const std::optional<Vec3>& slice_direction,
+                                 const Progress& progress) {
+  const UfndInputs inputs(mesh, topo, face_normals, params, slice_direction, progress);
+  UfndDescriptors out;
+  inputs.describe(0, mesh.num_faces(), out);
   progress.report("uFND", 1.0);
   return out;
 }

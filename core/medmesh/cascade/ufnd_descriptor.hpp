@@ -34,7 +34,32 @@ struct UfndDescriptors {
   Frames frames;                 // faces × 9
 };
 
-// face_normals: the stage's input normals (unit rows). slice_direction is required for SliceAware.
+// What every facet's descriptor reads, computed once per mesh: the filter bank (the costly part),
+// the centroids and areas of the tensor frame. Descriptors are then written block by block, so a
+// caller that consumes them in blocks never holds the whole faces × dims matrix. Keeps references
+// to `topo` and `face_normals`, which must outlive it.
+class UfndInputs {
+ public:
+  // face_normals: the stage's input normals (unit rows). slice_direction is required for SliceAware.
+  UfndInputs(const Mesh& mesh, const MeshTopology& topo, const Positions& face_normals, const UfndParams& params,
+             const std::optional<Vec3>& slice_direction, const Progress& progress = {});
+  // The descriptors of faces [first, first + count), as rows 0 .. count - 1 of `out` (resized).
+  void describe(std::size_t first, std::size_t count, UfndDescriptors& out) const;
+
+ private:
+  const Positions& component(int k) const;  // the raw normal first, when included, then the bank
+
+  const MeshTopology& topo_;
+  const Positions& face_normals_;
+  UfndParams params_;
+  Vec3 slice_ = Vec3::Zero();
+  std::vector<Positions> bank_;
+  Positions centroids_;
+  Eigen::VectorXd areas_;
+  double falloff_ = 0.0;
+};
+
+// All faces' descriptors at once (training keeps them whole).
 UfndDescriptors ufnd_descriptors(const Mesh& mesh, const MeshTopology& topo, const Positions& face_normals,
                                  const UfndParams& params, const std::optional<Vec3>& slice_direction,
                                  const Progress& progress = {});
