@@ -201,9 +201,10 @@ TEST(IoSandbox, ChildMemoryReadsAndThePipeHandBackTheSameResult) {
   const bool memory_reads = detail::set_child_memory_reads(false);
   const Ints streamed = run_sandboxed<Ints>([&] { return Ints{values}; }, kIntsCodec, {}, 1u << 26, "test");
   detail::set_child_memory_reads(memory_reads);
-  EXPECT_TRUE(memory_reads) << "this kernel refused process_vm_readv: both results came through the pipe";
   EXPECT_EQ(direct.values, values);
   EXPECT_EQ(streamed.values, values);
+  // A container whose seccomp profile predates process_vm_readv's allowance refuses it.
+  if (!memory_reads) GTEST_SKIP() << "this kernel refused process_vm_readv: both results came through the pipe";
 }
 
 // A writer that describes its result in more pieces than a reply may hold.
