@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "medmesh/io/mesh_io.hpp"
+#include "medmesh/io/sandboxed_decode.hpp"
 #include "medmesh/topology/mesh_cleaning.hpp"
 
 namespace {
@@ -74,6 +75,20 @@ void BM_Read(benchmark::State& state) {
   state.counters["faces"] = static_cast<double>(mesh_1m().num_faces());
 }
 
+// The sandbox's hand-back alone: the child decodes nothing, it copies a ready 1M-face mesh into
+// fresh memory as a decoder's result would be. Arg 0 reads it out of the child's memory, 1 through
+// the pipe (detail::set_child_memory_reads); the rest is fork, that copy and teardown. (Returning
+// the parent's own pages, shared copy-on-write, made process_vm_readv slower than the pipe here.)
+void BM_SandboxHandBack(benchmark::State& state) {
+  const bool pipe = state.range(0) != 0;
+  state.SetLabel(pipe ? "pipe" : "child memory");
+  static const medmesh::Mesh ready = mesh_1m();
+  const bool before = medmesh::detail::set_child_memory_reads(!pipe);
+  for (auto _ : state)
+    benchmark::DoNotOptimize(medmesh::io::sandboxed_decode([] { return medmesh::Mesh(ready); }, {}, "bench"));
+  medmesh::detail::set_child_memory_reads(before);
+}
+
 void BM_CleanStlSoup(benchmark::State& state) {
   const auto bytes = encoded(kVariants[2]);
   const medmesh::Mesh read = medmesh::io::read_mesh(bytes, MeshFormat::Stl);
@@ -105,5 +120,12 @@ BENCHMARK(BM_Read)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1)
     ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_SandboxHandBack)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1)
+    ->Repetitions(5)
     ->ReportAggregatesOnly(true);
 BENCHMARK(BM_CleanStlSoup)->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);

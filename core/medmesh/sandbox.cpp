@@ -269,17 +269,19 @@ class ResultSource {
  private:
   enum class Transport { Undecided, ChildMemory, Pipe };
 
+  // Undecided until the first memory read: one the kernel refuses switches to the pipe, which then
+  // still carries every large segment; after one that succeeded there is no way back.
   void read_child_memory(std::uint8_t* out, std::uint64_t address, std::size_t size) {
-    if (transport_ == Transport::Undecided)
-      transport_ = child_memory_reads.load() ? Transport::ChildMemory : request_stream();
+    if (transport_ == Transport::Undecided && !child_memory_reads.load()) transport_ = request_stream();
     std::size_t got = 0;
-    while (transport_ == Transport::ChildMemory && got < size) {
+    while (transport_ != Transport::Pipe && got < size) {
       iovec local{out + got, size - got};
       iovec remote{reinterpret_cast<void*>(static_cast<std::uintptr_t>(address + got)), size - got};
       const ssize_t n = ::process_vm_readv(child_, &local, 1, &remote, 1, 0);
       if (n > 0) {
         got += static_cast<std::size_t>(n);
-      } else if (!read_child_memory_yet_ && got == 0 && (errno == EPERM || errno == EACCES || errno == ENOSYS)) {
+        transport_ = Transport::ChildMemory;
+      } else if (transport_ == Transport::Undecided && (errno == EPERM || errno == EACCES || errno == ENOSYS)) {
         // seccomp or a ptrace policy forbids it here: stream this result and every later one
         child_memory_reads.store(false);
         transport_ = request_stream();
@@ -288,7 +290,6 @@ class ResultSource {
       }
     }
     if (transport_ == Transport::Pipe) read_pipe(out, size);
-    read_child_memory_yet_ = true;
   }
 
   Transport request_stream() {
@@ -315,7 +316,6 @@ class ResultSource {
   std::size_t segment_ = 0;
   std::uint64_t offset_ = 0;
   Transport transport_ = Transport::Undecided;
-  bool read_child_memory_yet_ = false;
 };
 
 bool set_child_memory_reads(bool allowed) noexcept { return child_memory_reads.exchange(allowed); }
@@ -482,12 +482,13 @@ void run_in_child(const std::function<void()>& decode, const std::function<void(
     reply.protocol = "unknown reply";
   else if (got)
     reply.protocol = "no reply";
-  ::send(control[0], &kDone, 1, MSG_NOSIGNAL);  // a child waiting to be read may exit now
+  // A child that has said all it will is killed, not waited for: a decoder taken over by its input
+  // could otherwise hold this thread by never exiting. One whose reply was unusable is told to exit.
+  const bool kill_child = !reply.failure.empty() || reply.killed_for_parse || reply.complete;
+  if (!kill_child) ::send(control[0], &kDone, 1, MSG_NOSIGNAL);
   ::close(control[0]);
   ::close(fds[0]);
-  // A child that has said all it will is killed, not waited for: a decoder taken over by its input
-  // could otherwise hold this thread by never exiting.
-  if (!reply.failure.empty() || reply.killed_for_parse || reply.complete) ::kill(pid, SIGKILL);
+  if (kill_child) ::kill(pid, SIGKILL);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {}
   if (!reply.failure.empty()) throw Error(reply.failure_kind, reply.failure);

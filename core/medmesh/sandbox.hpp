@@ -1,9 +1,9 @@
 #pragma once
 // The one isolation mechanism for decoders of untrusted bytes (meshes, NIfTI, NRRD, DICOM SEG):
-// a forked child under RLIMIT_AS, RLIMIT_CPU and a wall-clock timeout hands plain arrays back
-// (the parent reads them from the child's memory, or from a pipe), so a decoder that crashes, hangs or allocates
-// without bound fails one request, never the process. docs/architecture.md ("Untrusted input") says why fork and not
-// threads or exec.
+// a forked child under RLIMIT_AS, RLIMIT_CPU and a wall-clock timeout hands plain arrays back (the
+// parent reads them out of the child's memory, or from a pipe), so a decoder that crashes, hangs or
+// allocates without bound fails one request, never the process. docs/architecture.md ("Untrusted
+// input") says why fork and not threads or exec.
 #include <chrono>
 #include <cstdint>
 #include <cstring>
@@ -100,7 +100,7 @@ struct SandboxCodec {
 namespace detail {
 // Whether the parent may read results out of the child's memory (default true, and false for good
 // once the kernel refuses such a read); false sends every result through the pipe. Returns the
-// previous setting. For tests of the pipe.
+// previous setting. For tests and benchmarks of the pipe.
 bool set_child_memory_reads(bool allowed) noexcept;
 
 // Runs decode() in the child; on success the child describes its result with write(), and the
